@@ -1,0 +1,26 @@
+"""desim-uav: discrete-event simulation of UAV-assisted IoT data collection.
+
+The model is the one of Eldeeb, Shehab and Alves, "Traffic Learning and
+Proactive UAV Trajectory Planning for Data Uplink in Markovian IoT Models".
+See ``docs/MODEL.md`` for every modelling choice.
+
+Data flows one way: scenario -> world -> SimPy processes -> recorder ->
+``analysis``.
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from desim_uav.errors import DesimError, PolicyError, ScenarioError
+from desim_uav.scenario import Scenario, load_scenario, preset_names
+
+__all__ = [
+    "DesimError",
+    "PolicyError",
+    "Scenario",
+    "ScenarioError",
+    "__version__",
+    "load_scenario",
+    "preset_names",
+]

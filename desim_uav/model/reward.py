@@ -1,0 +1,26 @@
+"""The immediate reward of eq. (reward_function)."""
+
+from __future__ import annotations
+
+POWER_SCALE = {"W": 1.0, "nW": 1e9}
+
+
+def power_in_reward_unit(power_w: float, unit: str, reference_w: float) -> float:
+    """P_d expressed in ``reward.power_unit``: W, nW, or normalized by ``reference_w``.
+
+    In watts P_d is about 1e-11 to 1e-9, which would make zeta_1 = 25
+    meaningless (DESIGN section 5.3), hence the explicit unit.
+    """
+    if unit == "normalized":
+        return power_w / reference_w
+    return power_w * POWER_SCALE[unit]
+
+
+def immediate_reward(mean_aoi: float, mean_power: float, regret: float, zeta1: float, zeta2: float) -> float:
+    """r(t) = -(1/D) sum_d (A_d(t) + zeta1 P_d(t)) - zeta2 R(t), eq. (reward_function).
+
+    ``mean_aoi`` is (1/D) sum_d A_d(t), ``mean_power`` is (1/D) sum_d P_d(t)
+    already in the reward's power unit; zeta1 weighs power and zeta2 regret, as
+    in P1 (the prose of Sec. VI swaps the names in places).
+    """
+    return -(mean_aoi + zeta1 * mean_power) - zeta2 * regret

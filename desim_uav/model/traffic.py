@@ -1,0 +1,39 @@
+"""Markovian event-driven traffic (Sec. II-B)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def stationary_on(eps_on, eps_off) -> np.ndarray:
+    """pi_k = eps_k^1 / (eps_k^0 + eps_k^1), the stationary P(S_k = 1) of eq. (State_Matrix)."""
+    a = np.asarray(eps_on, dtype=float)
+    b = np.asarray(eps_off, dtype=float)
+    return a / (a + b)
+
+
+def activation_probability(s, p) -> np.ndarray:
+    """P(w_d = 1 | S) = 1 - prod_k (1 - p_dk)^{S_k}, eq. (activation_Prop).
+
+    Parameters
+    ----------
+    s : (K,) 0/1 event states, or (T, K) for a whole trace.
+    p : (D, K) activation matrix p_dk.
+
+    Returns
+    -------
+    (D,) or (T, D) probabilities.
+    """
+    s = np.asarray(s, dtype=bool)
+    one_minus = 1.0 - np.asarray(p, dtype=float)
+    if s.ndim == 1:
+        return 1.0 - np.prod(one_minus[:, s], axis=1)
+    # (T, K) -> product over on-events, computed as prod_k where(S_k, 1 - p_dk, 1)
+    factors = np.where(s[:, None, :], one_minus[None, :, :], 1.0)
+    return 1.0 - np.prod(factors, axis=2)
+
+
+def stationary_activity(eps_on, eps_off, p) -> np.ndarray:
+    """Long-run P(w_d = 1) = 1 - prod_k (1 - pi_k p_dk): the K chains are independent."""
+    pi = stationary_on(eps_on, eps_off)
+    return 1.0 - np.prod(1.0 - pi[None, :] * np.asarray(p, dtype=float), axis=1)

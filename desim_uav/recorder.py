@@ -1,0 +1,156 @@
+"""Per-slot records of a run, and the trace file of DESIGN section 4.
+
+The controller writes one row per slot into preallocated arrays; nothing is
+averaged here. ``analysis.metrics`` turns a :class:`RunRecord` into ergodic
+metrics.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from desim_uav.errors import DesimError
+
+TRACE_KEYS = (
+    "S",
+    "W",
+    "A",
+    "served",
+    "uav_xy",
+    "battery",
+    "tx_power_w",
+    "device_xy",
+    "eps_on",
+    "eps_off",
+    "activation",
+)
+
+
+@dataclass
+class RunRecord:
+    """Everything a run recorded. Slot t holds the state after that slot's actions.
+
+    Always present (T slots, U UAVs):
+        ``aoi_sum`` (T,) sum_d A_d(t); ``power_sum_w`` (T,) sum_d P_d(t) in W
+        over the devices that transmitted; ``regret`` (T,) R(t);
+        ``deliveries`` (T,); ``scheduled`` (T,) resources scheduled;
+        ``active_count`` (T,) active devices; ``served`` (T, U) alpha per UAV
+        or -1; ``uav_cell`` (T, U, 2); ``battery`` (T, U) quanta;
+        ``mode`` (T, U) 0 service / 1 transit / 2 charging; ``cost`` (T, U)
+        quanta paid; ``direct`` (T, U) True where the UAV's device sent
+        straight to the BS.
+    With ``full=True`` also: ``S`` (T, K), ``W`` (T, D), ``A`` (T, D),
+    ``tx_power_w`` (T, D).
+    """
+
+    slots: int
+    n_devices: int
+    n_uavs: int
+    n_events: int
+    full: bool
+    meta: dict[str, Any] = field(default_factory=dict)
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @classmethod
+    def allocate(cls, slots: int, d: int, u: int, k: int, full: bool) -> RunRecord:
+        rec = cls(slots, d, u, k, full)
+        z = np.zeros
+        rec.arrays.update(
+            aoi_sum=z(slots, np.int64),
+            power_sum_w=z(slots),
+            regret=z(slots, np.int32),
+            deliveries=z(slots, np.int32),
+            scheduled=z(slots, np.int32),
+            active_count=z(slots, np.int32),
+            served=np.full((slots, u), -1, np.int32),
+            uav_cell=z((slots, u, 2), np.int16),
+            battery=z((slots, u), np.int32),
+            mode=z((slots, u), np.int8),
+            cost=z((slots, u), np.int32),
+            direct=z((slots, u), bool),
+        )
+        if full:
+            rec.arrays.update(
+                S=z((slots, k), np.int8),
+                W=z((slots, d), np.int8),
+                A=z((slots, d), np.int32),
+                tx_power_w=z((slots, d)),
+            )
+        return rec
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        arrays = self.__dict__.get("arrays", {})
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(name)
+
+    # -- trace file ------------------------------------------------------------------
+    def trace_arrays(self) -> dict[str, np.ndarray]:
+        """The arrays of the trace format (DESIGN section 4)."""
+        if not self.full:
+            raise DesimError("this run kept no per-device arrays; run it with full=True to write a trace")
+        a = self.arrays
+        spacing = self.meta["spacing_m"]
+        cells = self.meta["cells"]
+        uav_xy = (a["uav_cell"].astype(float) - (cells - 1) / 2.0) * spacing
+        return {
+            "S": a["S"],
+            "W": a["W"],
+            "A": a["A"],
+            "served": a["served"],
+            "uav_xy": uav_xy,
+            "battery": a["battery"],
+            "tx_power_w": a["tx_power_w"],
+            "device_xy": self.meta["device_xy"],
+            "eps_on": self.meta["eps_on"],
+            "eps_off": self.meta["eps_off"],
+            "activation": self.meta["activation"],
+        }
+
+    def write_trace(self, path: str | Path) -> Path:
+        """Write the trace ``.npz`` atomically (temporary file, then rename)."""
+        arrays = self.trace_arrays()
+        arrays["mode"] = self.arrays["mode"]
+        arrays["seed"] = np.array(self.meta["seed"])
+        arrays["policy"] = np.array(self.meta["policy"])
+        arrays["scenario_toml"] = np.array(self.meta["scenario_toml"])
+        return atomic_savez(path, arrays)
+
+
+def atomic_savez(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
+    """``np.savez_compressed`` to a temporary file in the same folder, then ``os.replace``."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_trace(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a trace ``.npz``; a clear error if it is missing or lacks trace arrays."""
+    p = Path(path)
+    if not p.exists():
+        raise DesimError(f"trace file {str(p)!r} does not exist; write one with `desim-uav trace`")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except Exception as exc:  # zipfile / pickle / value errors all mean the same to a user
+        raise DesimError(f"{p}: not a readable .npz trace ({exc.__class__.__name__})") from None
+    missing = [k for k in ("S", "W") if k not in data]
+    if missing:
+        raise DesimError(f"{p}: missing trace arrays {', '.join(missing)}; expected the format of `desim-uav trace`")
+    return data

@@ -1,0 +1,240 @@
+"""The frozen scenario: every parameter of the paper's Table I and every choice it leaves open.
+
+Each section is a frozen dataclass whose field names are the TOML keys, so
+``[uav] battery_j = 10000`` sets :attr:`UavSpec.battery_j`. A field's
+``metadata["doc"]`` is its one-line meaning, printed by
+``desim-uav scenario show``; ``metadata["paper"]`` names the paper's symbol.
+
+Construction validates the whole scenario and raises
+:class:`~desim_uav.errors.ScenarioError` listing every problem at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from desim_uav.scenario.validate import validate_scenario
+
+
+def _f(default: Any, doc: str, paper: str = "", choices: tuple[str, ...] = ()) -> Any:
+    return field(default=default, metadata={"doc": doc, "paper": paper, "choices": choices})
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    cells: int = _f(11, "the grid is cells x cells points, spacing_m apart, BS at the centre", "11x11")
+    spacing_m: float = _f(100.0, "distance between neighbouring grid points (m)", "L_g")
+
+
+@dataclass(frozen=True)
+class BaseStationSpec:
+    height_m: float = _f(15.0, "BS antenna height (m)", "h_BS")
+
+
+@dataclass(frozen=True)
+class UavSpec:
+    count: int = _f(2, "number of UAVs", "U")
+    height_m: float = _f(100.0, "flight height (m)", "h_u")
+    speed_mps: float = _f(25.0, "cruise speed (m/s); one grid step per slot", "v_u")
+    battery_j: float = _f(10000.0, "battery capacity (J)", "E")
+    battery_quanta: int = _f(200, "number of energy quanta the battery is divided into", "e_max")
+    start: Any = _f(
+        "depots",
+        '"depots" (UAV u takes off from corner u mod 4) or a list of U [x_m, y_m] grid points',
+        "l_u(1) = l_{c,u}, eq. (P1:c)",
+    )
+    slot_energy: str = _f(
+        "literal",
+        '"literal": quanta per slot = (e_max/E) * power, as printed; "tau": power x tau seconds',
+        "eq. (available_energy)",
+        ("literal", "tau"),
+    )
+
+
+@dataclass(frozen=True)
+class RotorSpec:
+    """Rotary-wing propulsion constants of eq. (e_u^F) (Zeng et al.)."""
+
+    blade_profile_power_w: float = _f(99.66, "blade profile power in hover (W)", "P_0")
+    induced_power_w: float = _f(120.16, "induced power in hover (W)", "P_1")
+    tip_speed_mps: float = _f(120.0, "rotor blade tip speed (m/s)", "v_tip")
+    induced_velocity_mps: float = _f(0.002, "mean rotor-induced velocity in hover (m/s)", "v_0")
+    fuselage_drag_ratio: float = _f(0.48, "fuselage drag ratio", "d_0")
+    air_density_kg_m3: float = _f(1.225, "air density (kg/m^3)", "rho")
+    rotor_solidity: float = _f(0.0001, "rotor solidity", "mu_0")
+    rotor_disc_area_m2: float = _f(0.5, "rotor disc area (m^2)", "Z")
+
+
+@dataclass(frozen=True)
+class ChannelSpec:
+    g0_db: float = _f(30.0, "channel gain at the 1 m reference distance (dB)", "g_0")
+    noise_dbm: float = _f(-100.0, "noise power (dBm)", "sigma^2")
+    bandwidth_hz: float = _f(1e6, "signal bandwidth (Hz)", "B")
+    packet_bits: float = _f(5e6, "packet size of a sensor update (bits)", "M")
+
+
+@dataclass(frozen=True)
+class ChargingSpec:
+    duration_slots: int = _f(15, "slots a UAV spends charging at the depot (not in the paper)")
+
+
+@dataclass(frozen=True)
+class DeviceSpec:
+    count: int = _f(10, "number of IoT devices", "D")
+    positions: Any = _f(
+        "uniform",
+        '"uniform" (distinct random grid points from the seed) or a list of D [x_m, y_m] relative to the BS',
+        "l_d",
+    )
+
+
+@dataclass(frozen=True)
+class EventSpec:
+    count: int = _f(3, "number of hidden binary Markov events", "K")
+    eps_on: tuple[float, ...] = _f((0.1, 0.2, 0.3), "K values of P(off -> on)", "epsilon_k^1")
+    eps_off: tuple[float, ...] = _f((0.3, 0.2, 0.1), "K values of P(on -> off)", "epsilon_k^0")
+    activation: Any = _f(
+        "uniform",
+        'D x K matrix p_dk, or a generator drawn from the seed: "uniform" or "one_per_device"',
+        "p_dk, eq. (State_Matrix_1)",
+    )
+
+
+@dataclass(frozen=True)
+class AoiSpec:
+    a_max: int = _f(50, "AoI ceiling", "A_max")
+    initial: int = _f(1, "AoI of every device before the first slot")
+    reset: str = _f(
+        "delivery",
+        '"delivery": reset when scheduled and active; "schedule": the literal eq. (AoI_update)',
+        "eq. (AoI_update)",
+        ("delivery", "schedule"),
+    )
+
+
+@dataclass(frozen=True)
+class RewardSpec:
+    zeta1: float = _f(25.0, "weight of device transmit power in eq. (reward_function)", "zeta_1")
+    zeta2: float = _f(500.0, "weight of regret in eq. (reward_function)", "zeta_2")
+    power_unit: str = _f(
+        "nW",
+        "unit of P_d inside the reward: W, nW, or normalized (P_d / P_d at distance h_u)",
+        "",
+        ("W", "nW", "normalized"),
+    )
+
+
+@dataclass(frozen=True)
+class ConflictSpec:
+    duplicate_device: str = _f(
+        "first_wins",
+        "two UAVs pick one device: the lower-index UAV serves, the other idles; or error",
+        "",
+        ("first_wins", "error"),
+    )
+    off_grid_move: str = _f(
+        "hover", "a move that leaves the grid: hover instead, or error", "", ("hover", "error")
+    )
+
+
+@dataclass(frozen=True)
+class ObservationSpec:
+    history: str = _f(
+        "all",
+        '"all": the BS sees W(0..t-1); "served": only the activity of devices it served',
+        "Sec. IV",
+        ("all", "served"),
+    )
+    predictor: str = _f(
+        "stationary",
+        "traffic predictor feeding the observation's prob field",
+        "Sec. IV",
+        ("stationary",),
+    )
+
+
+@dataclass(frozen=True)
+class SimSpec:
+    slots: int = _f(2000, "default horizon T when --slots is not given")
+    warmup: int = _f(0, "slots dropped from the front before metrics are computed")
+
+
+SECTIONS: dict[str, type] = {
+    "grid": GridSpec,
+    "bs": BaseStationSpec,
+    "uav": UavSpec,
+    "rotor": RotorSpec,
+    "channel": ChannelSpec,
+    "charging": ChargingSpec,
+    "devices": DeviceSpec,
+    "events": EventSpec,
+    "aoi": AoiSpec,
+    "reward": RewardSpec,
+    "conflicts": ConflictSpec,
+    "observation": ObservationSpec,
+    "sim": SimSpec,
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated, immutable scenario.
+
+    Build one from a preset (:func:`desim_uav.scenario.preset`), a TOML file
+    (:func:`desim_uav.scenario.load_scenario`), a nested dict
+    (:meth:`from_dict`) or directly in Python. Derive variants with
+    :meth:`override`, e.g. ``sc.override({"devices.count": 20})``.
+    """
+
+    name: str = "custom"
+    seed: int = 0
+    grid: GridSpec = field(default_factory=GridSpec)
+    bs: BaseStationSpec = field(default_factory=BaseStationSpec)
+    uav: UavSpec = field(default_factory=UavSpec)
+    rotor: RotorSpec = field(default_factory=RotorSpec)
+    channel: ChannelSpec = field(default_factory=ChannelSpec)
+    charging: ChargingSpec = field(default_factory=ChargingSpec)
+    devices: DeviceSpec = field(default_factory=DeviceSpec)
+    events: EventSpec = field(default_factory=EventSpec)
+    aoi: AoiSpec = field(default_factory=AoiSpec)
+    reward: RewardSpec = field(default_factory=RewardSpec)
+    conflicts: ConflictSpec = field(default_factory=ConflictSpec)
+    observation: ObservationSpec = field(default_factory=ObservationSpec)
+    sim: SimSpec = field(default_factory=SimSpec)
+
+    def __post_init__(self) -> None:
+        validate_scenario(self)
+
+    # -- conversions -----------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain-Python dict (lists, not tuples), the inverse of :meth:`from_dict`."""
+        out: dict[str, Any] = {"name": self.name, "seed": self.seed}
+        for sec in SECTIONS:
+            obj = getattr(self, sec)
+            out[sec] = {f.name: _plain(getattr(obj, f.name)) for f in fields(obj)}
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Scenario:
+        """Build from a nested dict with every key optional (defaults are the ``paper`` values).
+
+        Unknown keys, wrong types and every other problem are reported together.
+        """
+        from desim_uav.scenario.build import scenario_from_dict
+
+        return scenario_from_dict(data, base=None)
+
+    def override(self, changes: dict[str, Any]) -> Scenario:
+        """A new validated scenario with dotted keys replaced, e.g. ``{"uav.count": 4}``."""
+        from desim_uav.scenario.build import apply_dotted, scenario_from_dict
+
+        data = self.to_dict()
+        apply_dotted(data, changes)
+        return scenario_from_dict(data, base=None)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value

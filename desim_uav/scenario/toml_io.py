@@ -1,0 +1,94 @@
+"""Reading scenario TOML files (with ``base = "<preset>"``) and writing resolved scenarios."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from desim_uav.errors import DesimError, ScenarioError
+from desim_uav.scenario.build import scenario_from_dict
+from desim_uav.scenario.presets import preset, preset_dict, preset_names
+
+
+def load_scenario(source: Any) -> Any:
+    """A scenario from a preset name, a ``.toml`` path, a dict or a Scenario.
+
+    A TOML file may begin with ``base = "paper"`` (any preset); every key it
+    sets overrides the preset, every other key comes from the preset.
+    """
+    from desim_uav.scenario.schema import Scenario
+
+    if isinstance(source, Scenario):
+        return source
+    if isinstance(source, dict):
+        return scenario_from_dict(source, base=None)
+    text = str(source)
+    path = Path(text)
+    if text in preset_names():
+        return preset(text)
+    if path.suffix.lower() != ".toml" and not path.exists():
+        raise DesimError(
+            f"unknown scenario {text!r}: not a preset ({', '.join(preset_names())}) "
+            "and not a .toml file"
+        )
+    return load_toml(path)
+
+
+def load_toml(path: Path) -> Any:
+    if not path.exists():
+        raise DesimError(f"scenario file {str(path)!r} does not exist; check the path")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise DesimError(f"{path}: not valid TOML ({exc}); fix the syntax") from None
+    except UnicodeDecodeError:
+        raise DesimError(f"{path}: not a UTF-8 text file; give a TOML scenario") from None
+    base_name = data.get("base", "paper")
+    if not isinstance(base_name, str):
+        raise ScenarioError([f"base: expected a preset name, got {base_name!r}"])
+    if base_name not in preset_names():
+        raise ScenarioError(
+            [f"base: unknown preset {base_name!r}; choose one of {', '.join(preset_names())}"]
+        )
+    data.setdefault("name", path.stem)
+    return scenario_from_dict(data, base=preset_dict(base_name))
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def dump_toml(sc: Any, with_docs: bool = True) -> str:
+    """The fully resolved scenario as TOML that :func:`load_scenario` reads back identically."""
+    from dataclasses import fields
+
+    from desim_uav.scenario.schema import SECTIONS
+
+    lines = [f"name = {_toml_value(sc.name)}", f"seed = {sc.seed}", ""]
+    for sec in SECTIONS:
+        obj = getattr(sc, sec)
+        lines.append(f"[{sec}]")
+        for f in fields(obj):
+            val = _toml_value(getattr(obj, f.name))
+            doc = f.metadata.get("doc", "")
+            sym = f.metadata.get("paper", "")
+            comment = f"  # {doc}" + (f" [{sym}]" if sym else "") if with_docs and doc else ""
+            lines.append(f"{f.name} = {val}{comment}")
+        lines.append("")
+    return "\n".join(lines)

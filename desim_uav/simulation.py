@@ -1,0 +1,165 @@
+"""Assemble a world's SimPy processes and run them: scenario -> world -> processes -> record.
+
+>>> from desim_uav.simulation import simulate
+>>> from policies import make_policy
+>>> rec = simulate("paper", make_policy("greedy"), slots=500, seed=1)   # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import simpy
+
+from desim_uav.observation import PolicyContext, PolicyLike
+from desim_uav.prediction import Predictor, make_predictor
+from desim_uav.processes.controller import Controller
+from desim_uav.processes.event_chain import EventChain
+from desim_uav.processes.traffic import DeviceTraffic
+from desim_uav.processes.uav import Uav
+from desim_uav.recorder import RunRecord
+from desim_uav.scenario import dump_toml
+from desim_uav.streams import stream
+from desim_uav.world import World, build_world
+
+
+def policy_context(world: World) -> PolicyContext:
+    sc = world.scenario
+    return PolicyContext(
+        n_devices=world.n_devices,
+        n_uavs=world.n_uavs,
+        cells=world.cells,
+        spacing_m=sc.grid.spacing_m,
+        a_max=sc.aoi.a_max,
+        device_xy=world.device_xy,
+        device_cell=world.device_cell,
+        depots=world.depots,
+        scenario=sc,
+    )
+
+
+class Simulation:
+    """One replication: a SimPy environment with every process of the model.
+
+    Parameters
+    ----------
+    world : a :class:`~desim_uav.world.World` (or anything :func:`build_world` takes).
+    policy : an object with the policy interface (see :mod:`policies.base`).
+    seed : master seed; defaults to the world's.
+    predictor : a predictor object or name; defaults to ``scenario.observation.predictor``.
+    full : keep per-device arrays (needed for a trace file).
+    progress : called with the number of finished slots every 1024 slots.
+    """
+
+    def __init__(
+        self,
+        world: Any,
+        policy: PolicyLike,
+        slots: int,
+        *,
+        seed: int | None = None,
+        predictor: Predictor | str | None = None,
+        full: bool = False,
+        progress: Callable[[int], None] | None = None,
+    ):
+        if not isinstance(world, World) or (seed is not None and seed != world.seed):
+            world = build_world(world.scenario if isinstance(world, World) else world, seed)
+        self.world = world
+        sc = world.scenario
+        self.slots = int(slots)
+        self.env = simpy.Environment()
+        self.policy = policy
+        self.progress = progress
+        if predictor is None:
+            predictor = sc.observation.predictor
+        self.predictor = make_predictor(predictor) if isinstance(predictor, str) else predictor
+        self.predictor.reset(world)
+        policy.reset(seed=world.seed, context=policy_context(world))
+
+        self.traffic = DeviceTraffic(world.activation, world.n_events, stream(world.seed, "traffic"))
+        self.chains = [
+            EventChain(
+                self.env,
+                k,
+                world.eps_on[k],
+                world.eps_off[k],
+                stream(world.seed, "events", k),
+                self.traffic.set_event,
+            )
+            for k in range(world.n_events)
+        ]
+        for ch in self.chains:
+            self.traffic.set_event(ch.k, ch.state)
+        costs = world.costs
+        self.uavs = [
+            Uav(
+                self.env,
+                u,
+                tuple(world.start_cells[u]),
+                world.cells,
+                full=sc.uav.battery_quanta,
+                fly_cost=costs.fly,
+                max_service_cost=costs.max_service,
+                charge_slots=sc.charging.duration_slots,
+            )
+            for u in range(world.n_uavs)
+        ]
+        self.record = RunRecord.allocate(
+            self.slots, world.n_devices, world.n_uavs, world.n_events, full
+        )
+        self.record.meta.update(
+            seed=world.seed,
+            policy=getattr(policy, "name", type(policy).__name__),
+            predictor=getattr(self.predictor, "name", type(self.predictor).__name__),
+            scenario=sc.name,
+            scenario_toml=dump_toml(sc, with_docs=False),
+            cells=world.cells,
+            spacing_m=sc.grid.spacing_m,
+            battery_j=sc.uav.battery_j,
+            battery_quanta=sc.uav.battery_quanta,
+            a_max=sc.aoi.a_max,
+            warmup=sc.sim.warmup,
+            reward=(sc.reward.zeta1, sc.reward.zeta2, sc.reward.power_unit),
+            device_xy=world.device_xy,
+            eps_on=world.eps_on,
+            eps_off=world.eps_off,
+            activation=world.activation,
+            stationary_activity=world.stationary_activity,
+            tau_s=world.tau_s,
+        )
+        self.controller = Controller(self)
+
+    def run(self) -> RunRecord:
+        """Run every slot and return the record (with trip and conflict counts in ``meta``)."""
+        done = self.env.process(self.controller.run(self.slots))
+        self.env.run(until=done)
+        self.record.meta.update(
+            recharge_trips=[u.trips for u in self.uavs],
+            trips_started=[self._trips_started(u) for u in range(self.world.n_uavs)],
+            invalid_moves=self.controller.invalid_moves,
+            duplicate_picks=self.controller.duplicates,
+            event_toggles=[c.toggles for c in self.chains],
+        )
+        return self.record
+
+    def _trips_started(self, u: int) -> int:
+        mode = self.record.arrays["mode"][:, u]
+        started = (mode[1:] == 1) & (mode[:-1] == 0)
+        return int(started.sum() + (mode[0] == 1))
+
+
+def simulate(
+    scenario: Any,
+    policy: PolicyLike,
+    slots: int | None = None,
+    *,
+    seed: int | None = None,
+    predictor: Predictor | str | None = None,
+    full: bool = False,
+    progress: Callable[[int], None] | None = None,
+) -> RunRecord:
+    """Build the world of ``scenario`` and run ``policy`` for ``slots`` (default ``sim.slots``)."""
+    world = scenario if isinstance(scenario, World) else build_world(scenario, seed)
+    n = world.scenario.sim.slots if slots is None else slots
+    return Simulation(world, policy, n, seed=seed, predictor=predictor, full=full, progress=progress).run()

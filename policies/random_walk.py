@@ -1,0 +1,41 @@
+"""Random walk (RW), the paper's baseline: random moves and random scheduling (Sec. VI)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from desim_uav.observation import Observation, PolicyContext
+from policies.base import Policy
+from policies.registry import register
+
+
+@register("random")
+class RandomWalk(Policy):
+    """Each UAV schedules a distinct device drawn uniformly and moves uniformly among valid moves.
+
+    With U <= D every device is scheduled with probability U / D in every slot,
+    independently of the traffic (the premise of the closed-form RW AoI). The
+    devices come from a partial Fisher-Yates shuffle on the policy's own stream.
+    """
+
+    def _reset(self, context: PolicyContext) -> None:
+        self._D = context.n_devices
+        self._U = context.n_uavs
+        self._perm = list(range(self._D))
+        self._moves = np.arange(5)
+
+    def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
+        U, D = self._U, self._D
+        r = self.rng.random(2 * U)
+        perm = self._perm
+        action = np.empty((U, 2), dtype=np.int64)
+        for u in range(U):
+            if u < D:
+                j = u + int(r[u] * (D - u))
+                perm[u], perm[j] = perm[j], perm[u]
+                action[u, 0] = perm[u]
+            else:
+                action[u, 0] = -1
+            valid = self._moves[obs.valid_moves[u]]
+            action[u, 1] = valid[int(r[U + u] * len(valid))]
+        return action
