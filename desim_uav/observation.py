@@ -23,12 +23,13 @@ import numpy as np
 NO_DEVICE = -1
 
 
-@dataclass
 class Observation:
     """The state of Sec. V-A.1 at the start of slot t, before the slot's actions.
 
-    The simulator reuses one object and refreshes its arrays in place every
-    slot, and the arrays are read-only views: copy what you want to keep.
+    The simulator reuses one object per run and refreshes it every slot; the
+    arrays are read-only and belong to the slot: copy what you want to keep.
+    The UAV fields are built on first access in a slot, so a policy pays only
+    for what it reads.
 
     Attributes
     ----------
@@ -45,16 +46,45 @@ class Observation:
         ``privileged`` attribute is True receive it (the genie).
     """
 
-    t: int
-    aoi: np.ndarray
-    prob: np.ndarray
-    uav_cell: np.ndarray
-    uav_xy: np.ndarray
-    battery: np.ndarray
-    delta: np.ndarray
-    away: np.ndarray
-    valid_moves: np.ndarray
-    active: np.ndarray | None = None
+    __slots__ = ("t", "aoi", "prob", "active", "_uav_source", "_cache")
+    UAV_FIELDS = ("uav_cell", "uav_xy", "battery", "delta", "away", "valid_moves")
+
+    def __init__(self, t, aoi, prob, active=None, uav_source=None, **uav_fields):
+        self.t = t
+        self.aoi = aoi
+        self.prob = prob
+        self.active = active
+        self._uav_source = uav_source
+        self._cache: dict[str, np.ndarray] = {}
+        for k, v in uav_fields.items():
+            if k not in self.UAV_FIELDS:
+                raise TypeError(f"unknown observation field {k!r}")
+            self._cache[k] = np.asarray(v)
+
+    def _uav(self, key: str) -> np.ndarray:
+        c = self._cache
+        if key not in c:
+            c[key] = self._uav_source(key)
+        return c[key]
+
+    def refresh(self, t: int, prob, active) -> None:
+        """Start slot ``t`` (called by the controller)."""
+        self.t = t
+        self.prob = prob
+        self.active = active
+        self._cache.clear()
+
+    def without_truth(self) -> Observation:
+        """A copy with ``active`` removed (what a non-privileged policy gets)."""
+        fields = {k: self._uav(k) for k in self.UAV_FIELDS if self._uav_source or k in self._cache}
+        return Observation(self.t, self.aoi, self.prob, None, None, **fields)
+
+    uav_cell = property(lambda self: self._uav("uav_cell"))
+    uav_xy = property(lambda self: self._uav("uav_xy"))
+    battery = property(lambda self: self._uav("battery"))
+    delta = property(lambda self: self._uav("delta"))
+    away = property(lambda self: self._uav("away"))
+    valid_moves = property(lambda self: self._uav("valid_moves"))
 
 
 @dataclass(frozen=True)

@@ -84,6 +84,10 @@ class RunRecord:
             )
         return rec
 
+    def log(self) -> SlotLog:
+        """A per-slot appender that fills this record's arrays when the run finishes."""
+        return SlotLog(self)
+
     def __getattr__(self, name: str) -> np.ndarray:
         arrays = self.__dict__.get("arrays", {})
         if name in arrays:
@@ -121,6 +125,61 @@ class RunRecord:
         arrays["policy"] = np.array(self.meta["policy"])
         arrays["scenario_toml"] = np.array(self.meta["scenario_toml"])
         return atomic_savez(path, arrays)
+
+
+class SlotLog:
+    """Plain-list appends in the hot loop; numpy arrays once, at :meth:`finish` (SimPy style)."""
+
+    def __init__(self, record: RunRecord):
+        self.record = record
+        self.scalars: list[tuple] = []
+        self.uav_rows: list[list[tuple]] = []
+        self.full = record.full
+        self.A: list[np.ndarray] = []
+        self.W: list[np.ndarray] = []
+        self.S: list[np.ndarray] = []
+        self.tx: list[tuple[int, list[int], list[float]]] = []
+
+    def slot(self, t, A, w, taken, delivered, powers, n_active, uav_rows, S) -> None:
+        """Log slot ``t``: AoI after the update, W(t), schedules, deliveries and UAV rows."""
+        n_taken = len(taken)
+        n_deliv = len(delivered)
+        # regret R(t) = min(omega, eta): resources on silent devices vs active devices unserved
+        self.scalars.append(
+            (int(np.add.reduce(A)), sum(powers), min(n_taken - n_deliv, n_active - n_deliv),
+             n_deliv, n_taken, n_active)
+        )
+        self.uav_rows.append(uav_rows)
+        if self.full:
+            self.A.append(A.copy())
+            self.W.append(w)
+            self.S.append(S.copy())
+            if delivered:
+                self.tx.append((t, delivered, powers))
+
+    def finish(self) -> None:
+        a = self.record.arrays
+        n = len(self.scalars)
+        if n:
+            sc = np.array(self.scalars, dtype=float)
+            for i, key in enumerate(
+                ("aoi_sum", "power_sum_w", "regret", "deliveries", "scheduled", "active_count")
+            ):
+                a[key][:n] = sc[:, i]
+            rows = np.array(self.uav_rows, dtype=np.int64)  # (T, U, 7)
+            a["served"][:n] = rows[:, :, 0]
+            a["uav_cell"][:n] = rows[:, :, 1:3]
+            a["battery"][:n] = rows[:, :, 3]
+            a["mode"][:n] = rows[:, :, 4]
+            a["cost"][:n] = rows[:, :, 5]
+            a["direct"][:n] = rows[:, :, 6].astype(bool)
+        if self.full and n:
+            a["A"][:n] = np.array(self.A)
+            a["W"][:n] = np.array(self.W)
+            a["S"][:n] = np.array(self.S)
+            for t, devs, ps in self.tx:
+                a["tx_power_w"][t, devs] = ps
+        self.record.meta["slots_run"] = n
 
 
 def atomic_savez(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:

@@ -19,7 +19,6 @@ every other policy gets ``None`` there.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -59,7 +58,7 @@ class Policy:
     ) -> tuple[np.ndarray, Any]:
         """The (U, 2) action for this slot, and ``state`` unchanged (policies here are memoryless)."""
         if not self.privileged and observation.active is not None:
-            observation = replace(observation, active=None)
+            observation = observation.without_truth()
         return self._predict(observation, deterministic), state
 
     # -- hooks -----------------------------------------------------------------------

@@ -36,6 +36,7 @@ class Controller:
         self.policy = sim.policy
         self.predictor = sim.predictor
         self.record = sim.record
+        self.log = sim.record.log()
         D, U = w.n_devices, w.n_uavs
         self.D, self.U = D, U
         self.cells = w.cells
@@ -46,7 +47,7 @@ class Controller:
         self.seen_only_served = sc.observation.history == "served"
         costs = w.costs
         self.fly, self.hover = costs.fly, costs.hover
-        self.serve_fly, self.serve_hover = costs.serve_fly, costs.serve_hover
+        self.serve_fly, self.serve_hover = costs.serve_fly.tolist(), costs.serve_hover.tolist()
         self.power_uav, self.power_bs = w.power_uav, w.power_bs
         self.privileged = bool(getattr(self.policy, "privileged", False))
         self.A = np.full(D, sc.aoi.initial, dtype=np.int64)
@@ -55,26 +56,9 @@ class Controller:
         self.valid_table = np.array(
             [[valid_move_mask((x, y), n) for y in range(n)] for x in range(n)], dtype=bool
         )
-        self._cell = np.zeros((U, 2), np.int64)
-        self._xy = np.zeros((U, 2))
-        self._battery = np.zeros(U, np.int64)
-        self._delta = np.zeros(U, np.int64)
-        self._away = np.zeros(U, bool)
-        self._valid = np.zeros((U, 5), bool)
         self._origin = (n - 1) / 2.0
         self._spacing = sc.grid.spacing_m
-        self.obs = Observation(
-            t=0,
-            aoi=_readonly(self.A),
-            prob=np.zeros(D),
-            uav_cell=_readonly(self._cell),
-            uav_xy=_readonly(self._xy),
-            battery=_readonly(self._battery),
-            delta=_readonly(self._delta),
-            away=_readonly(self._away),
-            valid_moves=_readonly(self._valid),
-            active=None,
-        )
+        self.obs = Observation(t=0, aoi=_readonly(self.A), prob=np.zeros(D), uav_source=self._uav_field)
         self.invalid_moves = 0
         self.duplicates = 0
 
@@ -87,42 +71,54 @@ class Controller:
             if progress is not None and (t & 1023) == 1023:
                 progress(t + 1)
             yield env.timeout(1)
+        self.log.finish()
 
     # -- one slot ---------------------------------------------------------------------
     def step(self, t: int) -> None:
         w = self.traffic.draw()
-        obs = self.obs
-        for u, uav in enumerate(self.uavs):
+        for uav in self.uavs:
             if uav.mode == SERVICE and uav.needs_recall():
                 uav.recall()
-            cell = uav.cell
-            self._cell[u] = cell
-            self._battery[u] = uav.battery
-            self._delta[u] = uav.delta
-            self._away[u] = uav.mode != SERVICE
-            self._valid[u] = self.valid_table[cell]
-        np.multiply(self._cell - self._origin, self._spacing, out=self._xy)
-        obs.t = t
-        obs.prob = self.predictor.prob()
-        obs.active = w if self.privileged else None
-        action, _ = self.policy.predict(obs)
-        self._apply(t, np.asarray(action), w)
+        self.obs.refresh(t, self.predictor.prob(), w if self.privileged else None)
+        action, _ = self.policy.predict(self.obs)
+        self._apply(t, action, w)
 
-    def _apply(self, t: int, action: np.ndarray, w: np.ndarray) -> None:
-        rec = self.record.arrays
+    def _uav_field(self, key: str) -> np.ndarray:
+        """Build one UAV field of the observation (called lazily, once per slot)."""
+        uavs = self.uavs
+        if key == "uav_cell":
+            out = np.array([u.cell for u in uavs], dtype=np.int64)
+        elif key == "uav_xy":
+            out = (self.obs.uav_cell - self._origin) * self._spacing
+        elif key == "battery":
+            out = np.array([u.battery for u in uavs], dtype=np.int64)
+        elif key == "delta":
+            out = np.array([u.delta for u in uavs], dtype=np.int64)
+        elif key == "away":
+            out = np.array([u.mode != SERVICE for u in uavs], dtype=bool)
+        else:  # valid_moves
+            cell = self.obs.uav_cell
+            out = self.valid_table[cell[:, 0], cell[:, 1]]
+        out.setflags(write=False)
+        return out
+
+    def _apply(self, t: int, action, w: np.ndarray) -> None:
         U, D = self.U, self.D
-        if action.shape != (U, 2):
+        try:
+            pairs = action.tolist()
+        except AttributeError:
+            pairs = np.asarray(action).tolist()
+        if len(pairs) != U or any(len(p) != 2 for p in pairs):
             raise PolicyError(
                 f"policy {getattr(self.policy, 'name', '?')!r} returned an action of shape "
-                f"{action.shape}; expected ({U}, 2): (device or -1, move) per UAV"
+                f"{np.shape(action)}; expected ({U}, 2): (device or -1, move) per UAV"
             )
         taken: list[int] = []
         delivered: list[int] = []
-        power_sum = 0.0
-        full = self.record.full
-        for u in range(U):
-            dev = int(action[u, 0])
-            mv = int(action[u, 1])
+        powers: list[float] = []
+        uav_rows = []
+        cells = self.cells
+        for u, (dev, mv) in enumerate(pairs):
             uav = self.uavs[u]
             if dev != -1:
                 if not 0 <= dev < D:
@@ -134,69 +130,56 @@ class Controller:
                     dev = -1
                 else:
                     taken.append(dev)
-            delivering = dev != -1 and bool(w[dev])
-            if uav.mode == SERVICE:
+            delivering = dev != -1 and w[dev]
+            mode = uav.mode
+            if mode == SERVICE:
                 if not 0 <= mv < 5:
                     raise PolicyError(f"UAV {u} returned move {mv}; moves are 0..4")
                 x, y = uav.cell
                 if mv:
-                    nx, ny = x + int(MOVES[mv, 0]), y + int(MOVES[mv, 1])
-                    if 0 <= nx < self.cells and 0 <= ny < self.cells:
+                    dx, dy = _MOVES[mv]
+                    nx, ny = x + dx, y + dy
+                    if 0 <= nx < cells and 0 <= ny < cells:
                         x, y = nx, ny
+                        uav.cell = (x, y)
                     else:
                         if self.offgrid_error:
                             raise PolicyError(f"slot {t}: UAV {u} move {mv} leaves the grid at {uav.cell}")
                         self.invalid_moves += 1
                         mv = 0
-                    uav.cell = (x, y)
                 if delivering:
-                    cost = int((self.serve_fly if mv else self.serve_hover)[x, y])
-                    p = float(self.power_uav[dev, x, y])
+                    cost = (self.serve_fly if mv else self.serve_hover)[x][y]
+                    powers.append(self.power_uav[dev, x, y])
                 else:
                     cost = self.fly if mv else self.hover
-                uav.pay(cost)
+                uav.battery -= cost
+                direct = False
             else:
-                cost = uav.transit_step() if uav.mode == TRANSIT else 0
-                rec["direct"][t, u] = dev != -1
+                cost = uav.transit_step() if mode == TRANSIT else 0
+                direct = dev != -1
                 if delivering:
-                    p = float(self.power_bs[dev])
+                    powers.append(self.power_bs[dev])
             if delivering:
                 delivered.append(dev)
-                power_sum += p
-                if full:
-                    rec["tx_power_w"][t, dev] = p
-            rec["served"][t, u] = dev
-            rec["uav_cell"][t, u] = uav.cell
-            rec["battery"][t, u] = uav.battery
-            rec["mode"][t, u] = uav.mode
-            rec["cost"][t, u] = cost
+            uav_rows.append((dev, uav.cell[0], uav.cell[1], uav.battery, uav.mode, cost, direct))
 
         # AoI, eq. (AoI_update), with the reset rule of aoi.reset
         A = self.A
-        A += 1
+        np.add(A, 1, out=A)
         np.minimum(A, self.a_max, out=A)
         for d in taken if self.reset_on_schedule else delivered:
             A[d] = 1
         n_active = int(np.count_nonzero(w))
-        n_taken = len(taken)
-        n_deliv = len(delivered)
-        # regret R(t) = min(omega, eta): resources on inactive devices vs active devices unserved
-        rec["regret"][t] = min(n_taken - n_deliv, n_active - n_deliv)
-        rec["aoi_sum"][t] = A.sum()
-        rec["power_sum_w"][t] = power_sum
-        rec["deliveries"][t] = n_deliv
-        rec["scheduled"][t] = n_taken
-        rec["active_count"][t] = n_active
-        if full:
-            rec["S"][t] = self.traffic.S
-            rec["W"][t] = w
-            rec["A"][t] = A
+        self.log.slot(t, A, w, taken, delivered, powers, n_active, uav_rows, self.traffic.S)
         if self.seen_only_served:
             seen = np.zeros(D, bool)
             seen[taken] = True
             self.predictor.update(w, seen)
         else:
             self.predictor.update(w, None)
+
+
+_MOVES = [tuple(int(v) for v in m) for m in MOVES]
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

@@ -6,7 +6,7 @@ from collections.abc import Generator
 
 from simpy.core import Environment
 
-from desim_uav.model.grid import path_to_nearest_depot, steps_to_nearest_depot
+from desim_uav.model.grid import path_to_nearest_depot
 from desim_uav.processes.boundary import BoundaryTimeout
 
 SERVICE, TRANSIT, CHARGING = 0, 1, 2
@@ -49,13 +49,16 @@ class Uav:
         self.trips = 0
         self._path: list[tuple[int, int]] = []
         self._recalled = env.event()
+        m = cells - 1
+        self._steps = [[min(x, m - x) + min(y, m - y) for y in range(cells)] for x in range(cells)]
         self.process = env.process(self.recharge_cycle())
 
     # -- state ---------------------------------------------------------------------
     @property
     def delta(self) -> int:
         """Delta_u: battery minus the quanta needed to reach the nearest depot."""
-        return self.battery - steps_to_nearest_depot(self.cell, self.cells) * self.fly_cost
+        x, y = self.cell
+        return self.battery - self._steps[x][y] * self.fly_cost
 
     def needs_recall(self) -> bool:
         """Whether the worst slot of service, ending one step farther out, could strand it."""
