@@ -127,6 +127,7 @@ class Simulation:
             activation=world.activation,
             stationary_activity=world.stationary_activity,
             tau_s=world.tau_s,
+            power_ref_w=world.power_ref_w,
         )
         self.controller = Controller(self)
 

@@ -35,10 +35,13 @@ class World:
     power_uav : (D, cells, cells) P_d in W when served by a UAV at that grid point.
     power_bs : (D,) P_d in W of the direct-to-BS fallback (BS distance, h_BS).
     stationary_activity : (D,) long-run P(w_d = 1).
+    power_ref_w : P_d of a device right below its UAV (L_du = 0), the unit of
+        ``reward.power_unit = "normalized"``.
     """
 
     scenario: Scenario
     seed: int
+    layout_seed: int
     device_xy: np.ndarray
     device_cell: np.ndarray
     activation: np.ndarray
@@ -51,6 +54,7 @@ class World:
     power_bs: np.ndarray
     stationary_activity: np.ndarray
     tau_s: float
+    power_ref_w: float
 
     @property
     def n_devices(self) -> int:
@@ -98,14 +102,18 @@ def _activation(sc: Scenario, seed: int) -> np.ndarray:
 def build_world(scenario: Any, seed: int | None = None) -> World:
     """Resolve ``scenario`` (preset name, path, dict or Scenario) into a :class:`World`.
 
-    ``seed`` overrides ``scenario.seed``.
+    ``seed`` is the run seed (default ``scenario.seed``): it drives the event
+    chains, the activity and the policy. The layout (generated positions and
+    p_dk) comes from ``scenario.seed`` when ``sim.fixed_world`` is true, so
+    replications share one network, and from the run seed otherwise.
     """
     sc = load_scenario(scenario)
     seed = sc.seed if seed is None else int(seed)
+    layout_seed = sc.seed if sc.sim.fixed_world else seed
     g, u, ch = sc.grid, sc.uav, sc.channel
-    device_xy = _device_positions(sc, seed)
+    device_xy = _device_positions(sc, layout_seed)
     device_cell = xy_to_cell(device_xy, g.cells, g.spacing_m)
-    activation = _activation(sc, seed)
+    activation = _activation(sc, layout_seed)
     depots = depot_cells(g.cells)
     if isinstance(u.start, str):
         start = depots[np.arange(u.count) % 4]
@@ -128,6 +136,7 @@ def build_world(scenario: Any, seed: int | None = None) -> World:
     return World(
         scenario=sc,
         seed=seed,
+        layout_seed=layout_seed,
         device_xy=device_xy,
         device_cell=device_cell,
         activation=activation,
@@ -140,4 +149,5 @@ def build_world(scenario: Any, seed: int | None = None) -> World:
         power_bs=power_bs,
         stationary_activity=stationary_activity(eps_on, eps_off, activation),
         tau_s=slot_duration_s(g.spacing_m, u.speed_mps),
+        power_ref_w=float(device_tx_power_w(0.0, u.height_m, noise, g0, snr)),
     )

@@ -158,6 +158,11 @@ class ObservationSpec:
 class SimSpec:
     slots: int = _f(2000, "default horizon T when --slots is not given")
     warmup: int = _f(0, "slots dropped from the front before metrics are computed")
+    fixed_world: bool = _f(
+        False,
+        "draw device positions and generated p_dk from the scenario's seed, so --seed and "
+        "replications vary only the traffic and the policies; false: from the run seed",
+    )
 
 
 SECTIONS: dict[str, type] = {

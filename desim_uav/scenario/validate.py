@@ -132,6 +132,8 @@ def validate_scenario(sc: Scenario) -> None:
     c.nonneg("reward.zeta1", sc.reward.zeta1)
     c.nonneg("reward.zeta2", sc.reward.zeta2)
     c.count("sim.slots", sc.sim.slots)
+    if not isinstance(sc.sim.fixed_world, bool):
+        c.err("sim.fixed_world", f"must be true or false, got {sc.sim.fixed_world!r}")
     if c.count("sim.warmup", sc.sim.warmup, minimum=0) and _is_int(sc.sim.slots):
         if sc.sim.warmup >= sc.sim.slots:
             c.err("sim.warmup", f"must be < sim.slots ({sc.sim.slots}), got {sc.sim.warmup}")
@@ -196,9 +198,10 @@ def validate_scenario(sc: Scenario) -> None:
         need = worst_trip + costs.max_service + costs.fly
         if u.battery_quanta < need:
             c.err(
-                "uav.battery_quanta",
-                f"a full battery ({u.battery_quanta} quanta) cannot cover one slot of service plus "
-                f"the {worst_trip}-quanta trip home from the grid centre; it must be >= {need}",
+                "uav.battery_j",
+                f"a full battery ({u.battery_j:g} J = {u.battery_quanta} quanta) cannot cover one slot "
+                f"of service plus the trip home from the grid centre ({need} quanta); raise it to at "
+                f"least {need * u.battery_j / u.battery_quanta:g} J",
             )
     if c.errors:
         raise ScenarioError(c.errors)

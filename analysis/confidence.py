@@ -1,0 +1,63 @@
+"""Replications and Student-t confidence intervals (as Ciw validates against theory)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+
+@dataclass(frozen=True)
+class ConfidenceInterval:
+    """mean +- half_width at ``level``, from ``n`` independent replications."""
+
+    mean: float
+    half_width: float
+    n: int
+    level: float = 0.95
+
+    @property
+    def low(self) -> float:
+        return self.mean - self.half_width
+
+    @property
+    def high(self) -> float:
+        return self.mean + self.half_width
+
+    def contains(self, value: float) -> bool:
+        return self.low <= value <= self.high
+
+    def as_dict(self) -> dict[str, float]:
+        return {"mean": self.mean, "low": self.low, "high": self.high, "half_width": self.half_width}
+
+
+def t_interval(values, level: float = 0.95) -> ConfidenceInterval:
+    """mean +- t_{(1+level)/2, n-1} s / sqrt(n); zero width for one value or no spread."""
+    x = np.asarray(values, dtype=float)
+    n = x.size
+    if n == 0:
+        raise ValueError("need at least one replication")
+    m = float(x.mean())
+    if n == 1:
+        return ConfidenceInterval(m, 0.0, 1, level)
+    s = float(x.std(ddof=1))
+    hw = float(stats.t.ppf(0.5 + level / 2.0, n - 1)) * s / math.sqrt(n)
+    return ConfidenceInterval(m, hw, n, level)
+
+
+def aggregate(summaries: list[dict[str, Any]], level: float = 0.95) -> dict[str, Any]:
+    """Means over replications with per-replication values and t-intervals beside them."""
+    keys = [k for k, v in summaries[0].items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    out: dict[str, Any] = {}
+    ci: dict[str, dict[str, float]] = {}
+    for k in keys:
+        vals = [s[k] for s in summaries]
+        iv = t_interval(vals, level)
+        out[k] = iv.mean
+        ci[k] = iv.as_dict()
+    out["ci95" if level == 0.95 else f"ci{int(level * 100)}"] = ci
+    out["replications"] = summaries
+    return out

@@ -1,0 +1,75 @@
+"""Running policies on scenarios: one run, replications, and comparisons under common random numbers.
+
+Replication r of a run with master seed X uses seed X + r, so any single
+replication can be rerun alone with ``--seed X+r``. Every policy of a
+comparison sees the same seeds, hence the same event and activity traces.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from analysis.confidence import aggregate
+from analysis.metrics import series, summarize
+from desim_uav.scenario import load_scenario
+from desim_uav.simulation import simulate
+from policies import make_policy
+
+
+def run_once(
+    scenario: Any,
+    policy: str,
+    slots: int | None = None,
+    seed: int | None = None,
+    *,
+    full: bool = False,
+    progress: Callable[[int], None] | None = None,
+    warmup: int | None = None,
+):
+    """One replication; returns ``(record, summary)``."""
+    sc = load_scenario(scenario)
+    rec = simulate(sc, make_policy(policy), slots, seed=seed, full=full, progress=progress)
+    return rec, summarize(rec, warmup)
+
+
+def run_replications(
+    scenario: Any,
+    policy: str,
+    slots: int | None,
+    seed: int,
+    replications: int,
+    *,
+    progress: Callable[[int], None] | None = None,
+    keep_series: bool = False,
+    warmup: int | None = None,
+) -> dict[str, Any]:
+    """``replications`` runs with seeds ``seed .. seed+R-1``; means, t-intervals and per-run values.
+
+    ``progress`` receives the number of slots finished so far, over all replications.
+    """
+    sc = load_scenario(scenario)
+    n = sc.sim.slots if slots is None else slots
+    summaries = []
+    first_series = None
+    for r in range(replications):
+        base = r * n
+        cb = (lambda k, base=base: progress(base + k)) if progress else None
+        rec, summ = run_once(sc, policy, n, seed + r, progress=cb, warmup=warmup)
+        summ = {"seed": seed + r, **summ}
+        summaries.append(summ)
+        if keep_series and r == 0:
+            first_series = series(rec, warmup)
+        if progress:
+            progress(base + n)
+    out: dict[str, Any] = {"scenario": sc.name, "policy": policy, "slots": n, "seed": seed}
+    if replications == 1:
+        out.update({k: v for k, v in summaries[0].items() if k != "seed"})
+    else:
+        agg = aggregate([{k: v for k, v in s.items() if k != "seed"} for s in summaries])
+        agg["replications"] = summaries
+        out.update(agg)
+    out["n_replications"] = replications
+    if keep_series:
+        out["_series"] = first_series
+    return out

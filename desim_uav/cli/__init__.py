@@ -1,0 +1,1 @@
+"""The ``desim-uav`` command line: the application layer (it may import every package)."""

@@ -1,0 +1,96 @@
+"""Entry point of ``desim-uav``: exit 0 on success, 2 on bad input (one line, no traceback)."""
+
+from __future__ import annotations
+
+import sys
+
+from desim_uav import __version__
+from desim_uav.cli import run_cmds, scenario_cmd
+from desim_uav.cli.args import Parser, positive_int
+from desim_uav.errors import DesimError
+
+DESCRIPTION = """\
+Discrete-event simulation of UAV-assisted IoT data collection with Markovian
+traffic (Eldeeb, Shehab, Alves). A scenario is a preset name (see
+`desim-uav scenario list`) or a TOML file starting with base = "paper".
+
+examples:
+  desim-uav scenario show paper
+  desim-uav simulate --scenario paper --policy greedy --slots 5000 --json
+  desim-uav compare --scenario paper --policies random,tdma,greedy,genie -r 5
+  desim-uav trace --scenario paper --policy tdma --slots 1000 --seed 1 --out t.npz
+"""
+
+
+def build_parser() -> Parser:
+    p = Parser(
+        prog="desim-uav",
+        description=DESCRIPTION,
+        formatter_class=__import__("argparse").RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--version", action="version", version=f"desim-uav {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
+    scenario_cmd.add_parser(sub)
+    run_cmds.add_parsers(sub)
+    pol = sub.add_parser("policies", help="list the registered policies")
+    pol.set_defaults(func=cmd_policies)
+    b = sub.add_parser(
+        "bench",
+        help="measure simulation speed (slots/s) against the naive SimPy reference",
+        description="Full simulation with metrics; prints slots_per_s and, unless --no-reference, "
+        "the naive one-process-per-entity SimPy model's speed and the ratio, measured in the same run.",
+    )
+    b.add_argument("--scenario", "-s", default="paper", help="preset or .toml (default paper)")
+    b.add_argument("--policy", "-p", default="greedy", help="policy name (default greedy)")
+    b.add_argument("--slots", "-n", type=positive_int, default=20000, help="slots per timing (default 20000)")
+    b.add_argument("--repeats", type=positive_int, default=3, help="timings; the best counts (default 3)")
+    b.add_argument("--no-reference", action="store_true", help="skip the naive reference model")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.set_defaults(func=cmd_bench)
+    return p
+
+
+def cmd_policies(args) -> int:
+    from policies import make_policy, policy_names
+
+    for name in policy_names():
+        doc = (type(make_policy(name)).__doc__ or "").strip().splitlines()[0]
+        print(f"{name:8s} {doc}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from desim_uav.bench.runner import bench
+    from desim_uav.cli.output import print_json
+    from policies import make_policy
+
+    make_policy(args.policy)
+    res = bench(args.scenario, args.policy, args.slots, repeats=args.repeats, reference=not args.no_reference)
+    if args.json:
+        print_json(res)
+    else:
+        line = f"{res['policy']} on {res['scenario']}: {res['slots_per_s']:,.0f} slots/s"
+        if res.get("naive_slots_per_s"):
+            line += f"; naive SimPy reference {res['naive_slots_per_s']:,.0f} slots/s; ratio {res['ratio']:.2f}x"
+        print(line)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except DesimError as exc:
+        for line in exc.lines():
+            print(f"desim-uav: error: {line}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("desim-uav: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

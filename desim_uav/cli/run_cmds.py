@@ -1,0 +1,153 @@
+"""``desim-uav simulate``, ``trace`` and ``compare``."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from pathlib import Path
+
+from desim_uav.cli.args import nonneg_int, policy_list, positive_int
+from desim_uav.cli.output import print_comparison, print_json, print_summary
+from desim_uav.cli.progress import slot_progress
+from desim_uav.errors import DesimError
+from desim_uav.scenario import load_scenario
+
+
+def _common(p, policy: bool = True) -> None:
+    p.add_argument("--scenario", "-s", required=True, help="preset name or path to a .toml file")
+    if policy:
+        p.add_argument("--policy", "-p", required=True, help="policy name (see `desim-uav policies`)")
+    p.add_argument("--slots", "-n", type=positive_int, help="slots to simulate (default: the scenario's sim.slots)")
+    p.add_argument("--seed", type=nonneg_int, help="master seed (default: the scenario's seed)")
+    p.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
+
+
+def add_parsers(sub) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="run one policy on one scenario and print its metrics",
+        description="Run a policy on a scenario. With --replications R > 1 the metrics are means "
+        "over seeds seed..seed+R-1, with per-replication values and 95%% t-intervals.",
+    )
+    _common(p)
+    p.add_argument("--replications", "-r", type=positive_int, default=1, help="independent replications (default 1)")
+    p.add_argument("--warmup", type=nonneg_int, help="slots dropped before metrics (default: sim.warmup)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (same seed, same bytes)")
+    p.set_defaults(func=cmd_simulate)
+
+    t = sub.add_parser(
+        "trace",
+        help="write the per-slot trace of one run to a .npz file",
+        description="Write S, W, A, served, uav_xy, battery, tx_power_w, device_xy, eps_on, eps_off "
+        "and activation (DESIGN section 4) of one run.",
+    )
+    _common(t)
+    t.add_argument("--out", "-o", required=True, help="output .npz path")
+    t.set_defaults(func=cmd_trace)
+
+    c = sub.add_parser(
+        "compare",
+        help="compare policies on one scenario with confidence intervals, table + plot",
+        description="Run each policy with the same seeds (common random numbers) and print a table "
+        "of mean ± 95%% CI half-width; write compare.png, compare.csv and compare.json to --out.",
+    )
+    _common(c, policy=False)
+    c.add_argument(
+        "--policies", required=True, type=policy_list, help="comma-separated policy names, e.g. random,tdma,greedy,genie"
+    )
+    c.add_argument("--replications", "-r", type=positive_int, default=5, help="replications per policy (default 5)")
+    c.add_argument("--warmup", type=nonneg_int, help="slots dropped before metrics (default: sim.warmup)")
+    c.add_argument("--out", "-o", default=None, help="output folder (default out/compare-<scenario>)")
+    c.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
+    c.set_defaults(func=cmd_compare)
+
+
+def _resolve(args):
+    from policies import make_policy
+
+    sc = load_scenario(args.scenario)
+    for name in getattr(args, "policies", None) or [args.policy]:
+        make_policy(name)  # fail fast on an unknown name
+    slots = args.slots or sc.sim.slots
+    seed = sc.seed if args.seed is None else args.seed
+    warmup = getattr(args, "warmup", None)
+    if warmup is not None and warmup >= slots:
+        raise DesimError(f"--warmup {warmup} must be smaller than --slots ({slots})")
+    return sc, slots, seed
+
+
+def cmd_simulate(args) -> int:
+    from analysis.experiment import run_replications
+
+    sc, slots, seed = _resolve(args)
+    total = slots * args.replications
+    with slot_progress(total, f"{args.policy}", enabled=not args.no_progress) as cb:
+        res = run_replications(sc, args.policy, slots, seed, args.replications, progress=cb, warmup=args.warmup)
+    if args.json:
+        print_json(res)
+    else:
+        print_summary(res)
+    return 0
+
+
+def cmd_trace(args) -> int:
+    from analysis.experiment import run_once
+
+    sc, slots, seed = _resolve(args)
+    with slot_progress(slots, f"{args.policy}", enabled=not args.no_progress) as cb:
+        rec, _ = run_once(sc, args.policy, slots, seed, full=True, progress=cb)
+    try:
+        path = rec.write_trace(args.out)
+    except OSError as exc:
+        raise DesimError(f"cannot write {args.out!r}: {exc.strerror}; choose a writable path") from None
+    print(f"wrote {path} ({slots} slots, D={rec.n_devices}, U={rec.n_uavs}, K={rec.n_events})")
+    return 0
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def cmd_compare(args) -> int:
+    from analysis.experiment import run_replications
+    from analysis.plots import compare_figure, save_figure
+    from desim_uav.cli.output import _clean
+
+    sc, slots, seed = _resolve(args)
+    out = Path(args.out or f"out/compare-{sc.name}")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DesimError(f"cannot create output folder {str(out)!r}: {exc.strerror}") from None
+    results = []
+    total = slots * args.replications * len(args.policies)
+    with slot_progress(total, "compare", enabled=not args.no_progress) as cb:
+        for i, name in enumerate(args.policies):
+            base = i * slots * args.replications
+            pcb = (lambda k, base=base: cb(base + k)) if cb else None
+            results.append(
+                run_replications(
+                    sc, name, slots, seed, args.replications, progress=pcb, keep_series=True, warmup=args.warmup
+                )
+            )
+    title = f"{sc.name}: {slots} slots x {args.replications} replications (seeds {seed}..{seed + args.replications - 1})"
+    save_figure(compare_figure(results, title), out / "compare", formats=("png", "pdf"))
+    buf = io.StringIO()
+    keys = ["policy", "ergodic_age", "ergodic_power_w", "accumulative_regret", "mean_reward",
+            "deliveries", "delivery_ratio", "recharge_trips", "energy_j"]
+    w = csv.writer(buf)
+    w.writerow(keys + [f"{k}_ci95_half" for k in keys[1:]])
+    for r in results:
+        w.writerow([r[k] for k in keys] + [r.get("ci95", {}).get(k, {}).get("half_width", 0.0) for k in keys[1:]])
+    _atomic_write_text(out / "compare.csv", buf.getvalue())
+    _atomic_write_text(out / "compare.json", json.dumps(_clean(results), indent=2, sort_keys=True) + "\n")
+    if args.json:
+        print_json(results)
+    else:
+        print_comparison(results, title)
+        print(f"wrote {out / 'compare.png'}, {out / 'compare.pdf'}, {out / 'compare.csv'}, {out / 'compare.json'}")
+    return 0
