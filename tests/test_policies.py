@@ -1,0 +1,149 @@
+"""The common policy interface and the four baselines."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from desim_uav.errors import DesimError
+from desim_uav.observation import Observation
+from desim_uav.scenario import preset
+from desim_uav.simulation import policy_context, simulate
+from desim_uav.world import build_world
+from policies import Policy, make_policy, policy_names
+from policies.greedy import assign
+from policies.tdma import split_by_angle, tour
+
+
+def test_registry():
+    assert {"random", "tdma", "greedy", "genie"} <= set(policy_names())
+    for name in policy_names():
+        p = make_policy(name)
+        assert isinstance(p, Policy) and p.name == name
+    with pytest.raises(DesimError, match="unknown policy 'nope'; choose one of"):
+        make_policy("nope")
+
+
+def obs_for(world, t=0, aoi=None, prob=None, active=None):
+    d, u = world.n_devices, world.n_uavs
+    cells = np.array(world.start_cells)
+    return Observation(
+        t=t,
+        aoi=np.ones(d, np.int64) if aoi is None else np.asarray(aoi),
+        prob=np.full(d, 0.5) if prob is None else np.asarray(prob),
+        active=active,
+        uav_cell=cells,
+        uav_xy=(cells - (world.cells - 1) / 2) * 100.0,
+        battery=np.full(u, 200),
+        delta=np.full(u, 200),
+        away=np.zeros(u, bool),
+        valid_moves=np.ones((u, 5), bool),
+    )
+
+
+@pytest.mark.parametrize("name", ["random", "tdma", "greedy", "genie"])
+def test_predict_convention(name):
+    world = build_world("paper")
+    p = make_policy(name)
+    p.reset(seed=0, context=policy_context(world))
+    action, state = p.predict(obs_for(world, active=np.ones(world.n_devices, bool)), state="s")
+    assert state == "s"
+    assert action.shape == (world.n_uavs, 2)
+    assert np.all((action[:, 0] >= -1) & (action[:, 0] < world.n_devices))
+    assert np.all((action[:, 1] >= 0) & (action[:, 1] < 5))
+
+
+def test_only_privileged_policies_see_the_truth():
+    seen = {}
+
+    class Spy(Policy):
+        name = "spy"
+
+        def _predict(self, obs, deterministic):
+            seen[self.privileged] = obs.active
+            return np.tile([-1, 0], (2, 1))
+
+    class PrivSpy(Spy):
+        privileged = True
+
+    world = build_world("paper")
+    truth = np.ones(world.n_devices, bool)
+    for cls in (Spy, PrivSpy):
+        p = cls()
+        p.reset(0, policy_context(world))
+        p.predict(obs_for(world, active=truth))
+    assert seen[False] is None and seen[True] is truth
+    # and in a simulation the controller only hands it over to privileged policies
+    spy = Spy()
+    simulate("paper", spy, slots=3)
+    assert seen[False] is None
+
+
+def test_random_walk_distinct_devices_and_valid_moves():
+    rec = simulate("paper", make_policy("random"), slots=3000, seed=0, full=True)
+    served = rec.arrays["served"]
+    both = served[(served >= 0).all(axis=1)]
+    assert np.all(both[:, 0] != both[:, 1])
+    assert rec.meta["invalid_moves"] == 0 and rec.meta["duplicate_picks"] == 0
+    # uniform scheduling: each device is scheduled with frequency U / D = 0.2
+    freq = np.bincount(served.ravel(), minlength=10) / served.shape[0]
+    np.testing.assert_allclose(freq, 0.2, atol=0.03)
+
+
+def test_tdma_shares_and_tours():
+    world = build_world(preset("paper").override({"devices.count": 13, "uav.count": 3}))
+    shares = split_by_angle(world.device_xy, 3)
+    assert sorted(len(s) for s in shares) == [4, 4, 5]
+    assert sorted(d for s in shares for d in s) == list(range(13))
+    for s in shares:
+        assert sorted(tour(world.device_cell, s)) == sorted(s)
+    rec = simulate(world, make_policy("tdma"), slots=40, full=True)
+    # round robin: each UAV cycles through its tour
+    for u in range(3):
+        col = rec.arrays["served"][:, u]
+        n = len(set(col.tolist()))
+        assert all(col[t] == col[t + n] for t in range(40 - n))
+
+
+def test_assignment_is_optimal_not_first_come():
+    cost = np.array([[1.0, 2.0], [1.0, 10.0]])  # first-come would give UAV 0 column 0: total 11
+    assert assign(cost) == [1, 0]  # total 3
+    big = np.random.default_rng(0).random((5, 7))
+    from itertools import permutations
+
+    best = min(sum(big[r, p[r]] for r in range(5)) for p in permutations(range(7), 5))
+    cols = assign(big)
+    assert sum(big[r, cols[r]] for r in range(5)) == pytest.approx(best)
+
+
+def test_greedy_picks_largest_expected_aoi_reduction():
+    world = build_world("paper")
+    p = make_policy("greedy")
+    p.reset(0, policy_context(world))
+    aoi = np.arange(1, 11)
+    prob = np.array([0.1, 0.1, 0.1, 0.1, 0.1, 0.9, 0.9, 0.1, 0.5, 0.0])
+    # scores A_d * p_d: 0.1 .. 0.5, 5.4, 6.3, 0.8, 4.5, 0 -> devices 6 and 5
+    action, _ = p.predict(obs_for(world, aoi=aoi, prob=prob))
+    assert sorted(action[:, 0].tolist()) == [5, 6]
+    prob[5] = 0.0  # now 8 (4.5) beats every other
+    action, _ = p.predict(obs_for(world, aoi=aoi, prob=prob))
+    assert sorted(action[:, 0].tolist()) == [6, 8]
+
+
+def test_genie_never_wastes_a_resource():
+    rec = simulate("paper", make_policy("genie"), slots=3000, seed=1, full=True)
+    a = rec.arrays
+    assert a["regret"].sum() == 0
+    for t in range(3000):
+        for d in a["served"][t]:
+            if d >= 0:
+                assert a["W"][t, d] == 1
+
+
+def test_policy_ordering_on_paper():
+    """Sanity, not validation: with information, AoI improves (seeded, long run)."""
+    from analysis.metrics import summarize
+
+    age = {n: summarize(simulate("paper", make_policy(n), slots=6000, seed=3))["ergodic_age"] for n in policy_names()}
+    assert age["genie"] < age["greedy"] < age["random"]
+    assert age["genie"] < age["tdma"]
