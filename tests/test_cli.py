@@ -1,0 +1,145 @@
+"""End-to-end CLI contracts, and every kind of bad input: exit 2, one line per problem, no traceback."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from desim_uav.cli.main import main
+
+EXE = [sys.executable, "-m", "desim_uav.cli.main"]
+
+
+def cli(*argv, cwd=None):
+    return subprocess.run(EXE + list(argv), capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def write(tmp_path, name, text):
+    f = tmp_path / name
+    f.write_text(text)
+    return str(f)
+
+
+BAD = [
+    # (argv builder, words expected on stderr)
+    (lambda t: ["simulate", "-s", "nosuch", "-p", "greedy"], "unknown scenario 'nosuch'"),
+    (lambda t: ["simulate", "-s", "paper", "-p", "nosuch"], "unknown policy 'nosuch'; choose one of"),
+    (lambda t: ["compare", "-s", "paper", "--policies", "random,bogus"], "unknown policy 'bogus'"),
+    (lambda t: ["scenario", "validate", str(t / "missing.toml")], "does not exist"),
+    (lambda t: ["simulate", "-s", str(t / "missing.toml"), "-p", "tdma"], "does not exist"),
+    (lambda t: ["simulate", "-s", "paper", "-p", "tdma", "--slots", "0"], "--slots/-n: expected a whole number >= 1, got '0'"),
+    (lambda t: ["simulate", "-s", "paper", "-p", "tdma", "--slots", "abc"], "--slots/-n: expected a whole number >= 1, got 'abc'"),
+    (lambda t: ["simulate", "-s", "paper", "-p", "tdma", "--seed", "-1"], "--seed: expected a whole number >= 0"),
+    (lambda t: ["simulate", "-s", "paper", "-p", "tdma", "-r", "0"], "--replications"),
+    (lambda t: ["simulate", "-p", "tdma"], "--scenario"),
+    (lambda t: ["simulate", "-s", "paper", "-p", "tdma", "-n", "100", "--warmup", "100"], "--warmup 100 must be smaller"),
+    (lambda t: ["frobnicate"], "invalid choice: 'frobnicate'"),
+    (lambda t: ["simulate", "-s", write(t, "a.toml", "[uav]\ncolour = 1\n"), "-p", "tdma"], "uav.colour: unknown key"),
+    (lambda t: ["simulate", "-s", write(t, "b.toml", "[uav]\nspeed_mps = nan\n"), "-p", "tdma"], "uav.speed_mps: must be finite"),
+    (lambda t: ["simulate", "-s", write(t, "c.toml", "[events]\neps_on = [0.1, 1.2, 0.3]\n"), "-p", "tdma"], "events.eps_on[1]: is a probability"),
+    (lambda t: ["simulate", "-s", write(t, "d.toml", "[events]\ncount = 1\neps_on = [0.0]\neps_off = [0.0]\n"), "-p", "tdma"], "both 0"),
+    (lambda t: ["simulate", "-s", write(t, "e.toml", "[devices]\ncount = 2\n[events]\nactivation = [[0.5, 0.5, 0.5]]\n"), "-p", "tdma"], "events.activation: has 1 rows but devices.count is 2"),
+    (lambda t: ["simulate", "-s", write(t, "f.toml", "[devices]\ncount = 1\npositions = [[900.0, 0.0]]\n"), "-p", "tdma"], "off the grid"),
+    (lambda t: ["simulate", "-s", write(t, "g.toml", "[uav]\ncount = 0\n"), "-p", "tdma"], "uav.count: must be >= 1"),
+    (lambda t: ["simulate", "-s", write(t, "h.toml", "[uav\ncount = 2\n"), "-p", "tdma"], "not valid TOML"),
+    (lambda t: ["simulate", "-s", write(t, "i.toml", 'base = "nosuch"\n'), "-p", "tdma"], "base: unknown preset"),
+    (lambda t: ["scenario", "validate", write(t, "j.toml", "[grid]\ncells = 0\n")], "grid.cells: must be >= 2"),
+    (lambda t: ["trace", "-s", "paper", "-p", "tdma", "-n", "10", "--out", "/proc/forbidden/x.npz"], "cannot write"),
+    (lambda t: ["scenario", "show", "nosuch"], "unknown scenario"),
+]
+
+
+@pytest.mark.parametrize("build, words", BAD, ids=[w for _, w in BAD])
+def test_bad_input_exits_2_with_one_line(tmp_path, build, words):
+    r = cli(*build(tmp_path))
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert lines and any(words in ln for ln in lines), r.stderr
+    # one line per problem: every line names the problem on its own
+    assert len(lines) <= 2, r.stderr
+
+
+def test_validate_lists_every_error(tmp_path):
+    f = write(tmp_path, "many.toml", "[uav]\ncount = 0\nspeed_mps = -1.0\n[devices]\ncount = 0\n[foo]\nx = 1\n")
+    r = cli("scenario", "validate", f)
+    assert r.returncode == 2
+    assert "foo: unknown key" in r.stderr
+    r = cli("scenario", "validate", write(tmp_path, "many2.toml", "[uav]\ncount = 0\nspeed_mps = -1.0\n[devices]\ncount = 0\n"))
+    for field in ("uav.count", "uav.speed_mps", "devices.count"):
+        assert field in r.stderr
+
+
+def test_scenario_show_roundtrips_and_validate_ok(tmp_path, capsys):
+    assert main(["scenario", "show", "physical"]) == 0
+    text = capsys.readouterr().out
+    f = write(tmp_path, "phys.toml", text)
+    assert main(["scenario", "validate", f]) == 0
+    assert "ok" in capsys.readouterr().out
+
+
+def test_simulate_json_contract(capsys):
+    assert main(["simulate", "-s", "paper", "-p", "greedy", "-n", "600", "--seed", "3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("ergodic_age", "ergodic_power_w", "accumulative_regret", "slots", "seed", "policy"):
+        assert key in out
+    assert out["slots"] == 600 and out["seed"] == 3 and out["policy"] == "greedy"
+    assert not any("time" in k or "wall" in k for k in out)
+
+
+def test_simulate_replications_have_cis(capsys):
+    assert main(["simulate", "-s", "paper", "-p", "tdma", "-n", "400", "-r", "3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["replications"]) == 3
+    assert [r["seed"] for r in out["replications"]] == [0, 1, 2]
+    ci = out["ci95"]["ergodic_age"]
+    assert ci["low"] <= out["ergodic_age"] <= ci["high"]
+    assert out["ergodic_age"] == pytest.approx(np.mean([r["ergodic_age"] for r in out["replications"]]))
+
+
+def test_trace_file_format(tmp_path):
+    out = tmp_path / "t.npz"
+    r = cli("trace", "-s", "paper", "-p", "random", "-n", "50", "--seed", "1", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    z = np.load(out)
+    T, D, K, U = 50, 10, 3, 2
+    shapes = {
+        "S": (T, K), "W": (T, D), "A": (T, D), "served": (T, U), "uav_xy": (T, U, 2),
+        "battery": (T, U), "tx_power_w": (T, D), "device_xy": (D, 2), "eps_on": (K,),
+        "eps_off": (K,), "activation": (D, K),
+    }
+    for key, shape in shapes.items():
+        assert z[key].shape == shape, key
+    assert set(np.unique(z["S"])) <= {0, 1} and set(np.unique(z["W"])) <= {0, 1}
+    assert np.all(np.abs(z["uav_xy"]) <= 500)
+    # a device transmits only when scheduled and active
+    tx = z["tx_power_w"] > 0
+    assert np.all(z["W"][tx] == 1)
+
+
+def test_compare_writes_table_plot_and_data(tmp_path):
+    r = cli("compare", "-s", "paper", "--policies", "random,tdma,greedy,genie", "-r", "2", "-n", "300", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    for name in ("compare.png", "compare.pdf", "compare.csv", "compare.json"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert "genie" in r.stdout and "±" in r.stdout
+    rows = (tmp_path / "compare.csv").read_text().splitlines()
+    assert rows[0].startswith("policy,ergodic_age") and len(rows) == 5
+
+
+def test_no_progress_bar_on_non_terminals(tmp_path):
+    r = cli("simulate", "-s", "paper", "-p", "tdma", "-n", "3000", "--json")
+    assert r.returncode == 0 and r.stderr == ""
+    json.loads(r.stdout)
+
+
+def test_help_explains_itself():
+    r = cli("--help")
+    assert r.returncode == 0 and "examples:" in r.stdout
+    for sub in ("simulate", "compare", "trace", "scenario", "bench"):
+        h = cli(sub, "--help")
+        assert h.returncode == 0 and "usage:" in h.stdout
