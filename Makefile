@@ -1,0 +1,40 @@
+# desim-uav: two commands do everything from a fresh machine.
+#   make demo   create .venv, install, compare the four baselines on the paper scenario
+#   make test   create or refresh .venv and run the whole suite
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+STAMP  := $(VENV)/.installed
+# torch first and pinned: the CPU wheel of 2.13.0 is on this machine's disk; a bare
+# `torch` would make pip pull a multi-GB CUDA build.
+TORCH  ?= torch==2.13.0
+DEMO_OUT ?= out/demo
+
+.PHONY: demo test venv lint bench clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+$(STAMP): $(PY) setup.cfg pyproject.toml
+	$(PIP) install --quiet --disable-pip-version-check $(TORCH)
+	$(PIP) install --quiet --disable-pip-version-check -e ".[dev]"
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/desim-uav compare --scenario paper --policies random,tdma,greedy,genie \
+		--replications 5 --slots 5000 --seed 0 --out $(DEMO_OUT)
+
+test: $(STAMP)
+	$(PY) -m pytest -n 2 -q
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check desim_uav policies analysis tests benchmarks
+
+bench: $(STAMP)
+	$(PY) benchmarks/run_matrix.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache
