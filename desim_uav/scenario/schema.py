@@ -150,7 +150,7 @@ class ObservationSpec:
         "stationary",
         "traffic predictor feeding the observation's prob field",
         "Sec. IV",
-        ("stationary",),
+        ("stationary", "fa", "bayes", "lstm", "genie"),
     )
 
 

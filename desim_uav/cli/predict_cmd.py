@@ -1,0 +1,119 @@
+"""``desim-uav predict``: predicted activation probabilities for every slot of a trace, and KPIs."""
+
+from __future__ import annotations
+
+import resource
+import time
+
+import numpy as np
+
+from desim_uav.cli.args import positive_int
+from desim_uav.errors import DesimError
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "predict",
+        help="predict traffic on a trace with fa, bayes or lstm; write prob (T x D) and KPIs",
+        description="Row t of `prob` is P(w_d(t) = 1 | W(0..t-1)); row 0 comes from the stationary "
+        "law. KPIs are scored on the rows from --train-slots on (the LSTM, and --fit, learn from "
+        "the rows before).",
+    )
+    p.add_argument("--trace", "-t", required=True, help="a trace .npz written by `desim-uav trace`")
+    p.add_argument("--predictor", required=True, choices=("fa", "bayes", "lstm"), help="the predictor")
+    p.add_argument("--fit", action="store_true", help="estimate eps and p_dk by Baum-Welch instead of using the trace's")
+    p.add_argument("--train-slots", type=positive_int, help="rows used for training/fitting (default: half the trace)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the LSTM's weights and batches, and of EM's starts")
+    p.add_argument("--binary", action="store_true", help="store 0/1 decisions in prob (the paper's LSTM output)")
+    p.add_argument("--out", "-o", required=True, help="output .npz with prob and decision")
+    p.add_argument("--json", action="store_true", help="print the KPIs as JSON")
+    p.set_defaults(func=cmd_predict)
+
+
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def cmd_predict(args) -> int:
+    from desim_uav.model.traffic import activation_probability
+    from desim_uav.prediction.joint import JointChain
+    from desim_uav.prediction.kpi import classification, mse, mse_over_time
+    from desim_uav.recorder import atomic_savez, load_trace
+
+    tr = load_trace(args.trace, keys=("S", "W", "eps_on", "eps_off", "activation"))
+    W = tr["W"].astype(np.int8)
+    if W.ndim != 2:
+        raise DesimError(f"{args.trace}: W has shape {W.shape}; expected T x D")
+    T, D = W.shape
+    eps_on, eps_off, act = tr["eps_on"], tr["eps_off"], tr["activation"]
+    K = eps_on.size
+    if act.shape != (D, K) or eps_off.shape != (K,) or tr["S"].shape != (T, K):
+        raise DesimError(
+            f"{args.trace}: shapes disagree: W is {W.shape}, S is {tr['S'].shape}, activation is "
+            f"{act.shape}, eps_on has {eps_on.size} values; expected S (T, K), activation (D, K)"
+        )
+    n_train = args.train_slots if args.train_slots is not None else T // 2
+    if not 0 < n_train < T:
+        raise DesimError(f"--train-slots must be between 1 and {T - 1} for a {T}-slot trace, got {n_train}")
+
+    info: dict = {"predictor": args.predictor, "slots": T, "devices": D, "events": K, "train_slots": n_train}
+    t0 = time.perf_counter()
+    extra: dict[str, np.ndarray] = {}
+    if args.predictor in ("fa", "bayes"):
+        from desim_uav.prediction.forward import predict
+
+        chain = JointChain.from_params(eps_on, eps_off, act)
+        if args.fit:
+            from desim_uav.prediction.fit import baum_welch, match_events
+
+            res = baum_welch(W[:n_train], K, seed=args.seed)
+            fitted, perm = match_events(res.chain, chain)
+            chain = fitted
+            info["fit"] = {
+                "loglik": res.loglik,
+                "iterations": res.iterations,
+                "converged": res.converged,
+                "eps_on": fitted.eps_on.tolist(),
+                "eps_off": fitted.eps_off.tolist(),
+                "max_abs_error_activation": float(np.abs(fitted.activation - act).max()),
+                "event_permutation": list(perm),
+            }
+            extra.update(fit_eps_on=fitted.eps_on, fit_eps_off=fitted.eps_off, fit_activation=fitted.activation)
+        info["train_seconds"] = time.perf_counter() - t0 if args.fit else 0.0
+        prob = predict(chain, W, args.predictor)
+    else:
+        from desim_uav.prediction.lstm import LstmConfig, LstmModel
+
+        model = LstmModel(D, LstmConfig(seed=args.seed))
+        rep = model.fit(W[:n_train])
+        info["train_seconds"] = rep.seconds
+        info["epochs"] = len(rep.train_loss)
+        info["best_epoch"] = rep.best_epoch
+        prob = model.predict(W)
+        extra.update(train_loss=np.array(rep.train_loss), val_loss=np.array(rep.val_loss))
+    info["predict_seconds"] = time.perf_counter() - t0 - info["train_seconds"]
+
+    truth = activation_probability(tr["S"], act)
+    held = slice(n_train, T)
+    decision = (prob > 0.5).astype(np.int8)
+    info["mse"] = mse(truth[held], prob[held])
+    info["mse_all_rows"] = mse(truth, prob)
+    info.update(classification(W[held], decision[held]))
+    info["peak_rss_mb"] = _peak_rss_mb()
+    out_prob = decision.astype(float) if args.binary else prob
+    try:
+        path = atomic_savez(args.out, {"prob": out_prob, "decision": decision, "mse_t": mse_over_time(truth, prob), **extra},
+                            compress=False)
+    except OSError as exc:
+        raise DesimError(f"cannot write {args.out!r}: {exc.strerror}; choose a writable path") from None
+    if args.json:
+        from desim_uav.cli.output import print_json
+
+        print_json(info)
+    else:
+        print(
+            f"{args.predictor}: MSE {info['mse']:.4g}, accuracy {info['accuracy']:.3f}, "
+            f"F1 active {info['active']['f1']:.3f} / silent {info['silent']['f1']:.3f} "
+            f"on rows {n_train}..{T - 1}; wrote {path}"
+        )
+    return 0

@@ -1,0 +1,228 @@
+"""Traffic predictors: forward lattice vs brute force and hmmlearn, calibration, EM recovery, LSTM."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from desim_uav.errors import DesimError
+from desim_uav.model.traffic import activation_probability
+from desim_uav.prediction import forward as fw
+from desim_uav.prediction.fit import baum_welch, match_events
+from desim_uav.prediction.forward import OnlineFilter, fa_table, forward, predict
+from desim_uav.prediction.joint import JointChain, state_bits
+from desim_uav.prediction.kpi import classification, mse_over_time
+from desim_uav.prediction.synthetic import sample_activity
+
+
+def random_chain(rng, k, d, strong=False):
+    p = np.where(rng.random((d, k)) < 0.5, rng.uniform(0.8, 1, (d, k)), 0.0) if strong else rng.random((d, k))
+    return JointChain.from_params(rng.uniform(0.05, 0.5, k), rng.uniform(0.05, 0.5, k), p)
+
+
+def brute_force_alpha(ch: JointChain, w: np.ndarray) -> np.ndarray:
+    """P(S(t), W(0..t)) by summing over every state sequence (eq. (alpha_equation) unrolled)."""
+    P = ch.dense_transition()
+    out = np.zeros((len(w), ch.n_states))
+
+    def emis(s, row):
+        return np.prod(np.where(row == 1, ch.q[s], 1 - ch.q[s]))
+
+    for t in range(len(w)):
+        for seq in itertools.product(range(ch.n_states), repeat=t + 1):
+            pr = ch.init[seq[0]] * emis(seq[0], w[0])
+            for i in range(1, t + 1):
+                pr *= P[seq[i - 1], seq[i]] * emis(seq[i], w[i])
+            out[t, seq[-1]] += pr
+    return out
+
+
+@pytest.mark.parametrize("k, d, t", [(1, 3, 7), (2, 4, 6)])
+def test_forward_lattice_against_brute_force(k, d, t):
+    rng = np.random.default_rng(k)
+    ch = random_chain(rng, k, d)
+    w = (rng.random((t, d)) < 0.5).astype(int)
+    alpha = brute_force_alpha(ch, w)
+    res = forward(ch, w)
+    np.testing.assert_allclose(res["filtered"], alpha / alpha.sum(axis=1, keepdims=True), rtol=1e-10)
+    assert res["loglik"] == pytest.approx(np.log(alpha[-1].sum()), rel=1e-12)
+    # the predictive rows: pred_0 is the stationary law, pred_t = filtered_{t-1} P
+    np.testing.assert_allclose(res["pred"][0], ch.init)
+    np.testing.assert_allclose(res["pred"][1:], res["filtered"][:-1] @ ch.dense_transition(), rtol=1e-12)
+
+
+def test_stationary_law_is_invariant():
+    ch = random_chain(np.random.default_rng(0), 4, 3)
+    np.testing.assert_allclose(ch.init @ ch.dense_transition(), ch.init, atol=1e-15)  # pi P = pi
+    np.testing.assert_allclose(ch.dense_transition().sum(axis=1), 1.0)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5, 7])
+def test_kronecker_propagation_equals_dense(k):
+    ch = random_chain(np.random.default_rng(k), k, 2)
+    x = np.random.default_rng(1).random((3, ch.n_states))
+    np.testing.assert_allclose(ch.propagate(x), x @ ch.dense_transition(), rtol=1e-12)
+
+
+@pytest.mark.parametrize("implementation", ["log", "scaling"])
+def test_against_hmmlearn_categorical_hmm(implementation):
+    hmm = pytest.importorskip("hmmlearn.hmm")
+    rng = np.random.default_rng(3)
+    ch = random_chain(rng, 2, 4)
+    w = (rng.random((300, 4)) < 0.4).astype(int)
+    # the same joint chain as a CategoricalHMM: symbol = sum_d w_d 2^d
+    symbols = (w * (1 << np.arange(4))).sum(axis=1)
+    all_w = ((np.arange(16)[:, None] >> np.arange(4)) & 1).astype(bool)
+    emission = np.prod(np.where(all_w[None], ch.q[:, None, :], 1 - ch.q[:, None, :]), axis=2)
+    model = hmm.CategoricalHMM(n_components=ch.n_states, n_features=16, implementation=implementation, init_params="", params="")
+    model.startprob_ = ch.init
+    model.transmat_ = ch.dense_transition()
+    model.emissionprob_ = emission
+    X = symbols.reshape(-1, 1)
+    ours = forward(ch, w)
+    assert ours["loglik"] == pytest.approx(model.score(X), rel=1e-10)
+    for t in (0, 1, 17, 299):  # the smoothed posterior at a prefix's last slot is the filter
+        _, post = model.score_samples(X[: t + 1])
+        np.testing.assert_allclose(ours["filtered"][t], post[-1], atol=1e-10)
+
+
+def test_scan_equals_sequential(monkeypatch):
+    rng = np.random.default_rng(4)
+    ch = random_chain(rng, 3, 6)
+    w = (rng.random((3000, 6)) < 0.4).astype(int)
+    a = forward(ch, w)
+    monkeypatch.setattr(fw, "SCAN_LIMIT", 0)
+    b = forward(ch, w)
+    np.testing.assert_allclose(a["pred"], b["pred"], atol=1e-12)
+    assert a["loglik"] == pytest.approx(b["loglik"], rel=1e-12)
+
+
+@pytest.mark.parametrize("method", ["fa", "bayes"])
+def test_online_equals_batch(method):
+    rng = np.random.default_rng(5)
+    ch = random_chain(rng, 3, 5)
+    w = (rng.random((400, 5)) < 0.4).astype(int)
+    seen = rng.random((400, 5)) < 0.5
+    for mask in (None, seen):
+        f = OnlineFilter(ch, method)
+        online = []
+        for t in range(400):
+            online.append(f.prob().copy())
+            f.update(w[t], None if mask is None else mask[t])
+        np.testing.assert_allclose(np.array(online), predict(ch, w, method, seen=mask), rtol=1e-9, atol=1e-12)
+
+
+def test_fa_is_eq_activation_t_1():
+    ch = random_chain(np.random.default_rng(6), 2, 3)
+    table = fa_table(ch)
+    bits = state_bits(2)
+    for s in range(4):
+        expect = 1 - np.prod(
+            [
+                (1 - ch.eps_on[k] + ch.eps_on[k] * (1 - ch.activation[:, k]))
+                if bits[s, k] == 0
+                else (ch.eps_off[k] + (1 - ch.eps_off[k]) * (1 - ch.activation[:, k]))
+                for k in range(2)
+            ],
+            axis=0,
+        )
+        np.testing.assert_allclose(table[s], expect)
+    # and it is exact given the state: FA with S* = S(t-1) equals P(w(t) = 1 | S(t-1))
+    P = ch.dense_transition()
+    np.testing.assert_allclose(table, P @ ch.q, rtol=1e-12)
+
+
+def test_exact_filter_is_calibrated():
+    rng = np.random.default_rng(7)
+    ch = random_chain(rng, 3, 6)
+    w, _ = sample_activity(ch.eps_on, ch.eps_off, ch.activation, 60000, 3)
+    prob = predict(ch, w, "bayes").ravel()
+    act = w.ravel().astype(float)
+    edges = np.linspace(0, 1, 11)
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        m = (prob >= lo) & (prob < hi)
+        if m.sum() < 500:
+            continue
+        # within a bin, outcomes are Bernoulli(prob): the mean outcome matches the mean prediction
+        se = np.sqrt(np.mean(prob[m] * (1 - prob[m])) / m.sum())
+        assert abs(act[m].mean() - prob[m].mean()) < 4.5 * se + 1e-3, (lo, hi)
+
+
+def test_fa_mse_below_half_percent_after_a_dozen_slots():
+    """Fig. 4a's claim, for D = 7 and 10 on slow events with strong activations (docs/MODEL.md)."""
+    rng = np.random.default_rng(8)
+    eps_on, eps_off = [0.004, 0.006, 0.008], [0.008, 0.006, 0.004]
+    for d in (7, 10):
+        p = np.where(rng.random((d, 3)) < 0.5, rng.uniform(0.8, 1, (d, 3)), 0.0)
+        ch = JointChain.from_params(eps_on, eps_off, p)
+        curves = []
+        for s in range(60):
+            w, S = sample_activity(eps_on, eps_off, p, 300, s)
+            curves.append(mse_over_time(activation_probability(S, p), predict(ch, w, "fa")))
+        curve = np.mean(curves, axis=0)
+        assert curve[0] > 0.02  # high at first, as in Fig. 4a
+        assert curve[12:].mean() < 0.005
+
+
+def test_em_recovers_parameters_up_to_relabelling():
+    p = np.array([[0.9, 0.0], [0.8, 0.1], [0.7, 0.6], [0.0, 0.9], [0.1, 0.8], [0.5, 0.5]])
+    true = JointChain.from_params([0.1, 0.2], [0.3, 0.15], p)
+    w, _ = sample_activity(true.eps_on, true.eps_off, p, 12000, 5)
+    # shuffle which event is which in the start: the fit must still find them
+    res = baum_welch(w, 2, n_init=2, seed=1, max_iter=150)
+    assert np.all(np.diff(res.history) > -1e-6 * abs(res.history[0]))  # EM never decreases the likelihood
+    fitted, perm = match_events(res.chain, true)
+    np.testing.assert_allclose(fitted.eps_on, true.eps_on, atol=0.03)
+    np.testing.assert_allclose(fitted.eps_off, true.eps_off, atol=0.05)
+    np.testing.assert_allclose(fitted.activation, p, atol=0.06)
+
+
+def test_kpis_by_hand():
+    w = np.array([[1, 1, 0, 0, 1]])
+    y = np.array([[1, 0, 0, 1, 1]])
+    k = classification(w, y)
+    assert k["confusion"] == [[2, 1], [1, 1]]  # rows actual (active, silent), columns predicted
+    assert k["accuracy"] == pytest.approx(3 / 5)
+    assert k["active"]["precision"] == pytest.approx(2 / 3) and k["active"]["recall"] == pytest.approx(2 / 3)
+    assert k["silent"]["precision"] == pytest.approx(1 / 2) and k["silent"]["f1"] == pytest.approx(1 / 2)
+
+
+def test_shape_errors_are_clear():
+    ch = random_chain(np.random.default_rng(0), 2, 3)
+    with pytest.raises(DesimError, match="has shape .* but the model has 3 devices"):
+        forward(ch, np.zeros((10, 4)))
+    with pytest.raises(DesimError, match="expected activation D x K"):
+        JointChain.from_params([0.1, 0.2], [0.1], np.ones((3, 2)))
+    impossible = JointChain.from_params([0.1], [0.1], np.zeros((2, 1)))
+    with pytest.raises(DesimError, match="slot 3: the observed activity is impossible"):
+        forward(impossible, np.array([[0, 0]] * 3 + [[1, 0]]))
+
+
+def test_lstm_learns_and_is_deterministic():
+    torch = pytest.importorskip("torch")
+    from desim_uav.prediction.lstm import LstmConfig, LstmModel
+
+    p = np.array([[0.9, 0.0], [0.0, 0.9], [0.8, 0.8], [0.9, 0.0]])
+    ch = JointChain.from_params([0.05, 0.05], [0.05, 0.05], p)
+    w, _ = sample_activity(ch.eps_on, ch.eps_off, p, 6000, 1)
+    cfg = LstmConfig(max_epochs=30, seq_len=100, seed=3)
+    m1 = LstmModel(4, cfg)
+    rep = m1.fit(w[:4000])
+    assert rep.val_loss[rep.best_epoch] < rep.val_loss[0]  # it learns
+    p1 = m1.predict(w)
+    held = slice(4000, None)
+    acc = ((p1[held] > 0.5) == w[held]).mean()
+    base = max(w[held].mean(), 1 - w[held].mean())  # always guessing the majority class
+    exact = ((predict(ch, w, "bayes")[held] > 0.5) == w[held]).mean()
+    assert acc > base + 0.2 and acc > exact - 0.02, (acc, base, exact)
+    m2 = LstmModel(4, cfg)
+    m2.fit(w[:4000])
+    np.testing.assert_array_equal(p1, m2.predict(w))  # seeded: bit-identical on CPU
+    # online stepping gives the batch predictions for the first chunk
+    m1.config.burn_in = 0
+    first = m1.predict(w[:50])
+    online = [m1.start()] + [m1.step(w[t]) for t in range(49)]
+    np.testing.assert_allclose(np.array(online), first, atol=1e-5)
+    assert torch.get_num_threads() == 1
