@@ -26,10 +26,15 @@ def run_once(
     full: bool = False,
     progress: Callable[[int], None] | None = None,
     warmup: int | None = None,
+    predictor: str | None = None,
 ):
-    """One replication; returns ``(record, summary)``."""
+    """One replication; returns ``(record, summary)``.
+
+    ``predictor`` (a name, see :func:`desim_uav.prediction.make_predictor`)
+    overrides the scenario's ``observation.predictor``.
+    """
     sc = load_scenario(scenario)
-    rec = simulate(sc, make_policy(policy), slots, seed=seed, full=full, progress=progress)
+    rec = simulate(sc, make_policy(policy), slots, seed=seed, full=full, progress=progress, predictor=predictor)
     return rec, summarize(rec, warmup)
 
 
@@ -43,6 +48,7 @@ def run_replications(
     progress: Callable[[int], None] | None = None,
     keep_series: bool = False,
     warmup: int | None = None,
+    predictor: str | None = None,
 ) -> dict[str, Any]:
     """``replications`` runs with seeds ``seed .. seed+R-1``; means, t-intervals and per-run values.
 
@@ -55,14 +61,20 @@ def run_replications(
     for r in range(replications):
         base = r * n
         cb = (lambda k, base=base: progress(base + k)) if progress else None
-        rec, summ = run_once(sc, policy, n, seed + r, progress=cb, warmup=warmup)
+        rec, summ = run_once(sc, policy, n, seed + r, progress=cb, warmup=warmup, predictor=predictor)
         summ = {"seed": seed + r, **summ}
         summaries.append(summ)
         if keep_series and r == 0:
             first_series = series(rec, warmup)
         if progress:
             progress(base + n)
-    out: dict[str, Any] = {"scenario": sc.name, "policy": policy, "slots": n, "seed": seed}
+    out: dict[str, Any] = {
+        "scenario": sc.name,
+        "policy": policy,
+        "predictor": predictor or sc.observation.predictor,
+        "slots": n,
+        "seed": seed,
+    }
     if replications == 1:
         out.update({k: v for k, v in summaries[0].items() if k != "seed"})
     else:

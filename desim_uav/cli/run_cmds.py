@@ -12,6 +12,7 @@ from desim_uav.cli.args import nonneg_int, policy_list, positive_int
 from desim_uav.cli.output import print_comparison, print_json, print_summary
 from desim_uav.cli.progress import slot_progress
 from desim_uav.errors import DesimError
+from desim_uav.prediction import predictor_names
 from desim_uav.scenario import load_scenario
 
 
@@ -21,6 +22,11 @@ def _common(p, policy: bool = True) -> None:
         p.add_argument("--policy", "-p", required=True, help="policy name (see `desim-uav policies`)")
     p.add_argument("--slots", "-n", type=positive_int, help="slots to simulate (default: the scenario's sim.slots)")
     p.add_argument("--seed", type=nonneg_int, help="master seed (default: the scenario's seed)")
+    p.add_argument(
+        "--predictor",
+        choices=predictor_names(),
+        help="traffic predictor feeding the policy's `prob` (default: the scenario's observation.predictor)",
+    )
     p.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
 
 
@@ -84,7 +90,9 @@ def cmd_simulate(args) -> int:
     sc, slots, seed = _resolve(args)
     total = slots * args.replications
     with slot_progress(total, f"{args.policy}", enabled=not args.no_progress) as cb:
-        res = run_replications(sc, args.policy, slots, seed, args.replications, progress=cb, warmup=args.warmup)
+        res = run_replications(
+            sc, args.policy, slots, seed, args.replications, progress=cb, warmup=args.warmup, predictor=args.predictor
+        )
     if args.json:
         print_json(res)
     else:
@@ -97,7 +105,7 @@ def cmd_trace(args) -> int:
 
     sc, slots, seed = _resolve(args)
     with slot_progress(slots, f"{args.policy}", enabled=not args.no_progress) as cb:
-        rec, _ = run_once(sc, args.policy, slots, seed, full=True, progress=cb)
+        rec, _ = run_once(sc, args.policy, slots, seed, full=True, progress=cb, predictor=args.predictor)
     try:
         path = rec.write_trace(args.out)
     except OSError as exc:
@@ -131,7 +139,8 @@ def cmd_compare(args) -> int:
             pcb = (lambda k, base=base: cb(base + k)) if cb else None
             results.append(
                 run_replications(
-                    sc, name, slots, seed, args.replications, progress=pcb, keep_series=True, warmup=args.warmup
+                    sc, name, slots, seed, args.replications, progress=pcb, keep_series=True,
+                    warmup=args.warmup, predictor=args.predictor,
                 )
             )
     title = f"{sc.name}: {slots} slots x {args.replications} replications (seeds {seed}..{seed + args.replications - 1})"
