@@ -135,25 +135,28 @@ class SlotLog:
         self.scalars: list[tuple] = []
         self.uav_rows: list[list[tuple]] = []
         self.full = record.full
-        self.A: list[np.ndarray] = []
-        self.W: list[np.ndarray] = []
-        self.S: list[np.ndarray] = []
+        self.A: list[list[int]] = []
+        self.W: list[list[bool]] = []
+        self.S: list[tuple] = []
         self.tx: list[tuple[int, list[int], list[float]]] = []
 
-    def slot(self, t, A, w, taken, delivered, powers, n_active, uav_rows, S) -> None:
-        """Log slot ``t``: AoI after the update, W(t), schedules, deliveries and UAV rows."""
+    def slot(self, t, A, w, S, taken, delivered, powers, n_active, uav_rows) -> None:
+        """Log slot ``t``: AoI after the update, W(t), S(t), schedules, deliveries and UAV rows.
+
+        ``A`` and ``w`` are kept by reference: the caller hands over fresh
+        lists every slot and never modifies them afterwards.
+        """
         n_taken = len(taken)
         n_deliv = len(delivered)
         # regret R(t) = min(omega, eta): resources on silent devices vs active devices unserved
         self.scalars.append(
-            (int(np.add.reduce(A)), sum(powers), min(n_taken - n_deliv, n_active - n_deliv),
-             n_deliv, n_taken, n_active)
+            (sum(A), sum(powers), min(n_taken - n_deliv, n_active - n_deliv), n_deliv, n_taken, n_active)
         )
         self.uav_rows.append(uav_rows)
         if self.full:
-            self.A.append(A.copy())
+            self.A.append(A)
             self.W.append(w)
-            self.S.append(S.copy())
+            self.S.append(S)
             if delivered:
                 self.tx.append((t, delivered, powers))
 
@@ -182,8 +185,8 @@ class SlotLog:
         self.record.meta["slots_run"] = n
 
 
-def atomic_savez(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
-    """``np.savez_compressed`` to a temporary file in the same folder, then ``os.replace``."""
+def atomic_savez(path: str | Path, arrays: dict[str, np.ndarray], compress: bool = True) -> Path:
+    """``np.savez[_compressed]`` to a temporary file in the same folder, then ``os.replace``."""
     path = Path(path)
     if path.suffix != ".npz":
         path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
@@ -191,7 +194,7 @@ def atomic_savez(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
+            (np.savez_compressed if compress else np.savez)(fh, **arrays)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -199,17 +202,18 @@ def atomic_savez(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
     return path
 
 
-def load_trace(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a trace ``.npz``; a clear error if it is missing or lacks trace arrays."""
+def load_trace(path: str | Path, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+    """Read a trace ``.npz`` (only ``keys``, if given); a clear error if it is missing or malformed."""
     p = Path(path)
     if not p.exists():
         raise DesimError(f"trace file {str(p)!r} does not exist; write one with `desim-uav trace`")
     try:
         with np.load(p, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
+            names = z.files if keys is None else [k for k in keys if k in z.files]
+            data = {k: z[k] for k in names}
     except Exception as exc:  # zipfile / pickle / value errors all mean the same to a user
         raise DesimError(f"{p}: not a readable .npz trace ({exc.__class__.__name__})") from None
-    missing = [k for k in ("S", "W") if k not in data]
+    missing = [k for k in (keys or ("S", "W")) if k not in data]
     if missing:
         raise DesimError(f"{p}: missing trace arrays {', '.join(missing)}; expected the format of `desim-uav trace`")
     return data

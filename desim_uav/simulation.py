@@ -39,6 +39,32 @@ def policy_context(world: World) -> PolicyContext:
     )
 
 
+def record_meta(world: World, policy: Any, predictor: Any) -> dict[str, Any]:
+    """What a :class:`RunRecord` keeps about its run besides the per-slot arrays."""
+    sc = world.scenario
+    return dict(
+        seed=world.seed,
+        policy=getattr(policy, "name", type(policy).__name__),
+        predictor=getattr(predictor, "name", predictor if isinstance(predictor, str) else type(predictor).__name__),
+        scenario=sc.name,
+        scenario_toml=dump_toml(sc, with_docs=False),
+        cells=world.cells,
+        spacing_m=sc.grid.spacing_m,
+        battery_j=sc.uav.battery_j,
+        battery_quanta=sc.uav.battery_quanta,
+        a_max=sc.aoi.a_max,
+        warmup=sc.sim.warmup,
+        reward=(sc.reward.zeta1, sc.reward.zeta2, sc.reward.power_unit),
+        device_xy=world.device_xy,
+        eps_on=world.eps_on,
+        eps_off=world.eps_off,
+        activation=world.activation,
+        stationary_activity=world.stationary_activity,
+        tau_s=world.tau_s,
+        power_ref_w=world.power_ref_w,
+    )
+
+
 class Simulation:
     """One replication: a SimPy environment with every process of the model.
 
@@ -108,27 +134,7 @@ class Simulation:
         self.record = RunRecord.allocate(
             self.slots, world.n_devices, world.n_uavs, world.n_events, full
         )
-        self.record.meta.update(
-            seed=world.seed,
-            policy=getattr(policy, "name", type(policy).__name__),
-            predictor=getattr(self.predictor, "name", type(self.predictor).__name__),
-            scenario=sc.name,
-            scenario_toml=dump_toml(sc, with_docs=False),
-            cells=world.cells,
-            spacing_m=sc.grid.spacing_m,
-            battery_j=sc.uav.battery_j,
-            battery_quanta=sc.uav.battery_quanta,
-            a_max=sc.aoi.a_max,
-            warmup=sc.sim.warmup,
-            reward=(sc.reward.zeta1, sc.reward.zeta2, sc.reward.power_unit),
-            device_xy=world.device_xy,
-            eps_on=world.eps_on,
-            eps_off=world.eps_off,
-            activation=world.activation,
-            stationary_activity=world.stationary_activity,
-            tau_s=world.tau_s,
-            power_ref_w=world.power_ref_w,
-        )
+        self.record.meta.update(record_meta(world, policy, self.predictor))
         self.controller = Controller(self)
 
     def run(self) -> RunRecord:

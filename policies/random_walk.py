@@ -22,20 +22,24 @@ class RandomWalk(Policy):
         self._D = context.n_devices
         self._U = context.n_uavs
         self._perm = list(range(self._D))
-        self._moves = np.arange(5)
+        #: valid-move mask -> the valid moves, in increasing order
+        self._valid: dict[tuple[bool, ...], list[int]] = {}
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
         U, D = self._U, self._D
-        r = self.rng.random(2 * U)
+        r = self.rng.random(2 * U).tolist()
         perm = self._perm
-        action = np.empty((U, 2), dtype=np.int64)
-        for u in range(U):
+        action = []
+        for u, mask in enumerate(obs.tolist("valid_moves")):
             if u < D:
                 j = u + int(r[u] * (D - u))
                 perm[u], perm[j] = perm[j], perm[u]
-                action[u, 0] = perm[u]
+                dev = perm[u]
             else:
-                action[u, 0] = -1
-            valid = self._moves[obs.valid_moves[u]]
-            action[u, 1] = valid[int(r[U + u] * len(valid))]
-        return action
+                dev = -1
+            key = tuple(mask)
+            valid = self._valid.get(key)
+            if valid is None:
+                valid = self._valid[key] = [m for m in range(5) if mask[m]]
+            action.append([dev, valid[int(r[U + u] * len(valid))]])
+        return np.array(action, dtype=np.int64).reshape(U, 2)

@@ -62,20 +62,19 @@ class Tdma(Policy):
         self._next = [0] * context.n_uavs
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
-        U = len(self._tours)
-        action = np.zeros((U, 2), dtype=np.int64)
-        for u in range(U):
+        t = obs.t
+        action = []
+        for u, cell in enumerate(obs.tolist("uav_cell")):
             devs = self._tours[u]
             if not devs:
-                action[u, 0] = -1
+                action.append([-1, 0])
                 continue
-            action[u, 0] = devs[obs.t % len(devs)]
-            cell = (int(obs.uav_cell[u, 0]), int(obs.uav_cell[u, 1]))
+            cell = (int(cell[0]), int(cell[1]))
             wps = self._waypoints[u]
             if cell == wps[self._next[u]]:
                 self._next[u] = (self._next[u] + 1) % len(wps)
-            action[u, 1] = move_toward(cell, wps[self._next[u]])
-        return action
+            action.append([devs[t % len(devs)], move_toward(cell, wps[self._next[u]])])
+        return np.array(action, dtype=np.int64).reshape(len(self._tours), 2)
 
 
 def tdma_period(n_devices: int, n_uavs: int) -> int:

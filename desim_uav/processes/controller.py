@@ -9,6 +9,16 @@ and UAV arrivals have settled) the controller
 4. applies the returned (device, move) per UAV: conflicts, moves, battery,
    deliveries, transmit powers (UAV or direct-to-BS), AoI and regret;
 5. writes the slot's row into the :class:`~desim_uav.recorder.RunRecord`.
+
+Slots between two SimPy events are run back to back. Every other process
+(event chains, UAV recharging cycles) sleeps on a timeout whose time is in
+the event queue, so between ``env.now`` and ``env.peek()`` nothing but the
+controller can change the world, and waking the controller once per slot in
+that stretch would give exactly the same run. The one thing the controller
+itself sets off is a recall: the UAV's process must see it at the slot it
+happens, so a stretch stops before a slot that recalls a UAV (the controller
+sleeps until that slot) and right after it (so the UAV's process can schedule
+its arrival).
 """
 
 from __future__ import annotations
@@ -24,7 +34,12 @@ from desim_uav.processes.uav import SERVICE, TRANSIT
 
 
 class Controller:
-    """Runs the slots of one simulation; see the module docstring for the order of work."""
+    """Runs the slots of one simulation; see the module docstring for the order of work.
+
+    It is also the observation's live source (:meth:`field`, :meth:`values`):
+    the AoI is kept as a Python list ``A``, and the policy's numpy views are
+    built only when it reads them.
+    """
 
     def __init__(self, sim) -> None:
         self.sim = sim
@@ -45,81 +60,99 @@ class Controller:
         self.dup_error = sc.conflicts.duplicate_device == "error"
         self.offgrid_error = sc.conflicts.off_grid_move == "error"
         self.seen_only_served = sc.observation.history == "served"
+        # the stationary predictor ignores what the BS saw: skip building W(t) as an array for it
+        self.feed_predictor = getattr(self.predictor, "name", None) != "stationary"
         costs = w.costs
         self.fly, self.hover = costs.fly, costs.hover
         self.serve_fly, self.serve_hover = costs.serve_fly.tolist(), costs.serve_hover.tolist()
-        self.power_uav, self.power_bs = w.power_uav, w.power_bs
+        self.power_uav, self.power_bs = w.power_uav.tolist(), w.power_bs.tolist()
         self.privileged = bool(getattr(self.policy, "privileged", False))
-        self.A = np.full(D, sc.aoi.initial, dtype=np.int64)
+        #: A_d after the last slot, eq. (AoI_update)
+        self.A: list[int] = [int(sc.aoi.initial)] * D
+        self.w: list[bool] = []
+        self.prob = None
+        self._prob_src = None
+        self._prob_list: list[float] = []
         # the valid-move table, indexed by grid cell
         n = self.cells
         self.valid_table = np.array(
             [[valid_move_mask((x, y), n) for y in range(n)] for x in range(n)], dtype=bool
         )
+        self._valid_lists = self.valid_table.tolist()
         self._origin = (n - 1) / 2.0
         self._spacing = sc.grid.spacing_m
-        self.obs = Observation(t=0, aoi=_readonly(self.A), prob=np.zeros(D), uav_source=self._uav_field)
+        self.obs = Observation(0, source=self, truth=self.privileged)
         self.invalid_moves = 0
         self.duplicates = 0
 
+    # -- the process ---------------------------------------------------------------------
     def run(self, slots: int) -> Generator:
         env = self.env
-        step = self.step
-        progress = self.sim.progress
-        for t in range(slots):
-            step(t)
-            if progress is not None and (t & 1023) == 1023:
-                progress(t + 1)
-            yield env.timeout(1)
+        t = 0
+        while t < slots:
+            now = env.now
+            horizon = env.peek()  # the next instant another process can change the world
+            t = self._run_slots(t, slots if horizon >= slots else int(horizon))
+            yield env.timeout(t - now)
         self.log.finish()
 
-    # -- one slot ---------------------------------------------------------------------
-    def step(self, t: int) -> None:
-        w = self.traffic.draw()
+    def _recall_due(self) -> bool:
         for uav in self.uavs:
             if uav.mode == SERVICE and uav.needs_recall():
-                uav.recall()
-        self.obs.refresh(t, self.predictor.prob(), w if self.privileged else None)
-        action, _ = self.policy.predict(self.obs)
-        self._apply(t, action, w)
+                return True
+        return False
 
-    def _uav_field(self, key: str) -> np.ndarray:
-        """Build one UAV field of the observation (called lazily, once per slot)."""
-        uavs = self.uavs
-        if key == "uav_cell":
-            out = np.array([u.cell for u in uavs], dtype=np.int64)
-        elif key == "uav_xy":
-            out = (self.obs.uav_cell - self._origin) * self._spacing
-        elif key == "battery":
-            out = np.array([u.battery for u in uavs], dtype=np.int64)
-        elif key == "delta":
-            out = np.array([u.delta for u in uavs], dtype=np.int64)
-        elif key == "away":
-            out = np.array([u.mode != SERVICE for u in uavs], dtype=bool)
-        else:  # valid_moves
-            cell = self.obs.uav_cell
-            out = self.valid_table[cell[:, 0], cell[:, 1]]
-        out.setflags(write=False)
-        return out
+    def _run_slots(self, t: int, end: int) -> int:
+        """Run slot ``t`` (= env.now) and the slots after it before ``end``; return the next slot."""
+        step, recall_due, progress = self.step, self._recall_due, self.sim.progress
+        due = recall_due()
+        while True:
+            step(t, due)
+            if progress is not None and (t & 1023) == 1023:
+                progress(t + 1)
+            t += 1
+            if due or t >= end:
+                return t
+            due = recall_due()
+            if due:
+                return t
 
-    def _apply(self, t: int, action, w: np.ndarray) -> None:
+    # -- one slot ---------------------------------------------------------------------
+    def step(self, t: int, recall: bool = True) -> None:
+        """Run slot ``t``; ``recall=False`` says no UAV needs recalling (already checked)."""
+        self.w, n_active = w, n_active = self.traffic.draw_list()
+        if recall:
+            for uav in self.uavs:
+                if uav.mode == SERVICE and uav.needs_recall():
+                    uav.recall()
+        self.prob = self.predictor.prob()
+        obs = self.obs
+        obs.refresh(t)
+        action, _ = self.policy.predict(obs)
+        self._apply(t, action, w, n_active)
+
+    def _apply(self, t: int, action, w: list[bool], n_active: int) -> None:
         U, D = self.U, self.D
         try:
-            pairs = action.tolist()
+            shape = action.shape
         except AttributeError:
-            pairs = np.asarray(action).tolist()
-        if len(pairs) != U or any(len(p) != 2 for p in pairs):
+            action = np.asarray(action)
+            shape = action.shape
+        if shape != (U, 2):
             raise PolicyError(
                 f"policy {getattr(self.policy, 'name', '?')!r} returned an action of shape "
-                f"{np.shape(action)}; expected ({U}, 2): (device or -1, move) per UAV"
+                f"{shape}; expected ({U}, 2): (device or -1, move) per UAV"
             )
         taken: list[int] = []
         delivered: list[int] = []
         powers: list[float] = []
         uav_rows = []
         cells = self.cells
-        for u, (dev, mv) in enumerate(pairs):
-            uav = self.uavs[u]
+        uavs = self.uavs
+        u = 0
+        for dev, mv in action.tolist():
+            uav = uavs[u]
+            delivering = False
             if dev != -1:
                 if not 0 <= dev < D:
                     raise PolicyError(f"UAV {u} scheduled device {dev}; devices are 0..{D - 1} or -1")
@@ -130,7 +163,7 @@ class Controller:
                     dev = -1
                 else:
                     taken.append(dev)
-            delivering = dev != -1 and w[dev]
+                    delivering = w[dev]
             mode = uav.mode
             if mode == SERVICE:
                 if not 0 <= mv < 5:
@@ -149,40 +182,93 @@ class Controller:
                         mv = 0
                 if delivering:
                     cost = (self.serve_fly if mv else self.serve_hover)[x][y]
-                    powers.append(self.power_uav[dev, x, y])
+                    powers.append(self.power_uav[dev][x][y])
+                    delivered.append(dev)
                 else:
                     cost = self.fly if mv else self.hover
-                uav.battery -= cost
-                direct = False
+                uav.battery = battery = uav.battery - cost
+                uav_rows.append((dev, x, y, battery, mode, cost, False))
             else:
                 cost = uav.transit_step() if mode == TRANSIT else 0
-                direct = dev != -1
                 if delivering:
                     powers.append(self.power_bs[dev])
-            if delivering:
-                delivered.append(dev)
-            uav_rows.append((dev, uav.cell[0], uav.cell[1], uav.battery, uav.mode, cost, direct))
+                    delivered.append(dev)
+                x, y = uav.cell
+                uav_rows.append((dev, x, y, uav.battery, mode, cost, dev != -1))
+            u += 1
 
         # AoI, eq. (AoI_update), with the reset rule of aoi.reset
-        A = self.A
-        np.add(A, 1, out=A)
-        np.minimum(A, self.a_max, out=A)
+        a_max = self.a_max
+        self.A = A = [a + 1 if a < a_max else a_max for a in self.A]
         for d in taken if self.reset_on_schedule else delivered:
             A[d] = 1
-        n_active = int(np.count_nonzero(w))
-        self.log.slot(t, A, w, taken, delivered, powers, n_active, uav_rows, self.traffic.S)
-        if self.seen_only_served:
-            seen = np.zeros(D, bool)
-            seen[taken] = True
-            self.predictor.update(w, seen)
+        self.log.slot(t, A, w, self.traffic.S, taken, delivered, powers, n_active, uav_rows)
+        if self.feed_predictor:
+            wa = np.array(w, dtype=bool)
+            if self.seen_only_served:
+                seen = np.zeros(D, bool)
+                seen[taken] = True
+                self.predictor.update(wa, seen)
+            else:
+                self.predictor.update(wa, None)
+
+    # -- the observation's live source -------------------------------------------------------
+    def field(self, key: str):
+        """Build one field of the current slot's observation as a read-only numpy array."""
+        uavs = self.uavs
+        if key == "aoi":
+            out = np.array(self.A, dtype=np.int64)
+        elif key == "prob":
+            return self.prob
+        elif key == "active":
+            if not self.privileged:
+                return None
+            out = np.array(self.w, dtype=bool)
+        elif key == "uav_cell":
+            out = np.array([u.cell for u in uavs], dtype=np.int64)
+        elif key == "uav_xy":
+            out = (self.obs.uav_cell - self._origin) * self._spacing
+        elif key == "battery":
+            out = np.array([u.battery for u in uavs], dtype=np.int64)
+        elif key == "delta":
+            out = np.array([u.delta for u in uavs], dtype=np.int64)
+        elif key == "away":
+            out = np.array([u.mode != SERVICE for u in uavs], dtype=bool)
+        elif key == "valid_moves":
+            cell = self.obs.uav_cell
+            out = self.valid_table[cell[:, 0], cell[:, 1]]
         else:
-            self.predictor.update(w, None)
+            raise AttributeError(f"no observation field {key!r}")
+        out.setflags(write=False)
+        return out
+
+    def values(self, key: str):
+        """The same field as :meth:`field`, as fresh Python lists (UAV cells as tuples)."""
+        uavs = self.uavs
+        if key == "aoi":
+            return self.A[:]
+        if key == "prob":
+            p = self.prob
+            if p is not self._prob_src or p.flags.writeable:
+                self._prob_src, self._prob_list = p, p.tolist()
+            return self._prob_list[:]
+        if key == "active":
+            return self.w[:] if self.privileged else None
+        if key == "uav_cell":
+            return [u.cell for u in uavs]
+        if key == "away":
+            return [u.mode != SERVICE for u in uavs]
+        if key == "battery":
+            return [u.battery for u in uavs]
+        if key == "delta":
+            return [u.delta for u in uavs]
+        if key == "uav_xy":
+            o, s = self._origin, self._spacing
+            return [((x - o) * s, (y - o) * s) for x, y in (u.cell for u in uavs)]
+        if key == "valid_moves":
+            vl = self._valid_lists
+            return [vl[x][y][:] for x, y in (u.cell for u in uavs)]
+        raise AttributeError(f"no observation field {key!r}")
 
 
 _MOVES = [tuple(int(v) for v in m) for m in MOVES]
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    v = a.view()
-    v.setflags(write=False)
-    return v

@@ -18,8 +18,17 @@ class EventChain:
     of its current state (mean 1/eps) and then toggles. Because the geometric
     law is memoryless this is the same chain, sampled exactly.
 
+    The states alternate, so the parameters of the successive holding times
+    are known in advance (eps of the current state, then of the other, ...).
+    The holding times are therefore drawn ``BLOCK`` at a time with an
+    alternating parameter vector: numpy draws an array element by element
+    from the same bit generator, so the times are exactly those of one scalar
+    draw per toggle.
+
     ``on_toggle(k, state)`` is called at each toggle (at the slot boundary).
     """
+
+    BLOCK = 64
 
     def __init__(
         self,
@@ -40,12 +49,25 @@ class EventChain:
         self.toggles = 0
         self.process = env.process(self.run())
 
+    def _holding_times(self) -> list[int]:
+        """The next holding times, starting with that of the current state."""
+        here = self.eps_off if self.state else self.eps_on
+        there = self.eps_on if self.state else self.eps_off
+        if there <= 0.0:  # the next state is absorbing: one holding time is all there is
+            return [int(self.rng.geometric(here))]
+        return self.rng.geometric(np.array([here, there] * (self.BLOCK // 2))).tolist()
+
     def run(self) -> Generator:
+        env, k, on_toggle = self.env, self.k, self.on_toggle
+        times: list[int] = []
+        i = 0
         while True:
-            eps = self.eps_off if self.state else self.eps_on
-            if eps <= 0.0:  # absorbing state: the chain never leaves it
-                return
-            yield BoundaryTimeout(self.env, int(self.rng.geometric(eps)))
-            self.state = not self.state
+            if (self.eps_off if self.state else self.eps_on) <= 0.0:
+                return  # absorbing state: the chain never leaves it
+            if i == len(times):
+                times, i = self._holding_times(), 0
+            yield BoundaryTimeout(env, times[i])
+            i += 1
+            self.state = state = not self.state
             self.toggles += 1
-            self.on_toggle(self.k, self.state)
+            on_toggle(k, state)

@@ -51,6 +51,10 @@ class Uav:
         self._recalled = env.event()
         m = cells - 1
         self._steps = [[min(x, m - x) + min(y, m - y) for y in range(cells)] for x in range(cells)]
+        #: per cell, the battery below which one more slot of service could strand the UAV
+        self.recall_floor = [
+            [s * fly_cost + max_service_cost + fly_cost for s in row] for row in self._steps
+        ]
         self.process = env.process(self.recharge_cycle())
 
     # -- state ---------------------------------------------------------------------
@@ -61,8 +65,12 @@ class Uav:
         return self.battery - self._steps[x][y] * self.fly_cost
 
     def needs_recall(self) -> bool:
-        """Whether the worst slot of service, ending one step farther out, could strand it."""
-        return self.delta - self.max_service_cost - self.fly_cost < 0
+        """Whether the worst slot of service, ending one step farther out, could strand it.
+
+        That is Delta_u - max_service - fly < 0, read from :attr:`recall_floor`.
+        """
+        x, y = self.cell
+        return self.battery < self.recall_floor[x][y]
 
     # -- per-slot actions (called by the controller) ----------------------------------
     def pay(self, cost: int) -> None:

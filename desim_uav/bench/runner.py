@@ -1,0 +1,116 @@
+"""Time the simulator against the naive SimPy model (:mod:`desim_uav.bench.naive`).
+
+>>> from desim_uav.bench.runner import bench
+>>> bench("paper", "greedy", slots=20000)   # doctest: +SKIP
+{'scenario': 'paper', 'policy': 'greedy', 'slots': 20000, 'slots_per_s': ..., ...}
+
+Each repeat times one whole replication with ``time.perf_counter``: building
+the world, running every slot and summarising the record (the metrics of
+:func:`analysis.metrics.summarize` when that module is importable). The best
+of the repeats is kept, and main and naive repeats alternate so that a noisy
+neighbour slows both alike. Numbers are for reading, never for asserting.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from collections.abc import Callable
+from typing import Any
+
+from desim_uav.bench.naive import simulate_naive
+from desim_uav.scenario import load_scenario
+from desim_uav.simulation import simulate
+from desim_uav.world import build_world
+
+
+def _summarizer() -> Callable[[Any], Any]:
+    try:
+        from analysis.metrics import summarize
+    except ImportError:  # analysis is optional here: time the simulation alone
+        return lambda record: None
+    return summarize
+
+
+def _make_policy(name: str):
+    from policies import make_policy  # the application layer: bench is run from the CLI
+
+    return make_policy(name)
+
+
+def _best_time(fn: Callable[[], Any], results: list[float]) -> None:
+    t0 = time.perf_counter()
+    fn()
+    results.append(time.perf_counter() - t0)
+
+
+def bench(
+    scenario: Any,
+    policy_name: str,
+    slots: int,
+    seed: int = 0,
+    repeats: int = 3,
+    reference: bool = True,
+    naive_slots: int | None = None,
+) -> dict[str, Any]:
+    """Slots per second of the simulator (and of the naive model when ``reference``).
+
+    Parameters
+    ----------
+    scenario : anything :func:`desim_uav.scenario.load_scenario` takes.
+    policy_name : a registry name.
+    slots : slots per replication of the simulator.
+    seed : run seed.
+    repeats : replications timed per model; the fastest counts.
+    reference : also time the naive model and report the ratio.
+    naive_slots : slots per naive replication (default ``slots``).
+
+    Returns
+    -------
+    dict (JSON-able) with ``scenario``, ``policy``, ``slots``, ``D``, ``U``,
+    ``K``, ``slots_per_s``, ``us_per_slot``, ``us_per_slot_per_du``, and with
+    ``reference`` also ``naive_slots``, ``naive_slots_per_s`` and ``ratio``
+    (simulator over naive; ``None`` otherwise).
+    """
+    sc = load_scenario(scenario)
+    world = build_world(sc, seed)
+    D, U, K = world.n_devices, world.n_uavs, world.n_events
+    summarize = _summarizer()
+    n_naive = slots if naive_slots is None else int(naive_slots)
+
+    def main() -> None:
+        summarize(simulate(sc, _make_policy(policy_name), slots=slots, seed=seed))
+
+    def naive() -> None:
+        summarize(simulate_naive(sc, _make_policy(policy_name), n_naive, seed=seed))
+
+    main_t: list[float] = []
+    naive_t: list[float] = []
+    for _ in range(max(1, repeats)):
+        _best_time(main, main_t)
+        if reference:
+            _best_time(naive, naive_t)
+    rate = slots / min(main_t)
+    us = 1e6 / rate
+    out: dict[str, Any] = {
+        "scenario": sc.name,
+        "policy": policy_name,
+        "slots": int(slots),
+        "seed": int(seed),
+        "repeats": int(repeats),
+        "D": D,
+        "U": U,
+        "K": K,
+        "slots_per_s": rate,
+        "us_per_slot": us,
+        "us_per_slot_per_du": us / (D * U),
+        "naive_slots": n_naive if reference else None,
+        "naive_slots_per_s": None,
+        "ratio": None,
+        "python": platform.python_version(),
+    }
+    if reference:
+        naive_rate = n_naive / min(naive_t)
+        out["naive_slots_per_s"] = naive_rate
+        out["ratio"] = rate / naive_rate
+    return out
