@@ -1,5 +1,5 @@
 # desim-uav: two commands do everything from a fresh machine.
-#   make demo   create .venv, install, compare the four baselines on the paper scenario
+#   make demo   create .venv, install, compare the baselines (greedy with and without the FA) on the paper scenario
 #   make test   create or refresh .venv and run the whole suite
 PYTHON ?= python3
 VENV   ?= .venv
@@ -24,7 +24,7 @@ $(STAMP): $(PY) setup.cfg pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/desim-uav compare --scenario paper --policies random,tdma,greedy,genie \
+	$(VENV)/bin/desim-uav compare --scenario paper --policies random,tdma,greedy,greedy@fa,genie \
 		--replications 5 --slots 5000 --seed 0 --out $(DEMO_OUT)
 
 test: $(STAMP)

@@ -17,6 +17,16 @@ from desim_uav.simulation import simulate
 from policies import make_policy
 
 
+def parse_policy_spec(spec: str) -> tuple[str, str | None]:
+    """``"greedy@fa"`` -> ``("greedy", "fa")``; ``"tdma"`` -> ``("tdma", None)``.
+
+    The part after ``@`` names the traffic predictor that feeds the policy's
+    ``prob``, overriding the scenario's ``observation.predictor``.
+    """
+    name, _, pred = spec.partition("@")
+    return name, (pred or None)
+
+
 def run_once(
     scenario: Any,
     policy: str,
@@ -34,7 +44,9 @@ def run_once(
     overrides the scenario's ``observation.predictor``.
     """
     sc = load_scenario(scenario)
-    rec = simulate(sc, make_policy(policy), slots, seed=seed, full=full, progress=progress, predictor=predictor)
+    name, spec_pred = parse_policy_spec(policy)
+    pred = spec_pred or predictor
+    rec = simulate(sc, make_policy(name), slots, seed=seed, full=full, progress=progress, predictor=pred)
     return rec, summarize(rec, warmup)
 
 
@@ -71,7 +83,7 @@ def run_replications(
     out: dict[str, Any] = {
         "scenario": sc.name,
         "policy": policy,
-        "predictor": predictor or sc.observation.predictor,
+        "predictor": parse_policy_spec(policy)[1] or predictor or sc.observation.predictor,
         "slots": n,
         "seed": seed,
     }

@@ -93,6 +93,14 @@ def _activation(sc: Scenario, seed: int) -> np.ndarray:
     rng = stream(seed, "activation")
     if act == "uniform":
         return rng.random((d, k))
+    if act == "sparse":
+        # each event reaches each device with probability 1/2, and then strongly (p ~ U(0.8, 1));
+        # a device no event reaches gets one at random, so every device can be active
+        links = rng.random((d, k)) < 0.5
+        strength = rng.uniform(0.8, 1.0, size=(d, k))
+        lonely = ~links.any(axis=1)
+        links[np.flatnonzero(lonely), rng.integers(0, k, size=int(lonely.sum()))] = True
+        return np.where(links, strength, 0.0)
     # "one_per_device": device d listens only to event d mod K, strongly
     p = np.zeros((d, k))
     p[np.arange(d), np.arange(d) % k] = rng.uniform(0.6, 1.0, size=d)

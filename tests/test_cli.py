@@ -50,6 +50,8 @@ BAD = [
     (lambda t: ["scenario", "validate", write(t, "j.toml", "[grid]\ncells = 0\n")], "grid.cells: must be >= 2"),
     (lambda t: ["trace", "-s", "paper", "-p", "tdma", "-n", "10", "--out", "/proc/forbidden/x.npz"], "cannot write"),
     (lambda t: ["scenario", "show", "nosuch"], "unknown scenario"),
+    (lambda t: ["simulate", "-s", "paper", "-p", "greedy@nope"], "unknown predictor 'nope'"),
+    (lambda t: ["simulate", "-s", "paper", "-p", "greedy", "--predictor", "nope"], "invalid choice: 'nope'"),
 ]
 
 
@@ -122,11 +124,11 @@ def test_trace_file_format(tmp_path):
 
 
 def test_compare_writes_table_plot_and_data(tmp_path):
-    r = cli("compare", "-s", "paper", "--policies", "random,tdma,greedy,genie", "-r", "2", "-n", "300", "--out", str(tmp_path))
+    r = cli("compare", "-s", "paper", "--policies", "random,tdma,greedy@fa,genie", "-r", "2", "-n", "300", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     for name in ("compare.png", "compare.pdf", "compare.csv", "compare.json"):
         assert (tmp_path / name).stat().st_size > 0
-    assert "genie" in r.stdout and "±" in r.stdout
+    assert "genie" in r.stdout and "greedy@fa" in r.stdout and "±" in r.stdout
     rows = (tmp_path / "compare.csv").read_text().splitlines()
     assert rows[0].startswith("policy,ergodic_age") and len(rows) == 5
 

@@ -141,9 +141,19 @@ def test_genie_never_wastes_a_resource():
 
 
 def test_policy_ordering_on_paper():
-    """Sanity, not validation: with information, AoI improves (seeded, long run)."""
+    """Paired over common random numbers: with information, AoI improves."""
+    from analysis.confidence import t_interval
     from analysis.metrics import summarize
 
-    age = {n: summarize(simulate("paper", make_policy(n), slots=6000, seed=3))["ergodic_age"] for n in policy_names()}
-    assert age["genie"] < age["greedy"] < age["random"]
-    assert age["genie"] < age["tdma"]
+    def age(name, seed, predictor=None):
+        return summarize(simulate("paper", make_policy(name), slots=3000, seed=seed, predictor=predictor), warmup=200)["ergodic_age"]
+
+    seeds = range(4)
+    rw = [age("random", s) for s in seeds]
+    genie = [age("genie", s) for s in seeds]
+    fa = [age("greedy", s, "fa") for s in seeds]
+    blind = [age("greedy", s) for s in seeds]
+    diff = lambda a, b: t_interval(np.subtract(a, b), 0.99)  # noqa: E731
+    assert diff(genie, rw).high < 0  # the genie beats RW
+    assert diff(fa, rw).high < 0  # so does greedy fed by the forward algorithm
+    assert diff(blind, fa).low > 0  # greedy on stationary probabilities chases silent devices

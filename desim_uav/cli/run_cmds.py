@@ -19,7 +19,10 @@ from desim_uav.scenario import load_scenario
 def _common(p, policy: bool = True) -> None:
     p.add_argument("--scenario", "-s", required=True, help="preset name or path to a .toml file")
     if policy:
-        p.add_argument("--policy", "-p", required=True, help="policy name (see `desim-uav policies`)")
+        p.add_argument(
+            "--policy", "-p", required=True,
+            help="policy name (see `desim-uav policies`), optionally with a predictor: greedy@fa",
+        )
     p.add_argument("--slots", "-n", type=positive_int, help="slots to simulate (default: the scenario's sim.slots)")
     p.add_argument("--seed", type=nonneg_int, help="master seed (default: the scenario's seed)")
     p.add_argument(
@@ -61,7 +64,7 @@ def add_parsers(sub) -> None:
     )
     _common(c, policy=False)
     c.add_argument(
-        "--policies", required=True, type=policy_list, help="comma-separated policy names, e.g. random,tdma,greedy,genie"
+        "--policies", required=True, type=policy_list, help="comma-separated policies, each optionally name@predictor, e.g. random,tdma,greedy@fa,genie"
     )
     c.add_argument("--replications", "-r", type=positive_int, default=5, help="replications per policy (default 5)")
     c.add_argument("--warmup", type=nonneg_int, help="slots dropped before metrics (default: sim.warmup)")
@@ -71,11 +74,16 @@ def add_parsers(sub) -> None:
 
 
 def _resolve(args):
+    from analysis.experiment import parse_policy_spec
+    from desim_uav.prediction import make_predictor
     from policies import make_policy
 
     sc = load_scenario(args.scenario)
-    for name in getattr(args, "policies", None) or [args.policy]:
+    for spec in getattr(args, "policies", None) or [args.policy]:
+        name, pred = parse_policy_spec(spec)
         make_policy(name)  # fail fast on an unknown name
+        if pred is not None and pred not in predictor_names():
+            make_predictor(pred)  # raises the one-line error
     slots = args.slots or sc.sim.slots
     seed = sc.seed if args.seed is None else args.seed
     warmup = getattr(args, "warmup", None)

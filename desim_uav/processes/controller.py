@@ -62,6 +62,8 @@ class Controller:
         self.seen_only_served = sc.observation.history == "served"
         # the stationary predictor ignores what the BS saw: skip building W(t) as an array for it
         self.feed_predictor = getattr(self.predictor, "name", None) != "stationary"
+        # a genie-type predictor reads the slot's true activity
+        self.predictor_truth = bool(getattr(self.predictor, "needs_truth", False))
         costs = w.costs
         self.fly, self.hover = costs.fly, costs.hover
         self.serve_fly, self.serve_hover = costs.serve_fly.tolist(), costs.serve_hover.tolist()
@@ -125,7 +127,7 @@ class Controller:
             for uav in self.uavs:
                 if uav.mode == SERVICE and uav.needs_recall():
                     uav.recall()
-        self.prob = self.predictor.prob()
+        self.prob = self.predictor.prob(np.array(w, dtype=float)) if self.predictor_truth else self.predictor.prob()
         obs = self.obs
         obs.refresh(t)
         action, _ = self.policy.predict(obs)

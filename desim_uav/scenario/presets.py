@@ -2,14 +2,17 @@
 
 ``paper``
     Table I literally. The paper does not give K, epsilon or p_dk; we choose
-    K = 3 with stationary on-probabilities 0.25, 0.5, 0.75 and p_dk drawn
-    uniformly from the seed, D = 10 and U = 2 as in Figs. 4b, 8 and 9.
+    D = 10 and U = 2 as in Figs. 4b, 8 and 9, K = 3 slowly switching events
+    (eps ~ 0.004-0.008, stationary on-probabilities 1/3, 1/2, 2/3) and sparse,
+    strong activations (each p_dk is 0 or U(0.8, 1)), the regime in which the
+    paper's prediction numbers (FA MSE < 0.5 % after 12 slots, LSTM accuracy
+    94 %) are attainable (docs/MODEL.md, row 11).
 ``physical``
     ``paper`` with the rotor constants that Table I seems to have mis-transcribed
     (v0 = 4.03 m/s, solidity 0.05, disc area 0.503 m^2, as in Zeng et al.),
     energy charged as power x tau, and a 500 kJ battery (see docs/MODEL.md).
 ``dense``
-    What-if: 100 devices, 8 UAVs, 5 events.
+    What-if: 100 devices, 8 UAVs, 5 faster events, p_dk ~ U(0, 1).
 ``bursty``
     What-if: rare, short, intense events (eps_on 0.02, eps_off 0.3, strong p_dk).
 ``memoryless``
@@ -44,6 +47,7 @@ _PRESETS: dict[str, dict[str, Any]] = {
             "count": 5,
             "eps_on": [0.05, 0.1, 0.1, 0.2, 0.3],
             "eps_off": [0.3, 0.3, 0.2, 0.2, 0.1],
+            "activation": "uniform",
         },
     },
     "bursty": {

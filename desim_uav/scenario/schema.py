@@ -92,11 +92,11 @@ class DeviceSpec:
 @dataclass(frozen=True)
 class EventSpec:
     count: int = _f(3, "number of hidden binary Markov events", "K")
-    eps_on: tuple[float, ...] = _f((0.1, 0.2, 0.3), "K values of P(off -> on)", "epsilon_k^1")
-    eps_off: tuple[float, ...] = _f((0.3, 0.2, 0.1), "K values of P(on -> off)", "epsilon_k^0")
+    eps_on: tuple[float, ...] = _f((0.004, 0.006, 0.008), "K values of P(off -> on)", "epsilon_k^1")
+    eps_off: tuple[float, ...] = _f((0.008, 0.006, 0.004), "K values of P(on -> off)", "epsilon_k^0")
     activation: Any = _f(
-        "uniform",
-        'D x K matrix p_dk, or a generator drawn from the seed: "uniform" or "one_per_device"',
+        "sparse",
+        'D x K matrix p_dk, or a generator drawn from the seed: "sparse", "uniform" or "one_per_device"',
         "p_dk, eq. (State_Matrix_1)",
     )
 
@@ -159,7 +159,7 @@ class SimSpec:
     slots: int = _f(2000, "default horizon T when --slots is not given")
     warmup: int = _f(0, "slots dropped from the front before metrics are computed")
     fixed_world: bool = _f(
-        False,
+        True,
         "draw device positions and generated p_dk from the scenario's seed, so --seed and "
         "replications vary only the traffic and the policies; false: from the run seed",
     )

@@ -17,7 +17,7 @@ from desim_uav.errors import ScenarioError
 if TYPE_CHECKING:
     from desim_uav.scenario.schema import Scenario
 
-ACTIVATION_GENERATORS = ("uniform", "one_per_device")
+ACTIVATION_GENERATORS = ("sparse", "uniform", "one_per_device")
 
 
 def _is_num(x: Any) -> bool:
