@@ -61,3 +61,26 @@ def aggregate(summaries: list[dict[str, Any]], level: float = 0.95) -> dict[str,
     out["ci95" if level == 0.95 else f"ci{int(level * 100)}"] = ci
     out["replications"] = summaries
     return out
+
+
+def paired_differences(results: list[dict[str, Any]], keys, level: float = 0.95) -> None:
+    """Add ``paired`` to each result: its per-seed difference from ``results[0]``, with t-intervals.
+
+    Under common random numbers replication r of every policy sees the same
+    traffic, so the difference of two policies is estimated far more tightly
+    from the per-seed differences than from two independent intervals.
+    Needs the same seeds in every result (``replications`` lists); a result
+    without them is left alone.
+    """
+    base = results[0]
+    if "replications" not in base:
+        return
+    seeds = [r["seed"] for r in base["replications"]]
+    for res in results[1:]:
+        reps = res.get("replications")
+        if not reps or [r["seed"] for r in reps] != seeds:
+            continue
+        res["paired"] = {"baseline": base["policy"]}
+        for k in keys:
+            d = np.subtract([r[k] for r in reps], [r[k] for r in base["replications"]])
+            res["paired"][k] = t_interval(d, level).as_dict()

@@ -36,11 +36,14 @@ def print_json(obj: Any) -> None:
     sys.stdout.write(json.dumps(_clean(obj), indent=2, sort_keys=True) + "\n")
 
 
-def fmt(value: float, scale: float = 1.0) -> str:
+def fmt(value: float, scale: float = 1.0, sig: int = 4) -> str:
+    """Fixed notation: whole numbers from 1000 on, ``sig`` significant digits below."""
     v = value * scale
     if isinstance(value, int) and scale == 1.0:
         return str(value)
-    return f"{v:.4g}"
+    if abs(v) >= min(1000, 10**sig):
+        return f"{v:.0f}"
+    return f"{v:.{sig}g}"
 
 
 def fmt_ci(result: dict[str, Any], key: str) -> str:
@@ -48,8 +51,18 @@ def fmt_ci(result: dict[str, Any], key: str) -> str:
     s = fmt(result[key], scale)
     ci = result.get("ci95", {}).get(key)
     if ci:
-        s += f" ± {ci['half_width'] * scale:.2g}"
+        s += f" ± {fmt(ci['half_width'], scale, 2)}"
     return s
+
+
+def fmt_paired(result: dict[str, Any], key: str) -> str:
+    """``+1.23 [0.9, 1.5]``: the paired difference from the baseline with its 95% interval."""
+    d = result.get("paired", {}).get(key)
+    if not d:
+        return "—"
+    _, _, scale = LABELS[key]
+    sign = "+" if d["mean"] >= 0 else ""
+    return f"{sign}{fmt(d['mean'], scale, 3)} [{fmt(d['low'], scale, 3)}, {fmt(d['high'], scale, 3)}]"
 
 
 def print_summary(result: dict[str, Any]) -> None:
@@ -69,16 +82,32 @@ def print_summary(result: dict[str, Any]) -> None:
     Console().print(table)
 
 
+SHORT = {
+    "ergodic_age": "A_e (slots)",
+    "ergodic_power_w": "P_e (nW)",
+    "accumulative_regret": "R_c",
+    "delivery_ratio": "delivered/active",
+    "recharge_trips": "trips",
+}
+
+
 def print_comparison(results: list[dict[str, Any]], title: str) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=title)
-    table.add_column("policy")
-    keys = ("ergodic_age", "ergodic_power_w", "accumulative_regret", "mean_reward", "delivery_ratio", "recharge_trips")
+    base = results[0]["policy"]
+    table = Table(
+        title=title,
+        caption=f"mean ± 95% CI half-width over replications; Δ: paired per-seed difference from {base} [95% CI]",
+    )
+    table.add_column("policy", no_wrap=True)
+    keys = tuple(SHORT)
     for k in keys:
-        label, unit, _ = LABELS[k]
-        table.add_column(f"{label}" + (f" ({unit})" if unit else ""), justify="right")
+        table.add_column(SHORT[k], justify="right", no_wrap=True)
+    paired = ("ergodic_age", "accumulative_regret")
+    for k in paired:
+        table.add_column(f"Δ {SHORT[k].split(' ')[0]}", justify="right", no_wrap=True)
     for r in results:
-        table.add_row(r["policy"], *[fmt_ci(r, k) for k in keys])
-    Console(width=max(120, Console().width)).print(table)
+        table.add_row(r["policy"], *[fmt_ci(r, k) for k in keys], *[fmt_paired(r, k) for k in paired])
+    console = Console()
+    Console(width=None if console.is_terminal else 200).print(table)

@@ -151,15 +151,28 @@ def cmd_compare(args) -> int:
                     warmup=args.warmup, predictor=args.predictor,
                 )
             )
+    from analysis.confidence import paired_differences
+
+    paired_differences(results, ("ergodic_age", "ergodic_power_w", "accumulative_regret", "mean_reward"))
     title = f"{sc.name}: {slots} slots x {args.replications} replications (seeds {seed}..{seed + args.replications - 1})"
     save_figure(compare_figure(results, title), out / "compare", formats=("png", "pdf"))
     buf = io.StringIO()
     keys = ["policy", "ergodic_age", "ergodic_power_w", "accumulative_regret", "mean_reward",
             "deliveries", "delivery_ratio", "recharge_trips", "energy_j"]
     w = csv.writer(buf)
-    w.writerow(keys + [f"{k}_ci95_half" for k in keys[1:]])
+    paired_keys = ("ergodic_age", "ergodic_power_w", "accumulative_regret", "mean_reward")
+    w.writerow(
+        keys
+        + [f"{k}_ci95_half" for k in keys[1:]]
+        + [f"{k}_paired_diff{s}" for k in paired_keys for s in ("", "_low", "_high")]
+    )
     for r in results:
-        w.writerow([r[k] for k in keys] + [r.get("ci95", {}).get(k, {}).get("half_width", 0.0) for k in keys[1:]])
+        pd = r.get("paired", {})
+        w.writerow(
+            [r[k] for k in keys]
+            + [r.get("ci95", {}).get(k, {}).get("half_width", 0.0) for k in keys[1:]]
+            + [pd.get(k, {}).get(s, "") for k in paired_keys for s in ("mean", "low", "high")]
+        )
     _atomic_write_text(out / "compare.csv", buf.getvalue())
     _atomic_write_text(out / "compare.json", json.dumps(_clean(results), indent=2, sort_keys=True) + "\n")
     if args.json:

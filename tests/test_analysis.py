@@ -1,0 +1,70 @@
+"""analysis: metrics from a hand-made record, t-intervals and paired differences by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from analysis.confidence import aggregate, paired_differences, t_interval
+from analysis.metrics import series, summarize
+from desim_uav.recorder import RunRecord
+
+
+def hand_record():
+    rec = RunRecord.allocate(4, d=2, u=1, k=1, full=False)
+    a = rec.arrays
+    a["aoi_sum"][:] = [2, 4, 3, 5]  # mean age 1, 2, 1.5, 2.5
+    a["power_sum_w"][:] = [2e-9, 0, 4e-9, 0]  # mean power 1 nW, 0, 2 nW, 0
+    a["regret"][:] = [0, 1, 0, 2]
+    a["deliveries"][:] = [1, 0, 1, 0]
+    a["active_count"][:] = [1, 2, 1, 2]
+    a["mode"][:, 0] = [0, 1, 2, 0]
+    a["cost"][:, 0] = [3, 3, 0, 5]
+    rec.meta.update(reward=(25.0, 500.0, "nW"), power_ref_w=3.1e-11, battery_j=10000.0, battery_quanta=200, warmup=0)
+    return rec
+
+
+def test_summary_by_hand():
+    s = summarize(hand_record())
+    assert s["ergodic_age"] == pytest.approx(1.75)
+    assert s["ergodic_power_w"] == pytest.approx(0.75e-9)
+    assert s["accumulative_regret"] == 3
+    assert s["deliveries"] == 2 and s["delivery_ratio"] == pytest.approx(2 / 6)
+    assert s["recharge_trips"] == 1
+    assert s["energy_j"] == pytest.approx(11 * 50.0)
+    # r(t) = -(A + 25 P_nW) - 500 R: -(1 + 25), -(2) - 500, -(1.5 + 50), -(2.5) - 1000
+    r = series(hand_record())["reward"]
+    np.testing.assert_allclose(r, [-26, -502, -51.5, -1002.5])
+    assert s["mean_reward"] == pytest.approx(np.mean([-26, -502, -51.5, -1002.5]))
+
+
+def test_warmup_cut():
+    s = summarize(hand_record(), warmup=2)
+    assert s["ergodic_age"] == pytest.approx(2.0) and s["accumulative_regret"] == 2
+    with pytest.raises(ValueError):
+        summarize(hand_record(), warmup=4)
+
+
+def test_t_interval_by_hand():
+    ci = t_interval([1.0, 2.0, 3.0, 4.0])
+    hw = stats.t.ppf(0.975, 3) * np.std([1, 2, 3, 4], ddof=1) / 2
+    assert ci.mean == 2.5 and ci.half_width == pytest.approx(hw)
+    assert ci.contains(2.5) and not ci.contains(2.5 + hw * 1.01)
+    assert t_interval([5.0]).half_width == 0.0
+
+
+def test_aggregate_and_paired():
+    base = [{"seed": s, "x": v} for s, v in enumerate([10.0, 20.0, 30.0])]
+    other = [{"seed": s, "x": v} for s, v in enumerate([11.0, 21.5, 30.5])]
+    res = [
+        {"policy": "a", **aggregate([{"x": r["x"]} for r in base]), "replications": base},
+        {"policy": "b", **aggregate([{"x": r["x"]} for r in other]), "replications": other},
+    ]
+    assert res[0]["x"] == 20.0 and res[0]["ci95"]["x"]["half_width"] > 10
+    paired_differences(res, ["x"])
+    d = res[1]["paired"]["x"]
+    assert d["mean"] == pytest.approx(1.0)
+    # the paired interval is far tighter than either marginal one
+    assert d["half_width"] < res[0]["ci95"]["x"]["half_width"] / 5
+    assert res[1]["paired"]["baseline"] == "a" and "paired" not in res[0]
