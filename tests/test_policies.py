@@ -157,3 +157,35 @@ def test_policy_ordering_on_paper():
     assert diff(genie, rw).high < 0  # the genie beats RW
     assert diff(fa, rw).high < 0  # so does greedy fed by the forward algorithm
     assert diff(blind, fa).low > 0  # greedy on stationary probabilities chases silent devices
+
+
+@pytest.mark.parametrize("u", [1, 2, 3])
+def test_greedy_list_and_numpy_paths_agree(u):
+    world = build_world(preset("paper").override({"uav.count": u}))
+    rng = np.random.default_rng(u)
+    fast, ref = make_policy("greedy"), make_policy("greedy")
+    for p in (fast, ref):
+        p.reset(0, policy_context(world))
+    ref._lists = False
+    assert fast._lists
+    for _ in range(300):
+        # few distinct values: many ties in the scores and in the link costs
+        aoi = rng.integers(1, 4, world.n_devices)
+        prob = rng.choice([0.0, 0.5, 1.0], world.n_devices)
+        cells = rng.integers(0, 3, (u, 2)) * 5
+        obs = Observation(
+            t=0, aoi=aoi, prob=prob, uav_cell=cells, uav_xy=(cells - 5) * 100.0,
+            battery=np.full(u, 200), delta=np.full(u, 200), away=rng.random(u) < 0.3,
+            valid_moves=np.ones((u, 5), bool),
+        )
+        a, _ = fast.predict(obs)
+        b, _ = ref.predict(obs)
+        np.testing.assert_array_equal(a, b)
+
+
+def test_greedy_ties_go_to_the_lower_index():
+    world = build_world("paper")
+    p = make_policy("greedy")
+    p.reset(0, policy_context(world))
+    action, _ = p.predict(obs_for(world, aoi=np.full(10, 3), prob=np.full(10, 0.5)))
+    assert sorted(action[:, 0].tolist()) == [0, 1]
