@@ -52,23 +52,19 @@ class Observation:
     Parameters
     ----------
     t, aoi, prob, active, **uav_fields : the fields, given directly.
-    uav_source : ``uav_source(key)`` builds a UAV field that was not given.
     source : the simulator's live view: ``source.field(key)`` builds the numpy
         field ``key`` of the current slot and ``source.values(key)`` the same
         as a list. Fields given directly take precedence.
     truth : with a ``source``, whether ``active`` comes from it (False: ``None``).
     """
 
-    __slots__ = ("t", "_fixed", "_source", "_uav_source", "_cache", "_lists")
+    __slots__ = ("t", "_fixed", "_source", "_cache", "_lists")
     FIELDS = ("aoi", "prob", "active")
     UAV_FIELDS = ("uav_cell", "uav_xy", "battery", "delta", "away", "valid_moves")
 
-    def __init__(
-        self, t, aoi=None, prob=None, active=None, uav_source=None, *, source=None, truth=True, **uav_fields
-    ):
+    def __init__(self, t, aoi=None, prob=None, active=None, *, source=None, truth=True, **uav_fields):
         self.t = t
         self._source = source
-        self._uav_source = uav_source
         self._cache: dict[str, Any] = {}
         self._lists: dict[str, Any] = {}
         fixed: dict[str, Any] = {}
@@ -91,8 +87,6 @@ class Observation:
             if v is _MISSING:
                 if self._source is not None:
                     v = self._source.field(key)
-                elif key in self.UAV_FIELDS and self._uav_source is not None:
-                    v = self._uav_source(key)
                 else:
                     raise AttributeError(f"this observation has no {key!r}")
                 self._cache[key] = v
@@ -126,7 +120,7 @@ class Observation:
         """A copy with ``active`` removed (what a non-privileged policy gets)."""
         fields = {}
         for k in self.UAV_FIELDS:
-            if self._source is not None or self._uav_source is not None or k in self._fixed:
+            if self._source is not None or k in self._fixed:
                 fields[k] = self._get(k)
         return Observation(self.t, self.aoi, self.prob, None, None, **fields)
 
