@@ -122,7 +122,7 @@ class Observation:
         for k in self.UAV_FIELDS:
             if self._source is not None or k in self._fixed:
                 fields[k] = self._get(k)
-        return Observation(self.t, self.aoi, self.prob, None, None, **fields)
+        return Observation(self.t, self.aoi, self.prob, None, **fields)
 
     aoi = property(lambda self: self._get("aoi"))
     prob = property(lambda self: self._get("prob"))
