@@ -12,7 +12,7 @@ from typing import Any
 
 import simpy
 
-from desim_uav.observation import PolicyContext, PolicyLike
+from desim_uav.observation import Observation, PolicyContext, PolicyLike
 from desim_uav.prediction import Predictor, make_predictor
 from desim_uav.processes.controller import Controller
 from desim_uav.processes.event_chain import EventChain
@@ -136,11 +136,53 @@ class Simulation:
         )
         self.record.meta.update(record_meta(world, policy, self.predictor))
         self.controller = Controller(self)
+        self._stepped = None
 
     def run(self) -> RunRecord:
         """Run every slot and return the record (with trip and conflict counts in ``meta``)."""
         done = self.env.process(self.controller.run(self.slots))
         self.env.run(until=done)
+        return self._finish()
+
+    # -- stepped mode: an external agent acts at each decision point ------------------------
+    def start(self) -> Observation:
+        """Begin a stepped run and advance to the first decision point; returns its observation.
+
+        Then call :meth:`act` once per slot. The SimPy processes are the same
+        as in :meth:`run`; only the controller waits for the agent each slot.
+        """
+        self._stepped = self.env.process(self.controller.run_stepped(self.slots))
+        self._advance()
+        return self.controller.obs
+
+    def act(self, action) -> tuple[float, float, int]:
+        """Apply the (U, 2) ``action`` to the current slot and advance to the next decision point.
+
+        Returns the slot's (mean AoI, mean power in W, regret R(t)).
+        """
+        ev = self.controller.pending
+        if ev is None:
+            raise RuntimeError("no decision is pending: call start() first, or the run is over")
+        self.controller.pending = None
+        ev.succeed(action)
+        self._advance()
+        aoi_sum, power_sum, regret = self.controller.log.scalars[-1][:3]
+        d = self.world.n_devices
+        return aoi_sum / d, power_sum / d, regret
+
+    @property
+    def done(self) -> bool:
+        """Whether a stepped run has finished its last slot."""
+        return self._stepped is not None and self._stepped.triggered
+
+    def _advance(self) -> None:
+        env, ctl = self.env, self.controller
+        while ctl.pending is None and not self._stepped.triggered:
+            env.step()
+        if self._stepped.triggered:
+            self._finish()
+
+    def _finish(self) -> RunRecord:
         self.record.meta.update(
             recharge_trips=[u.trips for u in self.uavs],
             trips_started=[self._trips_started(u) for u in range(self.world.n_uavs)],

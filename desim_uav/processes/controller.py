@@ -86,6 +86,8 @@ class Controller:
         self.obs = Observation(0, source=self, truth=self.privileged)
         self.invalid_moves = 0
         self.duplicates = 0
+        #: in stepped mode, the event an external agent succeeds with its action
+        self.pending = None
 
     # -- the process ---------------------------------------------------------------------
     def run(self, slots: int) -> Generator:
@@ -120,18 +122,40 @@ class Controller:
                 return t
 
     # -- one slot ---------------------------------------------------------------------
+    def run_stepped(self, slots: int) -> Generator:
+        """The controller for an external agent (the Gymnasium and PettingZoo adapters).
+
+        Before each slot it sets :attr:`pending` to a fresh event and waits on
+        it; the agent reads :attr:`obs` and succeeds the event with the (U, 2)
+        action. One slot per decision, otherwise the same work in the same
+        order as :meth:`run`, so a policy driven through the adapter gives the
+        same record as the same policy inside :meth:`run` (tested).
+        """
+        env = self.env
+        for t in range(slots):
+            w, n_active = self.begin(t, self._recall_due())
+            self.pending = env.event()
+            action = yield self.pending
+            self._apply(t, action, w, n_active)
+            yield env.timeout(1)
+        self.log.finish()
+
     def step(self, t: int, recall: bool = True) -> None:
         """Run slot ``t``; ``recall=False`` says no UAV needs recalling (already checked)."""
+        w, n_active = self.begin(t, recall)
+        action, _ = self.policy.predict(self.obs)
+        self._apply(t, action, w, n_active)
+
+    def begin(self, t: int, recall: bool = True) -> tuple[list[bool], int]:
+        """The decision point of slot ``t``: draw W(t), recall UAVs, predict, refresh the observation."""
         self.w, n_active = w, n_active = self.traffic.draw_list()
         if recall:
             for uav in self.uavs:
                 if uav.mode == SERVICE and uav.needs_recall():
                     uav.recall()
         self.prob = self.predictor.prob(np.array(w, dtype=float)) if self.predictor_truth else self.predictor.prob()
-        obs = self.obs
-        obs.refresh(t)
-        action, _ = self.policy.predict(obs)
-        self._apply(t, action, w, n_active)
+        self.obs.refresh(t)
+        return w, n_active
 
     def _apply(self, t: int, action, w: list[bool], n_active: int) -> None:
         U, D = self.U, self.D

@@ -78,9 +78,10 @@ class Uav:
         self.battery -= cost
 
     def recall(self) -> None:
-        """Start the recharging trip now (this slot is its first step home)."""
-        self.mode = TRANSIT
+        """Start the recharging trip now: this slot is its first step home, or its first
+        slot of charging when it is already at a depot."""
         self._path = path_to_nearest_depot(self.cell, self.cells)
+        self.mode = TRANSIT if self._path else CHARGING
         self._recalled.succeed(len(self._path))
 
     def transit_step(self) -> int:

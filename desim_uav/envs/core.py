@@ -1,0 +1,69 @@
+"""What both RL adapters share: a stepped :class:`~desim_uav.simulation.Simulation` and the reward."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from desim_uav.envs.features import action_mask, encode
+from desim_uav.model.reward import immediate_reward, power_in_reward_unit
+from desim_uav.scenario import load_scenario
+from desim_uav.simulation import Simulation
+from desim_uav.world import build_world
+
+
+class ExternalAgent:
+    """Placeholder policy of a stepped simulation: the adapter supplies every action."""
+
+    name = "external"
+    privileged = False
+
+    def reset(self, seed=None, context=None) -> None:
+        return None
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        raise RuntimeError("a stepped simulation takes its actions from Simulation.act()")
+
+
+class EnvCore:
+    """One episode at a time of the SimPy model, driven slot by slot."""
+
+    def __init__(self, scenario: Any, predictor: str | None, horizon: int | None):
+        self.scenario = load_scenario(scenario)
+        sc = self.scenario
+        self.predictor = predictor or sc.observation.predictor
+        self.horizon = int(horizon or sc.sim.slots)
+        world = build_world(sc)
+        self.n_devices, self.n_uavs = world.n_devices, world.n_uavs
+        self.sim: Simulation | None = None
+        self.obs = None
+
+    def reset(self, seed: int) -> None:
+        world = build_world(self.scenario, seed)
+        self.sim = Simulation(world, ExternalAgent(), self.horizon, predictor=self.predictor)
+        self.obs = self.sim.start()
+        self._ref_w = world.power_ref_w
+
+    @property
+    def done(self) -> bool:
+        return self.sim is not None and self.sim.done
+
+    @property
+    def slot(self) -> int:
+        return 0 if self.obs is None else int(self.obs.t) + (1 if self.done else 0)
+
+    def act(self, actions) -> tuple[float, dict[str, float]]:
+        """Apply one slot's (U, 2) actions; returns r(t) of eq. (reward_function) and its parts."""
+        mean_age, mean_power_w, regret = self.sim.act(np.asarray(actions, dtype=np.int64).reshape(self.n_uavs, 2))
+        r = self.scenario.reward
+        p = power_in_reward_unit(mean_power_w, r.power_unit, self._ref_w)
+        reward = immediate_reward(mean_age, p, regret, r.zeta1, r.zeta2)
+        return reward, {"mean_aoi": mean_age, "mean_power_w": mean_power_w, "regret": regret}
+
+    def encode(self, turn: int | None, taken) -> np.ndarray:
+        sc = self.scenario
+        return encode(self.obs, sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta, turn, taken)
+
+    def mask(self, turn: int, taken) -> np.ndarray:
+        return action_mask(self.obs, min(turn, self.n_uavs - 1), taken, self.n_devices)

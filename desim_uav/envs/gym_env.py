@@ -1,0 +1,83 @@
+"""Gymnasium adapter: ``gymnasium.make("desim_uav/UavAoI-v0", scenario="paper")``.
+
+One environment step is one UAV's decision; a slot of the SimPy model
+advances once every UAV has decided (see :mod:`desim_uav.envs.features`).
+The slot's reward r(t) of eq. (reward_function) is paid on the step that
+completes the slot, 0 on the others. Episodes are truncated after
+``horizon`` slots and never terminate: recharging trips are part of the
+dynamics, not the end of an episode.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from desim_uav.envs.core import EnvCore
+from desim_uav.envs.features import decode, n_actions, state_size
+
+
+class UavAoIEnv(gym.Env):
+    """The paper's MDP as a single-agent Gymnasium environment.
+
+    Parameters
+    ----------
+    scenario : preset name, TOML path, dict or Scenario.
+    predictor : traffic predictor name for the state's activity (default: the
+        scenario's ``observation.predictor``): ``fa``, ``bayes``, ``lstm``,
+        ``genie`` or ``stationary``.
+    horizon : slots per episode (default ``sim.slots``).
+
+    ``info["action_mask"]`` (and :meth:`action_masks`) give the valid actions.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None):
+        self.core = EnvCore(scenario, predictor, horizon)
+        d, u = self.core.n_devices, self.core.n_uavs
+        self.action_space = spaces.Discrete(n_actions(d))
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(state_size(d, u),), dtype=np.float32)
+        self._turn = 0
+        self._actions: list[list[int]] = []
+        self._taken: list[int] = []
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.core.reset(int(self.np_random.integers(0, 2**31 - 1)))
+        self._new_slot()
+        return self._observe(), self._info()
+
+    def step(self, action):
+        if self.core.sim is None:
+            raise RuntimeError("call reset() before step()")
+        dev, mv = decode(action)
+        self._actions.append([dev, mv])
+        if dev >= 0:
+            self._taken.append(dev)
+        self._turn += 1
+        reward, parts = 0.0, None
+        if self._turn == self.core.n_uavs:
+            reward, parts = self.core.act(self._actions)
+            self._new_slot()
+        info = self._info()
+        if parts is not None:
+            info.update(parts)
+        return self._observe(), float(reward), False, self.core.done, info
+
+    def action_masks(self) -> np.ndarray:
+        return self.core.mask(self._turn, self._taken)
+
+    def _new_slot(self) -> None:
+        self._turn = 0
+        self._actions = []
+        self._taken = []
+
+    def _observe(self) -> np.ndarray:
+        return self.core.encode(self._turn if not self.core.done else 0, self._taken)
+
+    def _info(self) -> dict:
+        return {"action_mask": self.action_masks(), "slot": self.core.slot, "uav": self._turn}

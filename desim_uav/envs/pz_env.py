@@ -1,0 +1,80 @@
+"""PettingZoo adapter: one agent per UAV, all acting in the same slot."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from desim_uav.envs.core import EnvCore
+from desim_uav.envs.features import decode, n_actions, state_size
+
+
+class UavAoIParallelEnv(ParallelEnv):
+    """The paper's MDP as a cooperative multi-agent environment.
+
+    Agents ``uav_0 .. uav_{U-1}`` act simultaneously each slot; every agent
+    receives the team reward r(t) of eq. (reward_function). Agent u observes
+    the global state with its own one-hot in the 'deciding UAV' block;
+    :meth:`state` is the global view (no one-hot). If two agents pick the same
+    device, the scenario's conflict rule applies (``first_wins``: the
+    lower-index UAV serves). Truncated after ``horizon`` slots.
+    """
+
+    metadata = {"name": "desim_uav_parallel_v0", "render_modes": []}
+
+    def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None):
+        self.core = EnvCore(scenario, predictor, horizon)
+        d, u = self.core.n_devices, self.core.n_uavs
+        self.possible_agents = [f"uav_{i}" for i in range(u)]
+        self.agents: list[str] = []
+        # one space object per agent, returned every time, as PettingZoo asks
+        self.observation_spaces = {
+            a: spaces.Box(0.0, 1.0, shape=(state_size(d, u),), dtype=np.float32) for a in self.possible_agents
+        }
+        self.action_spaces = {a: spaces.Discrete(n_actions(d)) for a in self.possible_agents}
+        self.state_space = spaces.Box(0.0, 1.0, shape=(state_size(d, u),), dtype=np.float32)
+        self._rng = np.random.default_rng()
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self.action_spaces[agent]
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self.core.reset(int(self._rng.integers(0, 2**31 - 1)))
+        self.agents = self.possible_agents[:]
+        return self._observations(), self._infos()
+
+    def step(self, actions: dict[str, int]):
+        joint = [list(decode(actions[a])) if a in actions else [-1, 0] for a in self.possible_agents]
+        reward, parts = self.core.act(joint)
+        done = self.core.done
+        obs = self._observations()
+        rewards = {a: float(reward) for a in self.agents}
+        terminations = {a: False for a in self.agents}
+        truncations = {a: done for a in self.agents}
+        infos = self._infos()
+        for a in self.agents:
+            infos[a].update(parts)
+        if done:
+            self.agents = []
+        return obs, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        return self.core.encode(None, ())
+
+    def _observations(self) -> dict[str, np.ndarray]:
+        return {a: self.core.encode(i, ()) for i, a in enumerate(self.possible_agents) if a in self.agents}
+
+    def _infos(self) -> dict[str, dict]:
+        return {
+            a: {"action_mask": self.core.mask(i, ()), "slot": self.core.slot}
+            for i, a in enumerate(self.possible_agents)
+            if a in self.agents
+        }
