@@ -45,8 +45,10 @@ def run_once(
     """
     sc = load_scenario(scenario)
     name, spec_pred = parse_policy_spec(policy)
-    pred = spec_pred or predictor
-    rec = simulate(sc, make_policy(name), slots, seed=seed, full=full, progress=progress, predictor=pred)
+    pol = make_policy(name)
+    # a trained DQN brings the predictor it was trained with
+    pred = spec_pred or predictor or getattr(pol, "predictor", None)
+    rec = simulate(sc, pol, slots, seed=seed, full=full, progress=progress, predictor=pred)
     return rec, summarize(rec, warmup)
 
 
@@ -70,10 +72,12 @@ def run_replications(
     n = sc.sim.slots if slots is None else slots
     summaries = []
     first_series = None
+    used_predictor = None
     for r in range(replications):
         base = r * n
         cb = (lambda k, base=base: progress(base + k)) if progress else None
         rec, summ = run_once(sc, policy, n, seed + r, progress=cb, warmup=warmup, predictor=predictor)
+        used_predictor = rec.meta["predictor"]
         summ = {"seed": seed + r, **summ}
         summaries.append(summ)
         if keep_series and r == 0:
@@ -83,7 +87,7 @@ def run_replications(
     out: dict[str, Any] = {
         "scenario": sc.name,
         "policy": policy,
-        "predictor": parse_policy_spec(policy)[1] or predictor or sc.observation.predictor,
+        "predictor": used_predictor,
         "slots": n,
         "seed": seed,
     }

@@ -30,10 +30,18 @@ def policy_names() -> list[str]:
 
 
 def make_policy(name: str, **kwargs: Any):
-    """A fresh policy instance by registry name."""
+    """A fresh policy instance by registry name, or a trained DQN from its run folder."""
     _load_builtins()
     if name not in _REGISTRY:
-        raise DesimError(f"unknown policy {name!r}; choose one of {', '.join(sorted(_REGISTRY))}")
+        from pathlib import Path
+
+        if Path(name).is_dir():
+            from policies.dqn.agent import DqnPolicy
+
+            return DqnPolicy.load(name)
+        raise DesimError(
+            f"unknown policy {name!r}; choose one of {', '.join(sorted(_REGISTRY))} or give a trained run folder"
+        )
     return _REGISTRY[name](**kwargs)
 
 

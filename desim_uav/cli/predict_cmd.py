@@ -31,6 +31,18 @@ def add_parser(sub) -> None:
 
 
 def _peak_rss_mb() -> float:
+    """Peak resident memory of this process (MB).
+
+    VmHWM belongs to the address space, which ``execve`` replaces; getrusage's
+    ru_maxrss survives fork + exec on Linux and would report the parent's peak.
+    """
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 

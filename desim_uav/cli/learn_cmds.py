@@ -1,0 +1,74 @@
+"""``desim-uav train`` and ``desim-uav evaluate``: the DQN of Sec. V."""
+
+from __future__ import annotations
+
+import sys
+
+from desim_uav.cli.args import nonneg_int, positive_int
+from desim_uav.errors import DesimError
+
+
+def add_parsers(sub) -> None:
+    t = sub.add_parser(
+        "train",
+        help="train a DQN (FA-, Bayes-, LSTM- or genie-DRL); resumable",
+        description="Train the paper's DQN on a scenario. Writes checkpoint.pt, log.csv, scenario.toml and "
+        "config.json to --out. Re-running the same command with the same --out resumes from the last "
+        "checkpoint (taken at an episode end after every 10%% of the steps, and at the end).",
+    )
+    t.add_argument("--scenario", "-s", required=True, help="preset name or .toml file")
+    t.add_argument("--predictor", default="fa", choices=("fa", "bayes", "lstm", "genie", "stationary"),
+                   help="traffic predictor in the state (default fa: FA-DRL)")
+    t.add_argument("--steps", "-n", type=positive_int, default=40_000, help="environment steps (one UAV decision each)")
+    t.add_argument("--seed", type=nonneg_int, default=0, help="seed (network, exploration, replay, environment)")
+    t.add_argument("--horizon", type=positive_int, default=200, help="slots per training episode (default 200)")
+    t.add_argument("--loss", choices=("mse", "huber"), default="mse", help="TD loss (Table I: mse)")
+    t.add_argument("--out", "-o", required=True, help="run folder")
+    t.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
+    t.set_defaults(func=cmd_train)
+
+    e = sub.add_parser(
+        "evaluate",
+        help="evaluate a trained run folder: ergodic metrics over episodes",
+        description="Run the trained policy greedily for E episodes (seeds seed..seed+E-1) with the "
+        "predictor it was trained with, and print mean metrics with 95%% CIs.",
+    )
+    e.add_argument("run_dir", help="a folder written by `desim-uav train`")
+    e.add_argument("--scenario", "-s", default=None, help="scenario (default: the one it was trained on)")
+    e.add_argument("--episodes", "-e", type=positive_int, default=5, help="episodes (default 5)")
+    e.add_argument("--slots", type=positive_int, default=None, help="slots per episode (default: training horizon)")
+    e.add_argument("--seed", type=nonneg_int, default=1000, help="first evaluation seed (default 1000)")
+    e.add_argument("--json", action="store_true", help="print JSON")
+    e.set_defaults(func=cmd_evaluate)
+
+
+def cmd_train(args) -> int:
+    from desim_uav.cli.progress import slot_progress
+    from policies.dqn.config import DqnConfig
+    from policies.dqn.train import train
+
+    cfg = DqnConfig(total_timesteps=args.steps, seed=args.seed, horizon=args.horizon, loss=args.loss)
+    with slot_progress(args.steps, "train", enabled=not args.no_progress) as cb:
+        res = train(args.scenario, args.predictor, cfg, args.out, progress=(lambda s, n: cb(s)) if cb else None)
+    how = f"resumed at step {res.resumed_from}" if res.resumed_from else "from scratch"
+    print(f"trained {res.steps} steps, {res.episodes} episodes ({how}) into {res.run_dir}", file=sys.stderr)
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from pathlib import Path
+
+    from analysis.experiment import run_replications
+    from desim_uav.cli.output import print_json, print_summary
+    from policies.dqn.agent import is_run_dir, run_config
+
+    if not is_run_dir(args.run_dir):
+        raise DesimError(f"{args.run_dir}: not a trained run folder (no checkpoint.pt); train one with `desim-uav train`")
+    scenario = args.scenario or str(Path(args.run_dir) / "scenario.toml")
+    slots = args.slots or run_config(args.run_dir)["horizon"]
+    res = run_replications(scenario, args.run_dir, slots, args.seed, args.episodes)
+    if args.json:
+        print_json(res)
+    else:
+        print_summary(res)
+    return 0

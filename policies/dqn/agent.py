@@ -1,0 +1,76 @@
+"""A trained run folder as a policy: ``desim-uav simulate --policy RUN_DIR``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from desim_uav.envs.features import action_mask, decode, encode
+from desim_uav.errors import DesimError
+from desim_uav.observation import Observation, PolicyContext
+from policies.base import Policy
+from policies.dqn import checkpoint
+from policies.dqn.network import QNetwork, masked_argmax
+
+
+class DqnPolicy(Policy):
+    """Greedy actions of a trained Q-network, one UAV after another as in training.
+
+    ``predictor`` is the traffic predictor the network was trained with; the
+    experiment runner feeds the simulation that predictor unless told otherwise.
+    """
+
+    def __init__(self, q: QNetwork, n_inputs: int, predictor: str, run_dir: str):
+        super().__init__()
+        self.q = q.eval()
+        self.n_inputs = n_inputs
+        self.predictor = predictor
+        self.name = str(run_dir)
+
+    @classmethod
+    def load(cls, run_dir: str | Path) -> DqnPolicy:
+        ck = checkpoint.load(Path(run_dir))
+        cfg = ck["config"]
+        q = QNetwork(ck["n_inputs"], ck["n_actions"], tuple(cfg["hidden"]))
+        q.load_state_dict(ck["q"])
+        return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir))
+
+    def save(self, run_dir: str | Path) -> None:
+        raise DesimError("a DQN policy is saved by training; see `desim-uav train`")
+
+    def _reset(self, context: PolicyContext) -> None:
+        sc = context.scenario
+        expect = 3 * context.n_devices + 5 * context.n_uavs
+        if expect != self.n_inputs:
+            raise DesimError(
+                f"{self.name} was trained for a state of {self.n_inputs} inputs, but this scenario "
+                f"(D={context.n_devices}, U={context.n_uavs}) has {expect}; use the scenario it was trained on"
+            )
+        self._enc = (sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
+        self._D, self._U = context.n_devices, context.n_uavs
+        torch.set_num_threads(1)
+
+    @torch.inference_mode()
+    def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
+        taken: list[int] = []
+        out = np.zeros((self._U, 2), dtype=np.int64)
+        for u in range(self._U):
+            x = torch.from_numpy(encode(obs, *self._enc, u, taken))
+            m = torch.from_numpy(action_mask(obs, u, taken, self._D))
+            dev, mv = decode(int(masked_argmax(self.q(x), m)))
+            out[u] = dev, mv
+            if dev >= 0:
+                taken.append(dev)
+        return out
+
+
+def is_run_dir(path: str) -> bool:
+    p = Path(path)
+    return p.is_dir() and (p / checkpoint.FILENAME).exists()
+
+
+def run_config(path: str) -> dict:
+    return json.loads((Path(path) / "config.json").read_text())

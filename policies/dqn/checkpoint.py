@@ -1,0 +1,57 @@
+"""Checkpoints you can trust: atomic writes, and loading that never runs code.
+
+A checkpoint is one ``torch.save`` file of plain containers and tensors, read
+back with ``torch.load(weights_only=True)``. It is written to a temporary file
+in the run folder and renamed over the old one, so a kill at any moment leaves
+either the previous checkpoint or the new one, never a truncated file.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from desim_uav.errors import DesimError
+
+FORMAT = "desim-uav-dqn"
+VERSION = 1
+FILENAME = "checkpoint.pt"
+
+
+def save(run_dir: Path, payload: dict[str, Any]) -> Path:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    target = run_dir / FILENAME
+    fd, tmp = tempfile.mkstemp(dir=run_dir, prefix=".checkpoint.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            torch.save({"format": FORMAT, "version": VERSION, **payload}, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def load(run_dir: Path) -> dict[str, Any]:
+    """The checkpoint of ``run_dir``; a clear :class:`DesimError` for a damaged or foreign file."""
+    path = Path(run_dir) / FILENAME
+    if not path.exists():
+        raise DesimError(f"{run_dir}: no {FILENAME}; train one with `desim-uav train --out {run_dir}`")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # truncated zip, pickle with code, wrong file...
+        raise DesimError(
+            f"{path}: not a readable desim-uav checkpoint ({exc.__class__.__name__}); it may be truncated or "
+            "foreign — delete it or train into a new --out folder"
+        ) from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise DesimError(f"{path}: not a desim-uav DQN checkpoint (format {data.get('format') if isinstance(data, dict) else type(data).__name__!r})")
+    if data.get("version") != VERSION:
+        raise DesimError(f"{path}: checkpoint version {data.get('version')} but this desim-uav reads version {VERSION}")
+    return data

@@ -1,0 +1,84 @@
+"""DQN hyper-parameters (CleanRL's names), defaults from the paper's Table I."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from desim_uav.errors import DesimError
+
+
+@dataclass(frozen=True)
+class DqnConfig:
+    """Every knob of :func:`policies.dqn.train.train`."""
+
+    total_timesteps: int = 40_000
+    """environment steps to train for (one step = one UAV's decision)"""
+    learning_rate: float = 4e-4
+    """Adam learning rate (Table I: alpha = 0.0004)"""
+    gamma: float = 0.99
+    """discount factor (Table I)"""
+    hidden: tuple[int, ...] = (64, 128, 128, 64)
+    """MLP layer sizes with ReLU (Table I: DQN layers)"""
+    buffer_size: int = 100_000
+    """replay memory (Table I)"""
+    batch_size: int = 64
+    """mini-batch sampled from the replay memory"""
+    learning_starts: int = 1_000
+    """steps of pure exploration before the first update"""
+    train_frequency: int = 1
+    """environment steps between gradient updates"""
+    target_network_frequency: int = 500
+    """O: steps between copies of the estimate network into the target network"""
+    start_e: float = 1.0
+    """initial exploration rate"""
+    end_e: float = 0.05
+    """floor of the exploration rate"""
+    e_decay: float = 0.995
+    """epsilon <- max(end_e, epsilon * e_decay) at the end of every episode (Table I)"""
+    loss: str = "mse"
+    """'mse' (Table I) or 'huber'"""
+    horizon: int = 200
+    """slots per training episode"""
+    seed: int = 0
+    """seed of the network, the replay sampling, exploration and the environment"""
+    checkpoints: int = 10
+    """checkpoints per run (at the first episode end after each 1/checkpoints of the steps) and at the end"""
+
+    def __post_init__(self) -> None:
+        errors = []
+        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints"):
+            v = getattr(self, f)
+            if not isinstance(v, int) or v < 1:
+                errors.append(f"{f}: expected a whole number >= 1, got {v!r}")
+        if not 0 < self.learning_rate < 1:
+            errors.append(f"learning_rate: expected a value in (0, 1), got {self.learning_rate!r}")
+        if not 0 <= self.gamma <= 1:
+            errors.append(f"gamma: expected a value in [0, 1], got {self.gamma!r}")
+        if self.loss not in ("mse", "huber"):
+            errors.append(f"loss: expected 'mse' or 'huber', got {self.loss!r}")
+        if not 0 <= self.end_e <= self.start_e <= 1:
+            errors.append("start_e, end_e: expected 0 <= end_e <= start_e <= 1")
+        if errors:
+            raise DesimError("; ".join(errors))
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> DqnConfig:
+        names = {f.name for f in fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise DesimError(f"unknown DQN settings {sorted(unknown)}")
+        d = dict(d)
+        if "hidden" in d:
+            d["hidden"] = tuple(d["hidden"])
+        return cls(**d)
+
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]

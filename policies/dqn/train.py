@@ -1,0 +1,207 @@
+"""DQN training, top to bottom (Algorithms 1 and 2 of the paper; CleanRL's layout).
+
+The agent acts on :class:`desim_uav.envs.UavAoIEnv`: the state of Sec. V-A.1
+(AoI, UAV positions, Delta_u, the predictor's activity; the predictor decides
+FA-DRL, Bayes-DRL, LSTM-DRL or genie-DRL), one UAV's (device, move) per
+environment step, and the reward of eq. (reward_function).
+
+Checkpoints are taken at episode boundaries, where the environment's whole
+state is its random generator (a running SimPy episode holds generator frames,
+which cannot be saved): the first boundary after every 1/``checkpoints`` of the
+steps, and at the end. Re-running with the same folder resumes from the last
+one and gives, on CPU, the same network as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from desim_uav.errors import DesimError
+from desim_uav.scenario import dump_toml, load_scenario
+from policies.dqn import checkpoint
+from policies.dqn.config import DqnConfig
+from policies.dqn.network import QNetwork, masked_argmax, masked_max
+from policies.dqn.replay import ReplayBuffer
+
+LOG_FIELDS = ("step", "episode", "episode_reward", "mean_aoi", "epsilon", "loss", "steps_per_s")
+
+
+class TrainingDiverged(DesimError):
+    """A loss or reward became NaN or infinite."""
+
+
+@dataclass
+class TrainResult:
+    run_dir: Path
+    steps: int
+    episodes: int
+    resumed_from: int
+
+
+def _env(scenario, predictor: str, horizon: int):
+    from desim_uav.envs import UavAoIEnv
+
+    return UavAoIEnv(scenario=scenario, predictor=predictor, horizon=horizon)
+
+
+def train(
+    scenario: Any,
+    predictor: str,
+    config: DqnConfig,
+    run_dir: str | Path,
+    progress: Callable[[int, int], None] | None = None,
+    stop_after: int | None = None,
+) -> TrainResult:
+    """Train (or resume) a DQN into ``run_dir``; see the module docstring.
+
+    ``stop_after`` ends the process-local loop early after that many steps
+    without a final checkpoint (for tests of interrupted runs).
+    """
+    run_dir = Path(run_dir)
+    sc = load_scenario(scenario)
+    torch.set_num_threads(1)
+    cfg = config
+
+    # -- Algorithm 1, lines 1-2: devices, the state, epsilon, gamma, alpha, O -----------
+    env = _env(sc, predictor, cfg.horizon)
+    n_in = int(env.observation_space.shape[0])
+    n_act = int(env.action_space.n)
+    torch.manual_seed(cfg.seed)
+    q = QNetwork(n_in, n_act, cfg.hidden)  # estimate network, theta_1
+    target = QNetwork(n_in, n_act, cfg.hidden)  # target network, theta_2
+    target.load_state_dict(q.state_dict())
+    optimizer = torch.optim.Adam(q.parameters(), lr=cfg.learning_rate, fused=True)
+    memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act)
+    rng = np.random.default_rng(cfg.seed)
+    step, episode, epsilon, log_rows = 0, 0, cfg.start_e, 0
+    scenario_toml = dump_toml(sc, with_docs=False)
+
+    resumed_from = 0
+    if (run_dir / checkpoint.FILENAME).exists():
+        ck = checkpoint.load(run_dir)
+        _check_same_run(ck, cfg, scenario_toml, predictor, run_dir)
+        q.load_state_dict(ck["q"])
+        target.load_state_dict(ck["target"])
+        optimizer.load_state_dict(ck["optimizer"])
+        memory.load_state_dict(ck["replay"])
+        rng.bit_generator.state = ck["rng"]["numpy"]
+        torch.set_rng_state(ck["rng"]["torch"])
+        step, episode, epsilon, log_rows = ck["step"], ck["episode"], ck["epsilon"], ck["log_rows"]
+        resumed_from = step
+        if ck.get("finished"):
+            return TrainResult(run_dir, step, episode, resumed_from)
+        env.reset(seed=0)  # builds the environment, then its generator is put back
+        env.np_random.bit_generator.state = ck["rng"]["env"]
+        obs, info = env.reset()
+    else:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "scenario.toml").write_text(scenario_toml, encoding="utf-8")
+        (run_dir / "config.json").write_text(json.dumps({"predictor": predictor, **cfg.to_dict()}, indent=2) + "\n")
+        obs, info = env.reset(seed=cfg.seed)
+    log_path = run_dir / "log.csv"
+    _truncate_log(log_path, log_rows)
+
+    every = max(1, cfg.total_timesteps // cfg.checkpoints)
+    next_checkpoint = (step // every + 1) * every
+    loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
+    t_start, s_start = time.perf_counter(), step
+    ran = 0
+
+    def snapshot(finished: bool) -> None:
+        checkpoint.save(run_dir, {
+            "config": cfg.to_dict(), "config_digest": cfg.digest(), "scenario_toml": scenario_toml,
+            "predictor": predictor, "n_inputs": n_in, "n_actions": n_act,
+            "step": step, "episode": episode, "epsilon": epsilon, "log_rows": log_rows, "finished": finished,
+            "q": q.state_dict(), "target": target.state_dict(), "optimizer": optimizer.state_dict(),
+            "replay": memory.state_dict(),
+            "rng": {"numpy": rng.bit_generator.state, "torch": torch.get_rng_state(),
+                    "env": env.np_random.bit_generator.state},
+        })
+
+    with log_path.open("a", newline="") as fh:
+        log = csv.writer(fh)
+        if log_rows == 0:
+            log.writerow(LOG_FIELDS)
+        # -- Algorithm 1, lines 10-19: episodes of steps ---------------------------------
+        while step < cfg.total_timesteps:
+            # line 12: a random valid action with probability epsilon, else the greedy one
+            mask = info["action_mask"]
+            if rng.random() < epsilon:
+                action = int(rng.choice(np.flatnonzero(mask)))
+            else:
+                with torch.inference_mode():
+                    action = int(masked_argmax(q(torch.from_numpy(obs)), torch.from_numpy(mask)))
+            next_obs, reward, terminated, truncated, next_info = env.step(action)
+            if not np.isfinite(reward):
+                raise TrainingDiverged(f"step {step}: the reward is {reward}; check the scenario's reward weights")
+            # line 13: save <s, a, r, s'> in the replay memory
+            memory.add(obs, action, reward, next_obs, terminated, next_info["action_mask"])
+            episode_reward += reward
+            if "mean_aoi" in next_info:
+                episode_aoi += next_info["mean_aoi"]
+                n_slots += 1
+            # lines 14-15: sample a mini-batch and take a gradient step on the TD error
+            if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
+                s, a, r, s2, done, m2 = memory.sample(cfg.batch_size, rng)
+                with torch.no_grad():
+                    y = r + cfg.gamma * (1.0 - done) * masked_max(target(s2), m2)
+                q_sa = q(s).gather(1, a[:, None]).squeeze(1)
+                loss = nn.functional.mse_loss(q_sa, y) if cfg.loss == "mse" else nn.functional.smooth_l1_loss(q_sa, y)
+                loss_value = loss.detach().item()
+                if not np.isfinite(loss_value):
+                    raise TrainingDiverged(f"step {step}: the loss is {loss_value}; lower the learning rate or the reward scale")
+                optimizer.zero_grad()
+                loss.backward()
+                optimizer.step()
+            # line 15: theta_2 <- theta_1 every O steps
+            if step % cfg.target_network_frequency == 0:
+                target.load_state_dict(q.state_dict())
+            step += 1
+            ran += 1
+            obs, info = next_obs, next_info
+            if progress is not None and step % 256 == 0:
+                progress(step, cfg.total_timesteps)
+            if terminated or truncated:
+                episode += 1
+                epsilon = max(cfg.end_e, epsilon * cfg.e_decay)
+                rate = (step - s_start) / max(time.perf_counter() - t_start, 1e-9)
+                log.writerow([step, episode, episode_reward, episode_aoi / max(n_slots, 1), epsilon, loss_value, round(rate, 1)])
+                fh.flush()
+                log_rows += 1
+                episode_reward, episode_aoi, n_slots = 0.0, 0.0, 0
+                if step >= next_checkpoint and step < cfg.total_timesteps:
+                    snapshot(finished=False)
+                    next_checkpoint = (step // every + 1) * every
+                obs, info = env.reset()
+            if stop_after is not None and ran >= stop_after:
+                return TrainResult(run_dir, step, episode, resumed_from)
+    snapshot(finished=True)
+    if progress is not None:
+        progress(step, cfg.total_timesteps)
+    return TrainResult(run_dir, step, episode, resumed_from)
+
+
+def _check_same_run(ck: dict, cfg: DqnConfig, scenario_toml: str, predictor: str, run_dir: Path) -> None:
+    if ck.get("config_digest") != cfg.digest():
+        raise DesimError(f"{run_dir} holds a run with other settings; give a new --out folder or the same settings to resume")
+    if ck.get("scenario_toml") != scenario_toml or ck.get("predictor") != predictor:
+        raise DesimError(f"{run_dir} holds a run of another scenario or predictor; give a new --out folder")
+
+
+def _truncate_log(path: Path, rows: int) -> None:
+    """Keep the header and the first ``rows`` rows: what the last checkpoint had logged."""
+    if not path.exists():
+        return
+    lines = path.read_text().splitlines(keepends=True)
+    keep = lines[: rows + 1] if rows else []
+    path.write_text("".join(keep))

@@ -1,0 +1,135 @@
+"""DQN: checkpoints (atomic, safe, resumable bit-identically after SIGKILL), policy from a run folder."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("gymnasium")
+
+from desim_uav.errors import DesimError  # noqa: E402
+from desim_uav.simulation import policy_context, simulate  # noqa: E402
+from desim_uav.world import build_world  # noqa: E402
+from policies import make_policy  # noqa: E402
+from policies.dqn import checkpoint  # noqa: E402
+from policies.dqn.agent import DqnPolicy  # noqa: E402
+from policies.dqn.config import DqnConfig  # noqa: E402
+from policies.dqn.train import TrainingDiverged, train  # noqa: E402
+
+
+class Evil:
+    """Unpickling an instance needs code; torch.load(weights_only=True) must refuse it."""
+
+
+TINY = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=3)
+
+
+def weights(run_dir):
+    return checkpoint.load(run_dir)["q"]
+
+
+def test_save_load_gives_identical_actions(tmp_path):
+    train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+    p1, p2 = DqnPolicy.load(tmp_path / "run"), make_policy(str(tmp_path / "run"))
+    for a, b in zip(p1.q.state_dict().values(), p2.q.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    r1 = simulate("paper", p1, slots=200, seed=5, predictor="fa")
+    r2 = simulate("paper", p2, slots=200, seed=5, predictor="fa")
+    assert np.array_equal(r1.arrays["served"], r2.arrays["served"])
+    log = (tmp_path / "run" / "log.csv").read_text().splitlines()
+    assert log[0].startswith("step,episode,episode_reward") and len(log) == 1 + 1200 // 80
+
+
+def test_resume_in_process_is_bit_identical(tmp_path):
+    train("paper", "fa", DqnConfig(**TINY), tmp_path / "a")
+    # stop mid-run after the 400-step checkpoint (steps 400..479 are lost), then resume
+    train("paper", "fa", DqnConfig(**TINY), tmp_path / "b", stop_after=470)
+    assert checkpoint.load(tmp_path / "b")["step"] == 400
+    res = train("paper", "fa", DqnConfig(**TINY), tmp_path / "b")
+    assert res.resumed_from == 400
+    for (k, a), b in zip(weights(tmp_path / "a").items(), weights(tmp_path / "b").values(), strict=True):
+        assert torch.equal(a, b), k
+    assert (tmp_path / "a" / "log.csv").read_text().split("\n")[1].split(",")[:5] == (
+        (tmp_path / "b" / "log.csv").read_text().split("\n")[1].split(",")[:5]
+    )
+
+
+@pytest.mark.slow
+def test_sigkill_and_rerun_gives_the_uninterrupted_policy(tmp_path):
+    argv = [sys.executable, "-m", "desim_uav.cli.main", "train", "-s", "paper", "--predictor", "fa",
+            "-n", "2400", "--horizon", "40", "--seed", "2", "--no-progress"]
+    subprocess.run(argv + ["--out", str(tmp_path / "whole")], check=True, capture_output=True, timeout=300)
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(argv + ["--out", str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while not (killed / "checkpoint.pt").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    step_at_kill = checkpoint.load(killed)["step"]
+    assert 0 < step_at_kill < 2400
+    r = subprocess.run(argv + ["--out", str(killed)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "resumed at step" in r.stderr, r.stderr
+    for (k, a), b in zip(weights(tmp_path / "whole").items(), weights(killed).values(), strict=True):
+        assert torch.equal(a, b), k
+
+
+def test_damaged_and_foreign_checkpoints_are_refused(tmp_path):
+    run = tmp_path / "run"
+    train("paper", "fa", DqnConfig(**TINY), run)
+    good = (run / "checkpoint.pt").read_bytes()
+    (run / "checkpoint.pt").write_bytes(good[: len(good) // 2])
+    with pytest.raises(DesimError, match="not a readable desim-uav checkpoint"):
+        train("paper", "fa", DqnConfig(**TINY), run)
+    assert len((run / "checkpoint.pt").read_bytes()) == len(good) // 2  # never overwritten
+    r = subprocess.run([sys.executable, "-m", "desim_uav.cli.main", "simulate", "-s", "paper", "-p", str(run)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "truncated" in r.stderr and "Traceback" not in r.stderr
+    torch.save({"format": "something-else"}, run / "checkpoint.pt")
+    with pytest.raises(DesimError, match="not a desim-uav DQN checkpoint"):
+        DqnPolicy.load(run)
+    torch.save({"format": checkpoint.FORMAT, "x": Evil()}, run / "checkpoint.pt")
+    with pytest.raises(DesimError, match="not a readable"):
+        DqnPolicy.load(run)
+
+
+def test_other_settings_are_not_mixed(tmp_path):
+    train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+    with pytest.raises(DesimError, match="other settings"):
+        train("paper", "fa", DqnConfig(**{**TINY, "seed": 4}), tmp_path / "run")
+    with pytest.raises(DesimError, match="another scenario or predictor"):
+        train("paper", "bayes", DqnConfig(**TINY), tmp_path / "run")
+
+
+def test_nan_reward_stops_training_and_names_the_step(tmp_path, monkeypatch):
+    from desim_uav.envs.gym_env import UavAoIEnv
+
+    real = UavAoIEnv.step
+    calls = {"n": 0}
+
+    def poisoned(self, action):
+        calls["n"] += 1
+        out = list(real(self, action))
+        if calls["n"] == 77:
+            out[1] = float("nan")
+        return tuple(out)
+
+    monkeypatch.setattr(UavAoIEnv, "step", poisoned)
+    with pytest.raises(TrainingDiverged, match="step 76: the reward is nan"):
+        train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+
+
+def test_policy_refuses_another_problem_size(tmp_path):
+    train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+    p = DqnPolicy.load(tmp_path / "run")
+    world = build_world("dense")
+    with pytest.raises(DesimError, match="trained for a state of 40 inputs"):
+        p.reset(0, policy_context(world))
