@@ -133,3 +133,23 @@ def test_policy_refuses_another_problem_size(tmp_path):
     world = build_world("dense")
     with pytest.raises(DesimError, match="trained for a state of 40 inputs"):
         p.reset(0, policy_context(world))
+
+
+@pytest.mark.slow
+def test_dqn_learns_on_a_tiny_scenario(tmp_path):
+    """8 000 steps of genie-DRL beat random walk in reward, paired over evaluation seeds."""
+    from pathlib import Path
+
+    from analysis.confidence import t_interval
+    from analysis.metrics import summarize
+
+    tiny = str(Path(__file__).resolve().parents[1] / "scenarios" / "tiny.toml")
+    train(tiny, "genie", DqnConfig(total_timesteps=8000, horizon=100, seed=0), tmp_path / "run")
+    dqn = make_policy(str(tmp_path / "run"))
+
+    def reward(policy, seed):
+        return summarize(simulate(tiny, policy, slots=1000, seed=seed, predictor="genie"))["mean_reward"]
+
+    seeds = range(100, 104)
+    diff = [reward(dqn, s) - reward(make_policy("random"), s) for s in seeds]
+    assert t_interval(diff, 0.99).low > 0, diff

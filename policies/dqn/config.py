@@ -28,8 +28,8 @@ class DqnConfig:
     """mini-batch sampled from the replay memory"""
     learning_starts: int = 1_000
     """steps of pure exploration before the first update"""
-    train_frequency: int = 1
-    """environment steps between gradient updates"""
+    train_frequency: int = 4
+    """environment steps between gradient updates (the paper does not say; 4 is SB3's default)"""
     target_network_frequency: int = 500
     """O: steps between copies of the estimate network into the target network"""
     start_e: float = 1.0
