@@ -153,3 +153,22 @@ def test_dqn_learns_on_a_tiny_scenario(tmp_path):
     seeds = range(100, 104)
     diff = [reward(dqn, s) - reward(make_policy("random"), s) for s in seeds]
     assert t_interval(diff, 0.99).low > 0, diff
+
+
+def test_tune_grid_and_reward_function_2(tmp_path):
+    from policies.dqn.tune import parse_grid, r_dqn, tune
+
+    assert parse_grid("0,25x0,500,1000") == [(0, 0), (0, 500), (0, 1000), (25, 0), (25, 500), (25, 1000)]
+    with pytest.raises(DesimError, match="--grid"):
+        parse_grid("1,2,3")
+    meta = {"reward": (25.0, 500.0, "nW"), "power_ref_w": 3.1e-11}
+    # -A R P with P in nW: -(10 * 4 * 0.5)
+    assert r_dqn({"ergodic_age": 10.0, "accumulative_regret": 4, "ergodic_power_w": 0.5e-9}, meta) == pytest.approx(-20.0)
+    from pathlib import Path
+
+    tiny = str(Path(__file__).resolve().parents[1] / "scenarios" / "tiny.toml")
+    res = tune(tiny, "genie", [(0.0, 0.0), (25.0, 500.0)], tmp_path, inner_steps=600, episodes=4, eval_slots=100)
+    d = res.as_dict()
+    assert d["grid_choice"] == list(res.grid[int(np.argmax(res.grid_scores))])
+    assert len(d["pulls"]) == 4 and len(d["outer_q"]) == 2 and (tmp_path / "tune.json").exists()
+    assert all(s <= 0 for s in res.grid_scores)

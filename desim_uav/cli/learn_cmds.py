@@ -27,6 +27,25 @@ def add_parsers(sub) -> None:
     t.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
     t.set_defaults(func=cmd_train)
 
+    u = sub.add_parser(
+        "tune",
+        help="choose the reward weights (zeta1, zeta2): Algorithm 3's outer DQN and a plain grid search",
+        description="Train one inner DQN per (zeta1, zeta2) on the grid, score each with eq. (reward_function_2) "
+        "r = -A*R*P, and report the grid search's best pair beside the outer DQN's choice. Writes tune.json "
+        "and the inner runs (reused on a rerun) to --out.",
+    )
+    u.add_argument("--scenario", "-s", required=True, help="preset name or .toml file")
+    u.add_argument("--predictor", default="fa", choices=("fa", "bayes", "lstm", "genie", "stationary"))
+    u.add_argument("--grid", default="0,25,100x0,500,1000", help="zeta1 values x zeta2 values (default 0,25,100x0,500,1000)")
+    u.add_argument("--steps", "-n", type=positive_int, default=4000, help="training steps per inner DQN")
+    u.add_argument("--episodes", "-e", type=positive_int, default=30, help="outer DQN episodes (arm pulls)")
+    u.add_argument("--eval-slots", type=positive_int, default=500, help="slots per evaluation")
+    u.add_argument("--seed", type=nonneg_int, default=0)
+    u.add_argument("--out", "-o", required=True, help="output folder")
+    u.add_argument("--json", action="store_true", help="print tune.json")
+    u.add_argument("--no-progress", action="store_true")
+    u.set_defaults(func=cmd_tune)
+
     e = sub.add_parser(
         "evaluate",
         help="evaluate a trained run folder: ergodic metrics over episodes",
@@ -71,4 +90,26 @@ def cmd_evaluate(args) -> int:
         print_json(res)
     else:
         print_summary(res)
+    return 0
+
+
+def cmd_tune(args) -> int:
+    from desim_uav.cli.output import print_json
+    from desim_uav.cli.progress import slot_progress
+    from policies.dqn.tune import parse_grid, tune
+
+    grid = parse_grid(args.grid)
+    with slot_progress(len(grid) + args.episodes, "tune", enabled=not args.no_progress) as cb:
+        res = tune(args.scenario, args.predictor, grid, args.out, inner_steps=args.steps, episodes=args.episodes,
+                   eval_slots=args.eval_slots, seed=args.seed, progress=(lambda i, n: cb(i)) if cb else None)
+    if args.json:
+        print_json(res.as_dict())
+    else:
+        print("zeta1  zeta2   r_DQN = -A R P   A_e     R_c    P_e (nW)")
+        for m in res.metrics:
+            print(f"{m['zeta1']:5g} {m['zeta2']:6g} {m['r_dqn']:14.4g} {m['ergodic_age']:6.2f} "
+                  f"{m['accumulative_regret']:6d} {m['ergodic_power_w'] * 1e9:9.4f}")
+        agree = res.as_dict()["agree"]
+        print(f"grid search: {res.grid_choice}; outer DQN (Algorithm 3): {res.outer_choice}"
+              f" ({'agree, up to ties' if agree else 'differ'})")
     return 0
