@@ -8,6 +8,7 @@ only look numbers up.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -71,6 +72,25 @@ class World:
     @property
     def cells(self) -> int:
         return self.scenario.grid.cells
+
+    @cached_property
+    def tables(self) -> dict[str, list]:
+        """The per-slot lookup tables as nested Python lists (built once per world).
+
+        ``serve_fly``, ``serve_hover`` [x][y] quanta; ``power_uav`` [d][x][y] and
+        ``power_bs`` [d] in W; ``valid_moves`` [x][y][move] bool.
+        """
+        from desim_uav.model.grid import valid_move_mask
+
+        n = self.cells
+        valid = [[valid_move_mask((x, y), n).tolist() for y in range(n)] for x in range(n)]
+        return {
+            "serve_fly": self.costs.serve_fly.tolist(),
+            "serve_hover": self.costs.serve_hover.tolist(),
+            "power_uav": self.power_uav.tolist(),
+            "power_bs": self.power_bs.tolist(),
+            "valid_moves": valid,
+        }
 
 
 def _device_positions(sc: Scenario, seed: int) -> np.ndarray:

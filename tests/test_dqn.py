@@ -172,3 +172,15 @@ def test_tune_grid_and_reward_function_2(tmp_path):
     assert d["grid_choice"] == list(res.grid[int(np.argmax(res.grid_scores))])
     assert len(d["pulls"]) == 4 and len(d["outer_q"]) == 2 and (tmp_path / "tune.json").exists()
     assert all(s <= 0 for s in res.grid_scores)
+
+
+def test_numpy_inference_matches_torch(tmp_path):
+    train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+    fast, ref = DqnPolicy.load(tmp_path / "run"), DqnPolicy.load(tmp_path / "run")
+    ref.use_torch = True
+    x = np.random.default_rng(0).random((50, fast.n_inputs)).astype(np.float32)
+    with torch.no_grad():
+        np.testing.assert_allclose(np.stack([fast.q_values(r) for r in x]), ref.q(torch.from_numpy(x)).numpy(), rtol=1e-4, atol=1e-4)
+    a = simulate("paper", fast, slots=300, seed=2, predictor="fa")
+    b = simulate("paper", ref, slots=300, seed=2, predictor="fa")
+    assert np.array_equal(a.arrays["served"], b.arrays["served"])

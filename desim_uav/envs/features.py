@@ -43,6 +43,24 @@ def state_size(n_devices: int, n_uavs: int) -> int:
 
 def encode(obs, a_max: int, cells: int, battery_quanta: int, turn: int | None, taken) -> np.ndarray:
     """The float32 state vector of the table above; ``turn`` None gives the global view."""
+    out = encode_shared(obs, a_max, cells, battery_quanta)
+    return with_turn(out, len(obs.tolist("aoi")), len(obs.tolist("uav_cell")), turn, taken)
+
+
+def with_turn(shared: np.ndarray, d: int, u: int, turn: int | None, taken) -> np.ndarray:
+    """A copy of the slot's shared state with the deciding-UAV and taken blocks filled in."""
+    out = shared.copy()
+    o = 2 * d + 4 * u
+    if turn is not None:
+        out[o + turn] = 1.0
+    o += u
+    for dev in taken:
+        out[o + dev] = 1.0
+    return out
+
+
+def encode_shared(obs, a_max: int, cells: int, battery_quanta: int) -> np.ndarray:
+    """The state without the per-decision blocks (deciding UAV, taken), computed once per slot."""
     d = len(obs.tolist("aoi"))
     u = len(obs.tolist("uav_cell"))
     out = np.zeros(state_size(d, u), dtype=np.float32)
@@ -54,12 +72,6 @@ def encode(obs, a_max: int, cells: int, battery_quanta: int, turn: int | None, t
     out[o : o + u] = np.clip(obs.delta / battery_quanta, 0.0, 1.0)
     o += u
     out[o : o + u] = obs.away
-    o += u
-    if turn is not None:
-        out[o + turn] = 1.0
-    o += u
-    for dev in taken:
-        out[o + dev] = 1.0
     return out
 
 

@@ -28,7 +28,7 @@ from collections.abc import Generator
 import numpy as np
 
 from desim_uav.errors import PolicyError
-from desim_uav.model.grid import MOVES, valid_move_mask
+from desim_uav.model.grid import MOVES
 from desim_uav.observation import Observation
 from desim_uav.processes.uav import SERVICE, TRANSIT
 
@@ -66,8 +66,9 @@ class Controller:
         self.predictor_truth = bool(getattr(self.predictor, "needs_truth", False))
         costs = w.costs
         self.fly, self.hover = costs.fly, costs.hover
-        self.serve_fly, self.serve_hover = costs.serve_fly.tolist(), costs.serve_hover.tolist()
-        self.power_uav, self.power_bs = w.power_uav.tolist(), w.power_bs.tolist()
+        tables = w.tables
+        self.serve_fly, self.serve_hover = tables["serve_fly"], tables["serve_hover"]
+        self.power_uav, self.power_bs = tables["power_uav"], tables["power_bs"]
         self.privileged = bool(getattr(self.policy, "privileged", False))
         #: A_d after the last slot, eq. (AoI_update)
         self.A: list[int] = [int(sc.aoi.initial)] * D
@@ -77,10 +78,8 @@ class Controller:
         self._prob_list: list[float] = []
         # the valid-move table, indexed by grid cell
         n = self.cells
-        self.valid_table = np.array(
-            [[valid_move_mask((x, y), n) for y in range(n)] for x in range(n)], dtype=bool
-        )
-        self._valid_lists = self.valid_table.tolist()
+        self._valid_lists = w.tables["valid_moves"]
+        self.valid_table = np.array(self._valid_lists, dtype=bool)
         self._origin = (n - 1) / 2.0
         self._spacing = sc.grid.spacing_m
         self.obs = Observation(0, source=self, truth=self.privileged)

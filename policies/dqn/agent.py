@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from desim_uav.envs.features import action_mask, decode, encode
+from desim_uav.envs.features import action_mask, decode, encode_shared, with_turn
 from desim_uav.errors import DesimError
 from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy
@@ -21,14 +21,27 @@ class DqnPolicy(Policy):
 
     ``predictor`` is the traffic predictor the network was trained with; the
     experiment runner feeds the simulation that predictor unless told otherwise.
+    Inference runs the same weights as plain numpy matrix products (float32),
+    which is several times faster than torch's module dispatch for one state;
+    ``use_torch=True`` runs the torch network instead (they agree, tested).
     """
 
-    def __init__(self, q: QNetwork, n_inputs: int, predictor: str, run_dir: str):
+    def __init__(self, q: QNetwork, n_inputs: int, predictor: str, run_dir: str, use_torch: bool = False):
         super().__init__()
         self.q = q.eval()
         self.n_inputs = n_inputs
         self.predictor = predictor
         self.name = str(run_dir)
+        self.use_torch = use_torch
+        linears = [m for m in q.net if isinstance(m, torch.nn.Linear)]
+        self._layers = [(m.weight.detach().numpy().T.copy(), m.bias.detach().numpy().copy()) for m in linears]
+
+    def q_values(self, x: np.ndarray) -> np.ndarray:
+        """Q(s, .) for one float32 state, in numpy."""
+        *hidden, (w_out, b_out) = self._layers
+        for w, b in hidden:
+            x = np.maximum(x @ w + b, 0.0)
+        return x @ w_out + b_out
 
     @classmethod
     def load(cls, run_dir: str | Path) -> DqnPolicy:
@@ -53,14 +66,19 @@ class DqnPolicy(Policy):
         self._D, self._U = context.n_devices, context.n_uavs
         torch.set_num_threads(1)
 
-    @torch.inference_mode()
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
         taken: list[int] = []
         out = np.zeros((self._U, 2), dtype=np.int64)
+        shared = encode_shared(obs, *self._enc)
         for u in range(self._U):
-            x = torch.from_numpy(encode(obs, *self._enc, u, taken))
-            m = torch.from_numpy(action_mask(obs, u, taken, self._D))
-            dev, mv = decode(int(masked_argmax(self.q(x), m)))
+            x = with_turn(shared, self._D, self._U, u, taken)
+            m = action_mask(obs, u, taken, self._D)
+            if self.use_torch:
+                with torch.inference_mode():
+                    a = int(masked_argmax(self.q(torch.from_numpy(x)), torch.from_numpy(m)))
+            else:
+                a = int(np.argmax(np.where(m.astype(bool), self.q_values(x), -np.inf)))
+            dev, mv = decode(a)
             out[u] = dev, mv
             if dev >= 0:
                 taken.append(dev)
