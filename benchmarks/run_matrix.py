@@ -14,7 +14,7 @@ import argparse
 import json
 import sys
 
-from desim_uav.bench.runner import bench
+from analysis.bench import bench
 from desim_uav.scenario import load_scenario
 
 

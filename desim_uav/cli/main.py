@@ -62,7 +62,7 @@ def cmd_policies(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from desim_uav.bench.runner import bench
+    from analysis.bench import bench
     from desim_uav.cli.output import print_json
     from policies import make_policy
 

@@ -1,6 +1,6 @@
 """Time the simulator against the naive SimPy model (:mod:`desim_uav.bench.naive`).
 
->>> from desim_uav.bench.runner import bench
+>>> from analysis.bench import bench
 >>> bench("paper", "greedy", slots=20000)   # doctest: +SKIP
 {'scenario': 'paper', 'policy': 'greedy', 'slots': 20000, 'slots_per_s': ..., ...}
 
@@ -18,24 +18,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from analysis.metrics import summarize
 from desim_uav.bench.naive import simulate_naive
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import simulate
 from desim_uav.world import build_world
-
-
-def _summarizer() -> Callable[[Any], Any]:
-    try:
-        from analysis.metrics import summarize
-    except ImportError:  # analysis is optional here: time the simulation alone
-        return lambda record: None
-    return summarize
-
-
-def _make_policy(name: str):
-    from policies import make_policy  # the application layer: bench is run from the CLI
-
-    return make_policy(name)
+from policies import make_policy
 
 
 def _best_time(fn: Callable[[], Any], results: list[float]) -> None:
@@ -75,14 +63,13 @@ def bench(
     sc = load_scenario(scenario)
     world = build_world(sc, seed)
     D, U, K = world.n_devices, world.n_uavs, world.n_events
-    summarize = _summarizer()
     n_naive = slots if naive_slots is None else int(naive_slots)
 
     def main() -> None:
-        summarize(simulate(sc, _make_policy(policy_name), slots=slots, seed=seed))
+        summarize(simulate(sc, make_policy(policy_name), slots=slots, seed=seed))
 
     def naive() -> None:
-        summarize(simulate_naive(sc, _make_policy(policy_name), n_naive, seed=seed))
+        summarize(simulate_naive(sc, make_policy(policy_name), n_naive, seed=seed))
 
     main_t: list[float] = []
     naive_t: list[float] = []
