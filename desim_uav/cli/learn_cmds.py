@@ -23,6 +23,7 @@ def add_parsers(sub) -> None:
     t.add_argument("--seed", type=nonneg_int, default=0, help="seed (network, exploration, replay, environment)")
     t.add_argument("--horizon", type=positive_int, default=200, help="slots per training episode (default 200)")
     t.add_argument("--loss", choices=("mse", "huber"), default="mse", help="TD loss (Table I: mse)")
+    t.add_argument("--reward-scale", type=float, default=1.0, help="multiply rewards in the TD targets (default 1)")
     t.add_argument("--out", "-o", required=True, help="run folder")
     t.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
     t.set_defaults(func=cmd_train)
@@ -66,7 +67,9 @@ def cmd_train(args) -> int:
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
-    cfg = DqnConfig(total_timesteps=args.steps, seed=args.seed, horizon=args.horizon, loss=args.loss)
+    cfg = DqnConfig(
+        total_timesteps=args.steps, seed=args.seed, horizon=args.horizon, loss=args.loss, reward_scale=args.reward_scale
+    )
     with slot_progress(args.steps, "train", enabled=not args.no_progress) as cb:
         res = train(args.scenario, args.predictor, cfg, args.out, progress=(lambda s, n: cb(s)) if cb else None)
     how = f"resumed at step {res.resumed_from}" if res.resumed_from else "from scratch"

@@ -40,6 +40,8 @@ class DqnConfig:
     """epsilon <- max(end_e, epsilon * e_decay) at the end of every episode (Table I)"""
     loss: str = "mse"
     """'mse' (Table I) or 'huber'"""
+    reward_scale: float = 1.0
+    """rewards are multiplied by this in the TD targets (the optimal policy does not change)"""
     horizon: int = 200
     """slots per training episode"""
     seed: int = 0
@@ -57,6 +59,8 @@ class DqnConfig:
             errors.append(f"learning_rate: expected a value in (0, 1), got {self.learning_rate!r}")
         if not 0 <= self.gamma <= 1:
             errors.append(f"gamma: expected a value in [0, 1], got {self.gamma!r}")
+        if not (self.reward_scale > 0 and self.reward_scale < float("inf")):
+            errors.append(f"reward_scale: expected a finite value > 0, got {self.reward_scale!r}")
         if self.loss not in ("mse", "huber"):
             errors.append(f"loss: expected 'mse' or 'huber', got {self.loss!r}")
         if not 0 <= self.end_e <= self.start_e <= 1:

@@ -145,7 +145,7 @@ def train(
             if not np.isfinite(reward):
                 raise TrainingDiverged(f"step {step}: the reward is {reward}; check the scenario's reward weights")
             # line 13: save <s, a, r, s'> in the replay memory
-            memory.add(obs, action, reward, next_obs, terminated, next_info["action_mask"])
+            memory.add(obs, action, reward * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
             episode_reward += reward
             if "mean_aoi" in next_info:
                 episode_aoi += next_info["mean_aoi"]
