@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from desim_uav.envs.features import action_mask, encode
+from desim_uav.envs.features import action_mask, encode_shared, with_turn
 from desim_uav.model.reward import immediate_reward, power_in_reward_unit
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import Simulation
@@ -38,6 +38,8 @@ class EnvCore:
         self.n_devices, self.n_uavs = world.n_devices, world.n_uavs
         self.sim: Simulation | None = None
         self.obs = None
+        self._shared_key = None
+        self._shared = None
 
     def reset(self, seed: int) -> None:
         world = build_world(self.scenario, seed)
@@ -62,8 +64,13 @@ class EnvCore:
         return reward, {"mean_aoi": mean_age, "mean_power_w": mean_power_w, "regret": regret}
 
     def encode(self, turn: int | None, taken) -> np.ndarray:
-        sc = self.scenario
-        return encode(self.obs, sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta, turn, taken)
+        """The state for UAV ``turn`` (None: the global view); the slot's shared part is cached."""
+        key = (id(self.sim), self.obs.t, self.done)
+        if self._shared_key != key:
+            sc = self.scenario
+            self._shared = encode_shared(self.obs, sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
+            self._shared_key = key
+        return with_turn(self._shared, self.n_devices, self.n_uavs, turn, taken)
 
     def mask(self, turn: int, taken) -> np.ndarray:
         return action_mask(self.obs, min(turn, self.n_uavs - 1), taken, self.n_devices)

@@ -13,7 +13,7 @@ from desim_uav.errors import DesimError
 from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy
 from policies.dqn import checkpoint
-from policies.dqn.network import QNetwork, masked_argmax
+from policies.dqn.network import QNetwork, forward_numpy, masked_argmax, numpy_layers
 
 
 class DqnPolicy(Policy):
@@ -33,15 +33,11 @@ class DqnPolicy(Policy):
         self.predictor = predictor
         self.name = str(run_dir)
         self.use_torch = use_torch
-        linears = [m for m in q.net if isinstance(m, torch.nn.Linear)]
-        self._layers = [(m.weight.detach().numpy().T.copy(), m.bias.detach().numpy().copy()) for m in linears]
+        self._layers = numpy_layers(self.q)
 
     def q_values(self, x: np.ndarray) -> np.ndarray:
         """Q(s, .) for one float32 state, in numpy."""
-        *hidden, (w_out, b_out) = self._layers
-        for w, b in hidden:
-            x = np.maximum(x @ w + b, 0.0)
-        return x @ w_out + b_out
+        return forward_numpy(self._layers, x)
 
     @classmethod
     def load(cls, run_dir: str | Path) -> DqnPolicy:

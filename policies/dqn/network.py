@@ -28,3 +28,23 @@ def masked_argmax(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
 
 def masked_max(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return torch.where(mask.bool(), q, torch.finfo(q.dtype).min).max(dim=-1).values
+
+
+def numpy_layers(q: QNetwork) -> list[tuple]:
+    """(W^T, b) of every linear layer as numpy *views* of the parameters.
+
+    The optimiser and ``load_state_dict`` update parameters in place, so the
+    views always hold the current weights; :func:`forward_numpy` on them is
+    the network's forward pass without torch's per-call dispatch.
+    """
+    return [(m.weight.detach().numpy().T, m.bias.detach().numpy()) for m in q.net if isinstance(m, nn.Linear)]
+
+
+def forward_numpy(layers: list[tuple], x):
+    """Q(s, .) for one state from :func:`numpy_layers` (ReLU between layers)."""
+    import numpy as np
+
+    *hidden, (w_out, b_out) = layers
+    for w, b in hidden:
+        x = np.maximum(x @ w + b, 0.0)
+    return x @ w_out + b_out

@@ -21,15 +21,17 @@ class ReplayBuffer:
         self.next_masks = torch.zeros((capacity, n_actions), dtype=torch.bool)
         self.pos = 0
         self.size = 0
+        # numpy views of the same memory: cheap single-row writes
+        self._np = {k: getattr(self, k).numpy() for k in ("obs", "next_obs", "actions", "rewards", "dones", "next_masks")}
 
     def add(self, obs, action: int, reward: float, next_obs, done: bool, next_mask) -> None:
-        i = self.pos
-        self.obs[i] = torch.from_numpy(obs)
-        self.next_obs[i] = torch.from_numpy(next_obs)
-        self.actions[i] = int(action)
-        self.rewards[i] = float(reward)
-        self.dones[i] = float(done)
-        self.next_masks[i] = torch.from_numpy(np.asarray(next_mask, dtype=bool))
+        i, v = self.pos, self._np
+        v["obs"][i] = obs
+        v["next_obs"][i] = next_obs
+        v["actions"][i] = action
+        v["rewards"][i] = reward
+        v["dones"][i] = done
+        v["next_masks"][i] = next_mask
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 

@@ -30,7 +30,7 @@ from desim_uav.errors import DesimError
 from desim_uav.scenario import dump_toml, load_scenario
 from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
-from policies.dqn.network import QNetwork, masked_argmax, masked_max
+from policies.dqn.network import QNetwork, forward_numpy, masked_max, numpy_layers
 from policies.dqn.replay import ReplayBuffer
 
 LOG_FIELDS = ("step", "episode", "episode_reward", "mean_aoi", "epsilon", "loss", "steps_per_s")
@@ -110,6 +110,7 @@ def train(
         obs, info = env.reset(seed=cfg.seed)
     log_path = run_dir / "log.csv"
     _truncate_log(log_path, log_rows)
+    q_views = numpy_layers(q)
 
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
@@ -138,9 +139,8 @@ def train(
             mask = info["action_mask"]
             if rng.random() < epsilon:
                 action = int(rng.choice(np.flatnonzero(mask)))
-            else:
-                with torch.inference_mode():
-                    action = int(masked_argmax(q(torch.from_numpy(obs)), torch.from_numpy(mask)))
+            else:  # the estimate network's current weights, read through numpy views
+                action = int(np.argmax(np.where(mask.astype(bool), forward_numpy(q_views, obs), -np.inf)))
             next_obs, reward, terminated, truncated, next_info = env.step(action)
             if not np.isfinite(reward):
                 raise TrainingDiverged(f"step {step}: the reward is {reward}; check the scenario's reward weights")
