@@ -51,6 +51,11 @@ BAD = [
     (lambda t: ["trace", "-s", "paper", "-p", "tdma", "-n", "10", "--out", "/proc/forbidden/x.npz"], "cannot write"),
     (lambda t: ["scenario", "show", "nosuch"], "unknown scenario"),
     (lambda t: ["simulate", "-s", "paper", "-p", "greedy@nope"], "unknown predictor 'nope'"),
+    (lambda t: ["evaluate", str(t)], "not a trained run folder"),
+    (lambda t: ["train", "-s", "paper", "-n", "0", "--out", str(t / "r")], "--steps/-n: expected a whole number >= 1"),
+    (lambda t: ["train", "-s", "paper", "--predictor", "oracle", "--out", str(t / "r")], "invalid choice: 'oracle'"),
+    (lambda t: ["tune", "-s", "paper", "--grid", "1,2", "--out", str(t / "r")], "--grid: expected"),
+    (lambda t: ["tune", "-s", "paper", "--grid=-1x0", "--out", str(t / "r")], "--grid: weights must be finite and >= 0"),
     (lambda t: ["simulate", "-s", "paper", "-p", "greedy", "--predictor", "nope"], "invalid choice: 'nope'"),
 ]
 
@@ -145,3 +150,23 @@ def test_help_explains_itself():
     for sub in ("simulate", "compare", "trace", "scenario", "bench"):
         h = cli(sub, "--help")
         assert h.returncode == 0 and "usage:" in h.stdout
+
+
+def test_train_evaluate_tune_end_to_end(tmp_path):
+    from pathlib import Path
+
+    tiny = str(Path(__file__).resolve().parents[1] / "scenarios" / "tiny.toml")
+    run = tmp_path / "run"
+    r = cli("train", "-s", tiny, "--predictor", "genie", "-n", "600", "--horizon", "30", "--out", str(run), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    for name in ("checkpoint.pt", "log.csv", "scenario.toml", "config.json"):
+        assert (run / name).exists()
+    r = cli("evaluate", str(run), "--episodes", "2", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["predictor"] == "genie" and len(out["replications"]) == 2 and "ergodic_age" in out
+    r = cli("tune", "-s", tiny, "--predictor", "genie", "--grid", "0x0,500", "-n", "300", "-e", "3",
+            "--eval-slots", "60", "--out", str(tmp_path / "tune"), "--json", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    t = json.loads(r.stdout)
+    assert t["grid"] == [[0.0, 0.0], [0.0, 500.0]] and len(t["pulls"]) == 3 and "agree" in t
