@@ -112,7 +112,7 @@ class GreedyAoI(Policy):
         else:
             score = obs.aoi * self._activity(obs)
             top = np.argsort(-score, kind="stable")[: self._U]
-            chosen = [int(d) for d in top if score[d] > 0]
+            chosen = top[score[top] > 0].tolist()
         action = [[-1, 0] for _ in range(self._U)]
         if chosen:
             cells = obs.tolist("uav_cell")
