@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from desim_uav.model.reward import power_in_reward_unit
+from desim_uav.recorder import trips_started
 
 #: Summary keys, in the order tables print them.
 SUMMARY_METRICS = (
@@ -81,7 +82,7 @@ def summarize(record: Any, warmup: int | None = None) -> dict[str, float | int]:
     deliveries = int(a["deliveries"][w0:].sum())
     quantum_j = record.meta["battery_j"] / record.meta["battery_quanta"]
     mode = a["mode"][w0:]
-    trips = int(((mode[1:] == 1) & (mode[:-1] == 0)).sum() + (mode[:1] == 1).sum()) if len(mode) else 0
+    trips = int(trips_started(mode).sum())
     return {
         "ergodic_age": float(s["avg_age"].mean()),
         "ergodic_power_w": float(s["avg_power_w"].mean()),

@@ -185,6 +185,19 @@ class SlotLog:
         self.record.meta["slots_run"] = n
 
 
+def trips_started(mode: np.ndarray) -> np.ndarray:
+    """(U,) recharging trips begun in a (T, U) ``mode`` record.
+
+    A trip begins where a UAV leaves service (mode 0) for transit (1), or for
+    charging (2) when it is recalled at its depot; a UAV away in the first row
+    counts as one trip begun.
+    """
+    away = np.asarray(mode) != 0
+    if away.shape[0] == 0:
+        return np.zeros(away.shape[1:], dtype=np.int64)
+    return (away[1:] & ~away[:-1]).sum(axis=0) + away[0]
+
+
 def atomic_savez(path: str | Path, arrays: dict[str, np.ndarray], compress: bool = True) -> Path:
     """``np.savez[_compressed]`` to a temporary file in the same folder, then ``os.replace``."""
     path = Path(path)

@@ -18,7 +18,7 @@ from desim_uav.processes.controller import Controller
 from desim_uav.processes.event_chain import EventChain
 from desim_uav.processes.traffic import DeviceTraffic
 from desim_uav.processes.uav import Uav
-from desim_uav.recorder import RunRecord
+from desim_uav.recorder import RunRecord, trips_started
 from desim_uav.scenario import dump_toml
 from desim_uav.streams import stream
 from desim_uav.world import World, build_world
@@ -185,17 +185,12 @@ class Simulation:
     def _finish(self) -> RunRecord:
         self.record.meta.update(
             recharge_trips=[u.trips for u in self.uavs],
-            trips_started=[self._trips_started(u) for u in range(self.world.n_uavs)],
+            trips_started=trips_started(self.record.arrays["mode"]).tolist(),
             invalid_moves=self.controller.invalid_moves,
             duplicate_picks=self.controller.duplicates,
             event_toggles=[c.toggles for c in self.chains],
         )
         return self.record
-
-    def _trips_started(self, u: int) -> int:
-        mode = self.record.arrays["mode"][:, u]
-        started = (mode[1:] == 1) & (mode[:-1] == 0)
-        return int(started.sum() + (mode[0] == 1))
 
 
 def simulate(

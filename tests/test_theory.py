@@ -138,6 +138,8 @@ def test_slots_per_charge_match_energy_formulas(name, serve):
     mode = rec.arrays["mode"][:, 0]
     assert run_lengths(mode, 0)[:4] == [n] * 4
     assert run_lengths(np.where(mode > 0, 1, 0), 1)[:4] == [sc.charging.duration_slots] * 4
+    # four trips begin in these slots; recalled at the depot, each goes straight to charging
+    assert rec.meta["trips_started"] == [4] and summarize(rec)["recharge_trips"] == 4
     # the battery goes down by exactly per_slot each slot of service
     b = rec.arrays["battery"][:n, 0]
     np.testing.assert_array_equal(b, sc.uav.battery_quanta - per_slot * np.arange(1, n + 1))
