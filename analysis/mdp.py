@@ -35,7 +35,7 @@ import numpy as np
 from desim_uav.errors import DesimError
 from desim_uav.model.grid import MOVES
 from desim_uav.model.reward import power_in_reward_unit
-from desim_uav.model.traffic import activation_probability, stationary_on
+from desim_uav.model.traffic import activation_probability, state_bits, stationary_on
 from desim_uav.observation import Observation
 from desim_uav.world import build_world
 from policies.base import Policy
@@ -106,7 +106,7 @@ def solve(scenario: Any, gamma: float = 0.99, tol: float = 1e-8, max_sweeps: int
     n_a, n_cell, n_w = amax**d, n * n, 1 << d
     aoi = np.array(list(itertools.product(range(1, amax + 1), repeat=d)))  # (n_a, d), row = a_index order
     radix = amax ** np.arange(d - 1, -1, -1)
-    wbits = ((np.arange(n_w)[:, None] >> np.arange(d)) & 1).astype(bool)  # (n_w, d)
+    wbits = state_bits(d).astype(bool)  # (n_w, d)
     r = sc.reward
     power_w = world.power_uav  # (d, n, n)
 

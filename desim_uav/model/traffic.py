@@ -5,6 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 
+def state_bits(k: int) -> np.ndarray:
+    """(2^k, k) 0/1 int8 matrix; row s holds the bits of s (bit j = S_j). Joint event states,
+    or joint activity patterns with k = D."""
+    return ((np.arange(1 << k)[:, None] >> np.arange(k)) & 1).astype(np.int8)
+
+
 def stationary_on(eps_on, eps_off) -> np.ndarray:
     """pi_k = eps_k^1 / (eps_k^0 + eps_k^1), the stationary P(S_k = 1) of eq. (State_Matrix)."""
     a = np.asarray(eps_on, dtype=float)

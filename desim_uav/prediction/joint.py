@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from desim_uav.errors import DesimError
-from desim_uav.model.traffic import activation_probability, stationary_on
+from desim_uav.model.traffic import activation_probability, state_bits, stationary_on
 
 #: Above this many joint states the dense 2^K x 2^K matrix is never formed.
 DENSE_LIMIT = 64
@@ -22,11 +22,6 @@ DENSE_LIMIT = 64
 def chain_matrix(eps_on: float, eps_off: float) -> np.ndarray:
     """P_S of eq. (State_Matrix): rows are S_k(t) = 0, 1; columns S_k(t+1)."""
     return np.array([[1.0 - eps_on, eps_on], [eps_off, 1.0 - eps_off]])
-
-
-def state_bits(k: int) -> np.ndarray:
-    """(2^K, K) 0/1 matrix; row s holds the bits of s (bit k = S_k)."""
-    return ((np.arange(1 << k)[:, None] >> np.arange(k)) & 1).astype(np.int8)
 
 
 @dataclass(frozen=True)

@@ -120,7 +120,6 @@ class Controller:
             if due:
                 return t
 
-    # -- one slot ---------------------------------------------------------------------
     def run_stepped(self, slots: int) -> Generator:
         """The controller for an external agent (the Gymnasium and PettingZoo adapters).
 
@@ -139,6 +138,7 @@ class Controller:
             yield env.timeout(1)
         self.log.finish()
 
+    # -- one slot ---------------------------------------------------------------------
     def step(self, t: int, recall: bool = True) -> None:
         """Run slot ``t``; ``recall=False`` says no UAV needs recalling (already checked)."""
         w, n_active = self.begin(t, recall)

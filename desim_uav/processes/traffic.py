@@ -6,7 +6,7 @@ from operator import lt
 
 import numpy as np
 
-from desim_uav.model.traffic import activation_probability
+from desim_uav.model.traffic import activation_probability, state_bits
 
 
 class DeviceTraffic:
@@ -35,8 +35,7 @@ class DeviceTraffic:
         self._mask = 0
         self._table = None
         if (1 << n_events) * d <= self.TABLE_LIMIT:
-            states = (np.arange(1 << n_events)[:, None] >> np.arange(n_events)) & 1
-            self._table = activation_probability(states, self.p)
+            self._table = activation_probability(state_bits(n_events), self.p)
         self._lists = d <= self.LIST_LIMIT
         self._set_q()
         self._block = np.empty((0, d))
@@ -66,14 +65,10 @@ class DeviceTraffic:
         self._i = i + 1
         return i
 
-    def draw(self) -> np.ndarray:
-        """W(t), a fresh (D,) boolean array."""
-        return self._block[self._next_row()] < self.q
-
     def draw_list(self) -> tuple[list[bool], int]:
         """W(t) as a fresh list of D bools, and the number of active devices.
 
-        The same draw as :meth:`draw` (each call consumes one slot's uniforms).
+        Each call consumes one slot's row of uniforms.
         """
         i = self._next_row()
         if self._lists:
