@@ -29,7 +29,7 @@ def parse_policy_spec(spec: str) -> tuple[str, str | None]:
 
 def run_once(
     scenario: Any,
-    policy: str,
+    policy: Any,
     slots: int | None = None,
     seed: int | None = None,
     *,
@@ -40,16 +40,28 @@ def run_once(
 ):
     """One replication; returns ``(record, summary)``.
 
+    ``policy`` is a spec (see :func:`resolve_policy`) or a policy object;
     ``predictor`` (a name, see :func:`desim_uav.prediction.make_predictor`)
     overrides the scenario's ``observation.predictor``.
     """
-    sc = load_scenario(scenario)
-    name, spec_pred = parse_policy_spec(policy)
-    pol = make_policy(name)
-    # a trained DQN brings the predictor it was trained with
-    pred = spec_pred or predictor or getattr(pol, "predictor", None)
-    rec = simulate(sc, pol, slots, seed=seed, full=full, progress=progress, predictor=pred)
+    pol, pred = resolve_policy(policy, predictor)
+    rec = simulate(load_scenario(scenario), pol, slots, seed=seed, full=full, progress=progress, predictor=pred)
     return rec, summarize(rec, warmup)
+
+
+def resolve_policy(spec: Any, predictor: str | None = None) -> tuple[Any, str | None]:
+    """(policy object, predictor name) for a spec such as ``"greedy@fa"`` or a run folder.
+
+    The predictor is the spec's, else ``predictor``, else the one a trained DQN
+    was trained with, else None (the scenario's). A policy object passes through;
+    the simulator resets it at the start of every run, so one object serves
+    every replication.
+    """
+    if not isinstance(spec, str):
+        return spec, predictor or getattr(spec, "predictor", None)
+    name, spec_pred = parse_policy_spec(spec)
+    pol = make_policy(name)
+    return pol, spec_pred or predictor or getattr(pol, "predictor", None)
 
 
 def run_replications(
@@ -70,13 +82,14 @@ def run_replications(
     """
     sc = load_scenario(scenario)
     n = sc.sim.slots if slots is None else slots
+    pol, pred = resolve_policy(policy, predictor)  # once: a run folder is read from disk once
     summaries = []
     first_series = None
     used_predictor = None
     for r in range(replications):
         base = r * n
         cb = (lambda k, base=base: progress(base + k)) if progress else None
-        rec, summ = run_once(sc, policy, n, seed + r, progress=cb, warmup=warmup, predictor=predictor)
+        rec, summ = run_once(sc, pol, n, seed + r, progress=cb, warmup=warmup, predictor=pred)
         used_predictor = rec.meta["predictor"]
         summ = {"seed": seed + r, **summ}
         summaries.append(summ)
