@@ -21,7 +21,8 @@ class DqnPolicy(Policy):
 
     ``predictor`` is the traffic predictor the network was trained with; the
     experiment runner feeds the simulation that predictor unless told otherwise.
-    Inference runs the same weights as plain numpy matrix products (float32),
+    It is written by training (:func:`policies.dqn.train.train`) and read with
+    :meth:`load`. Inference runs the same weights as plain numpy matrix products (float32),
     which is several times faster than torch's module dispatch for one state;
     ``use_torch=True`` runs the torch network instead (they agree, tested).
     """
@@ -46,9 +47,6 @@ class DqnPolicy(Policy):
         q = QNetwork(ck["n_inputs"], ck["n_actions"], tuple(cfg["hidden"]))
         q.load_state_dict(ck["q"])
         return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir))
-
-    def save(self, run_dir: str | Path) -> None:
-        raise DesimError("a DQN policy is saved by training; see `desim-uav train`")
 
     def _reset(self, context: PolicyContext) -> None:
         sc = context.scenario
