@@ -24,14 +24,14 @@ from typing import Any
 
 import numpy as np
 import torch
-from torch import nn
 
 from desim_uav.errors import DesimError
 from desim_uav.scenario import dump_toml, load_scenario
 from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
-from policies.dqn.network import QNetwork, forward_numpy, masked_max, numpy_layers
+from policies.dqn.network import QNetwork, forward_numpy, numpy_layers
 from policies.dqn.replay import ReplayBuffer
+from policies.dqn.update import linear_layers, td_update
 
 LOG_FIELDS = ("step", "episode", "episode_reward", "mean_aoi", "epsilon", "loss", "steps_per_s")
 
@@ -111,6 +111,7 @@ def train(
     log_path = run_dir / "log.csv"
     _truncate_log(log_path, log_rows)
     q_views = numpy_layers(q)
+    q_layers, target_layers = linear_layers(q), linear_layers(target)
 
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
@@ -152,17 +153,11 @@ def train(
                 n_slots += 1
             # lines 14-15: sample a mini-batch and take a gradient step on the TD error
             if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
-                s, a, r, s2, done, m2 = memory.sample(cfg.batch_size, rng)
-                with torch.no_grad():
-                    y = r + cfg.gamma * (1.0 - done) * masked_max(target(s2), m2)
-                q_sa = q(s).gather(1, a[:, None]).squeeze(1)
-                loss = nn.functional.mse_loss(q_sa, y) if cfg.loss == "mse" else nn.functional.smooth_l1_loss(q_sa, y)
-                loss_value = loss.detach().item()
+                # (y = r + gamma max_a' Q(s', a' | theta_2); the gradient by hand, see update.py)
+                batch = memory.sample(cfg.batch_size, rng)
+                loss_value = td_update(q_layers, target_layers, optimizer, batch, cfg.gamma, cfg.loss)
                 if not np.isfinite(loss_value):
                     raise TrainingDiverged(f"step {step}: the loss is {loss_value}; lower the learning rate or the reward scale")
-                optimizer.zero_grad()
-                loss.backward()
-                optimizer.step()
             # line 15: theta_2 <- theta_1 every O steps
             if step % cfg.target_network_frequency == 0:
                 target.load_state_dict(q.state_dict())

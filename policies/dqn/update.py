@@ -1,0 +1,94 @@
+"""One gradient step on the TD error (Algorithm 1, lines 14-15), with the MLP's gradient written out.
+
+For a mini-batch (s, a, r, s', done, mask(s')) and the target network theta_2,
+
+    y   = r + gamma (1 - done) max_{a' valid in s'} Q(s', a' | theta_2)
+    L   = mean_b l(Q(s_b, a_b | theta_1) - y_b)      l: squared error (Table I) or Huber
+
+and Adam takes one step on theta_1. :func:`td_update` computes dL/dtheta_1 by
+back-propagating through the ReLU MLP by hand (one matrix product per layer
+and direction) instead of through autograd: torch's autograd bookkeeping costs
+more than the arithmetic for a 64-row batch through layers of 64-128 units,
+and the hand-written pass halves the update time (docs/PERFORMANCE.md). The
+gradients equal autograd's to float32 rounding (tested against
+:func:`td_loss_autograd`, which is the same loss written the plain way).
+The optimiser is the caller's (``Adam(fused=True)``), so its state and the
+checkpoint format are unchanged.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from policies.dqn.network import QNetwork, masked_max
+
+_NEG = torch.finfo(torch.float32).min
+
+
+def linear_layers(q: QNetwork) -> list[nn.Linear]:
+    """The network's linear layers in order (ReLU between them)."""
+    return [m for m in q.net if isinstance(m, nn.Linear)]
+
+
+@torch.no_grad()
+def td_targets(target: list[nn.Linear], r, s2, done, m2, gamma: float) -> torch.Tensor:
+    """y = r + gamma (1 - done) max over the valid a' of Q(s', a' | theta_2)."""
+    x = s2
+    for lin in target[:-1]:
+        x = torch.addmm(lin.bias, x, lin.weight.t()).clamp_(min=0.0)
+    q_next = torch.addmm(target[-1].bias, x, target[-1].weight.t())
+    return r + gamma * (1.0 - done) * torch.where(m2, q_next, _NEG).amax(dim=1)
+
+
+@torch.no_grad()
+def td_update(
+    estimate: list[nn.Linear],
+    target: list[nn.Linear],
+    optimizer: torch.optim.Optimizer,
+    batch: tuple[torch.Tensor, ...],
+    gamma: float,
+    loss: str = "mse",
+) -> float:
+    """Set the gradients of ``estimate``'s layers to dL/dtheta_1, step ``optimizer``; return L."""
+    s, a, r, s2, done, m2 = batch
+    y = td_targets(target, r, s2, done, m2, gamma)
+    # forward pass of theta_1, keeping each layer's input for the backward pass
+    inputs = [s]
+    x = s
+    for lin in estimate[:-1]:
+        x = torch.addmm(lin.bias, x, lin.weight.t()).clamp_(min=0.0)
+        inputs.append(x)
+    out = torch.addmm(estimate[-1].bias, x, estimate[-1].weight.t())
+    rows = torch.arange(out.shape[0])
+    diff = out[rows, a] - y
+    n = diff.shape[0]
+    if loss == "mse":
+        value = float(diff.dot(diff)) / n
+        d_q = diff * (2.0 / n)
+    else:  # Huber with delta 1, torch's smooth_l1_loss
+        absd = diff.abs()
+        value = float(torch.where(absd < 1.0, 0.5 * diff * diff, absd - 0.5).sum()) / n
+        d_q = diff.clamp(-1.0, 1.0) / n
+    # backward pass: only Q(s_b, a_b) enters the loss
+    g = torch.zeros_like(out)
+    g[rows, a] = d_q
+    for i in range(len(estimate) - 1, -1, -1):
+        lin = estimate[i]
+        lin.weight.grad = g.t() @ inputs[i]
+        lin.bias.grad = g.sum(dim=0)
+        if i:
+            g = (g @ lin.weight).mul_(inputs[i] > 0)
+    optimizer.step()
+    return value
+
+
+def td_loss_autograd(q: QNetwork, target: QNetwork, batch: tuple[torch.Tensor, ...], gamma: float, loss: str = "mse"):
+    """The same loss through autograd (the reference the hand-written gradient is tested against)."""
+    s, a, r, s2, done, m2 = batch
+    with torch.no_grad():
+        y = r + gamma * (1.0 - done) * masked_max(target(s2), m2)
+    q_sa = q(s).gather(1, a[:, None]).squeeze(1)
+    if loss == "mse":
+        return nn.functional.mse_loss(q_sa, y)
+    return nn.functional.smooth_l1_loss(q_sa, y)
