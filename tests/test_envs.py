@@ -102,3 +102,35 @@ def test_stable_baselines3_dqn_trains_unchanged():
     obs, _ = env.reset(seed=1)
     action, _ = model.predict(obs, deterministic=True)
     assert env.action_space.contains(int(action))
+
+
+def test_state_and_mask_follow_the_table_of_features_py():
+    """encode_shared / action_mask (list-built for speed) equal the array formulas of the table."""
+    from desim_uav.envs.features import action_mask, encode_shared
+    from desim_uav.scenario import load_scenario
+    from desim_uav.simulation import Simulation
+    from desim_uav.world import build_world
+
+    sc = load_scenario("paper").override({"uav.battery_quanta": 60})  # short charges: away UAVs occur
+    sim = Simulation(build_world(sc, 4), make_policy("random"), 400, predictor="fa")
+    obs = sim.start()
+    rng = np.random.default_rng(0)
+    d, u = sc.devices.count, sc.uav.count
+    away_seen = 0
+    while not sim.done:
+        ref = np.concatenate([
+            obs.aoi / sc.aoi.a_max, np.clip(obs.prob, 0, 1), (obs.uav_cell / (sc.grid.cells - 1)).ravel(),
+            np.clip(obs.delta / sc.uav.battery_quanta, 0, 1), obs.away, np.zeros(u + d),
+        ]).astype(np.float32)
+        np.testing.assert_array_equal(encode_shared(obs, sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta), ref)
+        taken = list(rng.choice(d, size=rng.integers(0, 3), replace=False))
+        for turn in range(u):
+            moves = np.array([1, 0, 0, 0, 0], bool) if obs.away[turn] else obs.valid_moves[turn]
+            devices = np.ones(d + 1, bool)
+            devices[[t + 1 for t in taken]] = False
+            want = (devices[:, None] & moves[None, :]).ravel().astype(np.int8)
+            np.testing.assert_array_equal(action_mask(obs, turn, taken, d), want)
+        away_seen += int(obs.away.any())
+        acts = np.array([[-1, int(np.flatnonzero(obs.valid_moves[k])[0])] for k in range(u)])
+        sim.act(acts)  # the same Observation object is refreshed for the next slot
+    assert away_seen > 0

@@ -60,19 +60,30 @@ def with_turn(shared: np.ndarray, d: int, u: int, turn: int | None, taken) -> np
 
 
 def encode_shared(obs, a_max: int, cells: int, battery_quanta: int) -> np.ndarray:
-    """The state without the per-decision blocks (deciding UAV, taken), computed once per slot."""
-    d = len(obs.tolist("aoi"))
-    u = len(obs.tolist("uav_cell"))
-    out = np.zeros(state_size(d, u), dtype=np.float32)
-    out[:d] = obs.aoi / a_max
-    out[d : 2 * d] = np.clip(obs.prob, 0.0, 1.0)
-    o = 2 * d
-    out[o : o + 2 * u] = (obs.uav_cell / max(cells - 1, 1)).ravel()
-    o += 2 * u
-    out[o : o + u] = np.clip(obs.delta / battery_quanta, 0.0, 1.0)
-    o += u
-    out[o : o + u] = obs.away
-    return out
+    """The state without the per-decision blocks (deciding UAV, taken), computed once per slot.
+
+    Built from the observation's Python lists in one ``np.array`` call (the
+    numpy fields cost more to assemble than the arithmetic for D ~ 10); the
+    values are the same float64 operations as the array form, then float32.
+    """
+    aoi = obs.tolist("aoi")
+    uav_cells = obs.tolist("uav_cell")
+    d, u = len(aoi), len(uav_cells)
+    span = max(cells - 1, 1)
+    vals = [a / a_max for a in aoi]
+    vals += [0.0 if p < 0.0 else 1.0 if p > 1.0 else p for p in obs.tolist("prob")]
+    for x, y in uav_cells:
+        vals += (x / span, y / span)
+    for dl in obs.tolist("delta"):
+        r = dl / battery_quanta
+        vals.append(0.0 if r < 0.0 else 1.0 if r > 1.0 else r)
+    vals += [1.0 if a else 0.0 for a in obs.tolist("away")]
+    vals += _ZEROS[: u + d] if u + d <= len(_ZEROS) else [0.0] * (u + d)
+    return np.array(vals, dtype=np.float32)
+
+
+_ZEROS = [0.0] * 256
+_HOVER_ONLY = [True, False, False, False, False]
 
 
 def action_mask(obs, turn: int, taken, n_devices: int) -> np.ndarray:
@@ -82,10 +93,8 @@ def action_mask(obs, turn: int, taken, n_devices: int) -> np.ndarray:
     UAV that is away may only 'hover' (its move is ignored, its device sends
     straight to the BS).
     """
-    moves = np.array(obs.valid_moves[turn], dtype=bool)
-    if obs.away[turn]:
-        moves = np.array([True, False, False, False, False])
-    devices = np.ones(n_devices + 1, dtype=bool)
+    moves = _HOVER_ONLY if obs.tolist("away")[turn] else obs.tolist("valid_moves")[turn]
+    out = np.array(moves * (n_devices + 1), dtype=np.int8)
     for dev in taken:
-        devices[dev + 1] = False
-    return (devices[:, None] & moves[None, :]).ravel().astype(np.int8)
+        out[5 * (dev + 1) : 5 * (dev + 2)] = 0
+    return out

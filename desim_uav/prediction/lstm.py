@@ -180,18 +180,52 @@ class LstmModel:
 
     # -- online use inside a simulation ------------------------------------------------
     def start(self) -> np.ndarray:
-        self._state = None
+        """Zero state; the prediction for slot 0. Online steps run the weights in numpy (see :meth:`_step`)."""
+        self._cells = _numpy_cells(self.net)
+        self._head = (self.net.head.weight.detach().numpy().T.copy(), self.net.head.bias.detach().numpy().copy())
+        self._h = [np.zeros(w.shape[1] // 4, np.float32) for w, _ in self._cells]
+        self._c = [h.copy() for h in self._h]
         return self._step(np.zeros(self.n_devices, np.float32))
 
-    @torch.inference_mode()
     def _step(self, prev_w: np.ndarray) -> np.ndarray:
-        x = torch.from_numpy(np.asarray(prev_w, dtype=np.float32).reshape(1, 1, -1))
-        logits, self._state = self.net(x, self._state)
-        return torch.sigmoid(logits[0, 0]).double().numpy()
+        """One time step of the stacked LSTM for one sequence, as numpy float32 products.
+
+        torch.nn.LSTM's gate equations (gate order i, f, g, o):
+        c' = sigma(f) c + sigma(i) tanh(g), h' = sigma(o) tanh(c'), with
+        sigma(z) = (1 + tanh(z / 2)) / 2 so that one tanh serves all four gates.
+        For B = 1 this is ~10x faster than torch's per-call dispatch, and
+        equal to it within float32 rounding (tested against :meth:`predict`).
+        """
+        x = np.asarray(prev_w, dtype=np.float32)
+        for i, (w, b) in enumerate(self._cells):
+            n = self._h[i].shape[0]
+            z = np.concatenate((x, self._h[i])) @ w + b
+            z[:2 * n] *= 0.5
+            z[3 * n:] *= 0.5
+            g = np.tanh(z)
+            g[:2 * n] += 1.0
+            g[:2 * n] *= 0.5
+            g[3 * n:] += 1.0
+            g[3 * n:] *= 0.5
+            c = g[n:2 * n] * self._c[i] + g[:n] * g[2 * n:3 * n]
+            x = g[3 * n:] * np.tanh(c)
+            self._h[i], self._c[i] = x, c
+        logits = x @ self._head[0] + self._head[1]
+        return 1.0 / (1.0 + np.exp(-logits.astype(np.float64)))
 
     def step(self, w: np.ndarray) -> np.ndarray:
         """Feed W(t), get the prediction for t+1."""
         return self._step(w)
+
+
+def _numpy_cells(net: LstmNet) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per LSTM layer ([W_ih W_hh]^T, b_ih + b_hh) as float32 arrays."""
+    cells = []
+    for layer in net.layers:
+        w = torch.cat([layer.weight_ih_l0, layer.weight_hh_l0], dim=1).detach().numpy().T.copy()
+        b = (layer.bias_ih_l0 + layer.bias_hh_l0).detach().numpy().copy()
+        cells.append((w, b))
+    return cells
 
 
 _CACHE: dict[tuple, LstmModel] = {}

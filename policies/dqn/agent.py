@@ -62,21 +62,23 @@ class DqnPolicy(Policy):
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
         taken: list[int] = []
-        out = np.zeros((self._U, 2), dtype=np.int64)
+        rows = []
         shared = encode_shared(obs, *self._enc)
         for u in range(self._U):
             x = with_turn(shared, self._D, self._U, u, taken)
-            m = action_mask(obs, u, taken, self._D)
+            invalid = action_mask(obs, u, taken, self._D) == 0
             if self.use_torch:
                 with torch.inference_mode():
-                    a = int(masked_argmax(self.q(torch.from_numpy(x)), torch.from_numpy(m)))
+                    a = int(masked_argmax(self.q(torch.from_numpy(x)), torch.from_numpy(~invalid)))
             else:
-                a = int(np.argmax(np.where(m.astype(bool), self.q_values(x), -np.inf)))
+                q = self.q_values(x)
+                q[invalid] = -np.inf
+                a = int(q.argmax())
             dev, mv = decode(a)
-            out[u] = dev, mv
+            rows.append((dev, mv))
             if dev >= 0:
                 taken.append(dev)
-        return out
+        return np.array(rows, dtype=np.int64)
 
 
 def is_run_dir(path: str) -> bool:
