@@ -71,6 +71,21 @@ def test_bad_input_exits_2_with_one_line(tmp_path, build, words):
     assert len(lines) <= 2, r.stderr
 
 
+def test_tensorboard_option(tmp_path):
+    """Without the optional package: one line naming the install, nothing written; with it: event files."""
+    import importlib.util
+
+    run, board = tmp_path / "r", tmp_path / "tb"
+    tiny = str(__import__("pathlib").Path(__file__).resolve().parents[1] / "scenarios" / "tiny.toml")
+    r = cli("train", "-s", tiny, "-n", "300", "--horizon", "30", "--tensorboard", str(board), "--out", str(run), "--no-progress")
+    if importlib.util.find_spec("tensorboard") is None:
+        assert r.returncode == 2 and "pip install tensorboard" in r.stderr and "Traceback" not in r.stderr
+        assert not run.exists()
+    else:
+        assert r.returncode == 0, r.stderr
+        assert any(p.name.startswith("events.out.tfevents") for p in board.iterdir())
+
+
 def test_validate_lists_every_error(tmp_path):
     f = write(tmp_path, "many.toml", "[uav]\ncount = 0\nspeed_mps = -1.0\n[devices]\ncount = 0\n[foo]\nx = 1\n")
     r = cli("scenario", "validate", f)

@@ -25,6 +25,8 @@ def add_parsers(sub) -> None:
     t.add_argument("--loss", choices=("mse", "huber"), default="mse", help="TD loss (Table I: mse)")
     t.add_argument("--reward-scale", type=float, default=1.0, help="multiply rewards in the TD targets (default 1)")
     t.add_argument("--out", "-o", required=True, help="run folder")
+    t.add_argument("--tensorboard", metavar="DIR", default=None,
+                   help="also write the log's scalars as TensorBoard events to DIR (needs: pip install tensorboard)")
     t.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
     t.set_defaults(func=cmd_train)
 
@@ -71,7 +73,8 @@ def cmd_train(args) -> int:
         total_timesteps=args.steps, seed=args.seed, horizon=args.horizon, loss=args.loss, reward_scale=args.reward_scale
     )
     with slot_progress(args.steps, "train", enabled=not args.no_progress) as cb:
-        res = train(args.scenario, args.predictor, cfg, args.out, progress=(lambda s, n: cb(s)) if cb else None)
+        res = train(args.scenario, args.predictor, cfg, args.out, progress=(lambda s, n: cb(s)) if cb else None,
+                    tensorboard=args.tensorboard)
     how = f"resumed at step {res.resumed_from}" if res.resumed_from else "from scratch"
     print(f"trained {res.steps} steps, {res.episodes} episodes ({how}) into {res.run_dir}", file=sys.stderr)
     return 0

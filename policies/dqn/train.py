@@ -61,13 +61,18 @@ def train(
     run_dir: str | Path,
     progress: Callable[[int, int], None] | None = None,
     stop_after: int | None = None,
+    tensorboard: str | Path | None = None,
 ) -> TrainResult:
     """Train (or resume) a DQN into ``run_dir``; see the module docstring.
 
     ``stop_after`` ends the process-local loop early after that many steps
-    without a final checkpoint (for tests of interrupted runs).
+    without a final checkpoint (for tests of interrupted runs). ``tensorboard``
+    names a folder for TensorBoard event files with the log.csv scalars (needs
+    the optional ``tensorboard`` package; a resumed run drops the events after
+    its checkpoint, as log.csv does).
     """
     run_dir = Path(run_dir)
+    writer = _board_writer(tensorboard)  # before anything is written: a missing package fails first
     sc = load_scenario(scenario)
     torch.set_num_threads(1)
     cfg = config
@@ -110,6 +115,7 @@ def train(
         obs, info = env.reset(seed=cfg.seed)
     log_path = run_dir / "log.csv"
     _truncate_log(log_path, log_rows)
+    board = None if writer is None else writer(str(tensorboard), purge_step=step if step else None)
     q_views = numpy_layers(q)
     q_layers, target_layers = linear_layers(q), linear_layers(target)
 
@@ -170,7 +176,11 @@ def train(
                 episode += 1
                 epsilon = max(cfg.end_e, epsilon * cfg.e_decay)
                 rate = (step - s_start) / max(time.perf_counter() - t_start, 1e-9)
-                log.writerow([step, episode, episode_reward, episode_aoi / max(n_slots, 1), epsilon, loss_value, round(rate, 1)])
+                row = [step, episode, episode_reward, episode_aoi / max(n_slots, 1), epsilon, loss_value, round(rate, 1)]
+                log.writerow(row)
+                if board is not None:
+                    for name, value in zip(LOG_FIELDS[2:], row[2:], strict=True):
+                        board.add_scalar(f"train/{name}", value, step)
                 fh.flush()
                 log_rows += 1
                 episode_reward, episode_aoi, n_slots = 0.0, 0.0, 0
@@ -181,9 +191,22 @@ def train(
             if stop_after is not None and ran >= stop_after:
                 return TrainResult(run_dir, step, episode, resumed_from)
     snapshot(finished=True)
+    if board is not None:
+        board.close()
     if progress is not None:
         progress(step, cfg.total_timesteps)
     return TrainResult(run_dir, step, episode, resumed_from)
+
+
+def _board_writer(folder: str | Path | None):
+    """TensorBoard's SummaryWriter class when ``folder`` is given (None: no TensorBoard)."""
+    if folder is None:
+        return None
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        raise DesimError("--tensorboard needs the tensorboard package: pip install tensorboard (or leave the option out)") from None
+    return SummaryWriter
 
 
 def _check_same_run(ck: dict, cfg: DqnConfig, scenario_toml: str, predictor: str, run_dir: Path) -> None:
