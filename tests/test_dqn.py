@@ -90,15 +90,29 @@ def test_damaged_and_foreign_checkpoints_are_refused(tmp_path):
     with pytest.raises(DesimError, match="not a readable desim-uav checkpoint"):
         train("paper", "fa", DqnConfig(**TINY), run)
     assert len((run / "checkpoint.pt").read_bytes()) == len(good) // 2  # never overwritten
+    # the policy file (weights only, what `--policy RUN_DIR` reads) is held to the same rules
+    pol = (run / "policy.pt").read_bytes()
+    (run / "policy.pt").write_bytes(pol[: len(pol) // 2])
     r = subprocess.run([sys.executable, "-m", "desim_uav.cli.main", "simulate", "-s", "paper", "-p", str(run)],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "truncated" in r.stderr and "Traceback" not in r.stderr
-    torch.save({"format": "something-else"}, run / "checkpoint.pt")
-    with pytest.raises(DesimError, match="not a desim-uav DQN checkpoint"):
-        DqnPolicy.load(run)
-    torch.save({"format": checkpoint.FORMAT, "x": Evil()}, run / "checkpoint.pt")
-    with pytest.raises(DesimError, match="not a readable"):
-        DqnPolicy.load(run)
+    for name in ("policy.pt", "checkpoint.pt"):
+        torch.save({"format": "something-else"}, run / name)
+        with pytest.raises(DesimError, match="not a desim-uav DQN checkpoint"):
+            (DqnPolicy.load if name == "policy.pt" else lambda r: train("paper", "fa", DqnConfig(**TINY), r))(run)
+        torch.save({"format": checkpoint.FORMAT, "x": Evil()}, run / name)
+        with pytest.raises(DesimError, match="not a readable"):
+            (DqnPolicy.load if name == "policy.pt" else lambda r: train("paper", "fa", DqnConfig(**TINY), r))(run)
+
+
+def test_policy_file_holds_the_final_weights_without_the_replay_memory(tmp_path):
+    run = tmp_path / "run"
+    train("paper", "fa", DqnConfig(**TINY), run)
+    full, small = checkpoint.load(run), checkpoint.load(run, checkpoint.POLICY_FILENAME)
+    assert "replay" not in small and "optimizer" not in small and small["finished"] and small["step"] == full["step"]
+    for k, v in full["q"].items():
+        assert torch.equal(v, small["q"][k]), k
+    assert (run / "policy.pt").stat().st_size < (run / "checkpoint.pt").stat().st_size / 5
 
 
 def test_other_settings_are_not_mixed(tmp_path):

@@ -12,7 +12,7 @@ def add_parsers(sub) -> None:
     t = sub.add_parser(
         "train",
         help="train a DQN (FA-, Bayes-, LSTM- or genie-DRL); resumable",
-        description="Train the paper's DQN on a scenario. Writes checkpoint.pt, log.csv, scenario.toml and "
+        description="Train the paper's DQN on a scenario. Writes checkpoint.pt (everything a resume needs), policy.pt (the weights a policy loads), log.csv, scenario.toml and "
         "config.json to --out. Re-running the same command with the same --out resumes from the last "
         "checkpoint (taken at an episode end after every 10%% of the steps, and at the end).",
     )

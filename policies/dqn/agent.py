@@ -42,7 +42,10 @@ class DqnPolicy(Policy):
 
     @classmethod
     def load(cls, run_dir: str | Path) -> DqnPolicy:
-        ck = checkpoint.load(Path(run_dir))
+        """The network of ``run_dir``: its ``policy.pt`` (weights only), else the full checkpoint."""
+        run_dir = Path(run_dir)
+        name = checkpoint.POLICY_FILENAME if (run_dir / checkpoint.POLICY_FILENAME).exists() else checkpoint.FILENAME
+        ck = checkpoint.load(run_dir, name)
         cfg = ck["config"]
         q = QNetwork(ck["n_inputs"], ck["n_actions"], tuple(cfg["hidden"]))
         q.load_state_dict(ck["q"])
@@ -83,7 +86,7 @@ class DqnPolicy(Policy):
 
 def is_run_dir(path: str) -> bool:
     p = Path(path)
-    return p.is_dir() and (p / checkpoint.FILENAME).exists()
+    return p.is_dir() and ((p / checkpoint.POLICY_FILENAME).exists() or (p / checkpoint.FILENAME).exists())
 
 
 def run_config(path: str) -> dict:

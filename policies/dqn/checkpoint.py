@@ -20,12 +20,14 @@ from desim_uav.errors import DesimError
 FORMAT = "desim-uav-dqn"
 VERSION = 1
 FILENAME = "checkpoint.pt"
+#: the trained weights alone (no replay memory, no optimiser): what a policy loads
+POLICY_FILENAME = "policy.pt"
 
 
-def save(run_dir: Path, payload: dict[str, Any]) -> Path:
+def save(run_dir: Path, payload: dict[str, Any], filename: str = FILENAME) -> Path:
     run_dir.mkdir(parents=True, exist_ok=True)
-    target = run_dir / FILENAME
-    fd, tmp = tempfile.mkstemp(dir=run_dir, prefix=".checkpoint.", suffix=".tmp")
+    target = run_dir / filename
+    fd, tmp = tempfile.mkstemp(dir=run_dir, prefix=f".{Path(filename).stem}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
             torch.save({"format": FORMAT, "version": VERSION, **payload}, fh)
@@ -38,11 +40,11 @@ def save(run_dir: Path, payload: dict[str, Any]) -> Path:
     return target
 
 
-def load(run_dir: Path) -> dict[str, Any]:
+def load(run_dir: Path, filename: str = FILENAME) -> dict[str, Any]:
     """The checkpoint of ``run_dir``; a clear :class:`DesimError` for a damaged or foreign file."""
-    path = Path(run_dir) / FILENAME
+    path = Path(run_dir) / filename
     if not path.exists():
-        raise DesimError(f"{run_dir}: no {FILENAME}; train one with `desim-uav train --out {run_dir}`")
+        raise DesimError(f"{run_dir}: no {filename}; train one with `desim-uav train --out {run_dir}`")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated zip, pickle with code, wrong file...

@@ -126,15 +126,20 @@ def train(
     ran = 0
 
     def snapshot(finished: bool) -> None:
-        checkpoint.save(run_dir, {
+        meta = {
             "config": cfg.to_dict(), "config_digest": cfg.digest(), "scenario_toml": scenario_toml,
             "predictor": predictor, "n_inputs": n_in, "n_actions": n_act,
             "step": step, "episode": episode, "epsilon": epsilon, "log_rows": log_rows, "finished": finished,
-            "q": q.state_dict(), "target": target.state_dict(), "optimizer": optimizer.state_dict(),
+        }
+        checkpoint.save(run_dir, {
+            **meta, "q": q.state_dict(), "target": target.state_dict(), "optimizer": optimizer.state_dict(),
             "replay": memory.state_dict(),
             "rng": {"numpy": rng.bit_generator.state, "torch": torch.get_rng_state(),
                     "env": env.np_random.bit_generator.state},
         })
+        # the weights alone, for `--policy RUN_DIR` (a kill between the two files leaves the
+        # policy one checkpoint behind; the next snapshot, or the resumed run's, catches up)
+        checkpoint.save(run_dir, {**meta, "q": q.state_dict()}, checkpoint.POLICY_FILENAME)
 
     with log_path.open("a", newline="") as fh:
         log = csv.writer(fh)
