@@ -25,6 +25,9 @@ def add_parsers(sub) -> None:
     t.add_argument("--loss", choices=("mse", "huber"), default="mse", help="TD loss (Table I: mse)")
     t.add_argument("--reward-scale", type=float, default=1.0, help="multiply rewards in the TD targets (default 1)")
     t.add_argument("--out", "-o", required=True, help="run folder")
+    t.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
+                   help="any other DQN setting by its DqnConfig name, repeatable: e.g. --set learning_rate=1e-3 "
+                   "--set train_frequency=1 --set e_decay=0.98 --set hidden=64,128,128,64 (see policies/dqn/config.py)")
     t.add_argument("--tensorboard", metavar="DIR", default=None,
                    help="also write the log's scalars as TensorBoard events to DIR (needs: pip install tensorboard)")
     t.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
@@ -69,15 +72,33 @@ def cmd_train(args) -> int:
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
-    cfg = DqnConfig(
-        total_timesteps=args.steps, seed=args.seed, horizon=args.horizon, loss=args.loss, reward_scale=args.reward_scale
-    )
+    cfg = DqnConfig.from_dict({
+        "total_timesteps": args.steps, "seed": args.seed, "horizon": args.horizon, "loss": args.loss,
+        "reward_scale": args.reward_scale, **_settings(args.settings),
+    })
     with slot_progress(args.steps, "train", enabled=not args.no_progress) as cb:
         res = train(args.scenario, args.predictor, cfg, args.out, progress=(lambda s, n: cb(s)) if cb else None,
                     tensorboard=args.tensorboard)
     how = f"resumed at step {res.resumed_from}" if res.resumed_from else "from scratch"
     print(f"trained {res.steps} steps, {res.episodes} episodes ({how}) into {res.run_dir}", file=sys.stderr)
     return 0
+
+
+def _settings(items: list[str]) -> dict:
+    """``["learning_rate=1e-3", "hidden=64,128"]`` -> ``{"learning_rate": 0.001, "hidden": [64, 128]}``."""
+    import json
+
+    out = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        if not eq or not key:
+            raise DesimError(f"--set {item!r}: expected KEY=VALUE, e.g. --set learning_rate=1e-3")
+        try:
+            value = json.loads(f"[{text}]") if key == "hidden" else json.loads(text)
+        except ValueError:
+            value = text  # a bare word such as huber
+        out[key.strip()] = value
+    return out
 
 
 def cmd_evaluate(args) -> int:

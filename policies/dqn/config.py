@@ -63,6 +63,12 @@ class DqnConfig:
             errors.append(f"reward_scale: expected a finite value > 0, got {self.reward_scale!r}")
         if self.loss not in ("mse", "huber"):
             errors.append(f"loss: expected 'mse' or 'huber', got {self.loss!r}")
+        if not 0 < self.e_decay <= 1:
+            errors.append(f"e_decay: expected a value in (0, 1], got {self.e_decay!r}")
+        if not (isinstance(self.learning_starts, int) and self.learning_starts >= 0):
+            errors.append(f"learning_starts: expected a whole number >= 0, got {self.learning_starts!r}")
+        if not (self.hidden and all(isinstance(h, int) and h >= 1 for h in self.hidden)):
+            errors.append(f"hidden: expected layer sizes >= 1, got {self.hidden!r}")
         if not 0 <= self.end_e <= self.start_e <= 1:
             errors.append("start_e, end_e: expected 0 <= end_e <= start_e <= 1")
         if errors:
@@ -78,7 +84,7 @@ class DqnConfig:
         names = {f.name for f in fields(cls)}
         unknown = set(d) - names
         if unknown:
-            raise DesimError(f"unknown DQN settings {sorted(unknown)}")
+            raise DesimError(f"unknown DQN settings {sorted(unknown)}; known: {', '.join(sorted(names))}")
         d = dict(d)
         if "hidden" in d:
             d["hidden"] = tuple(d["hidden"])
