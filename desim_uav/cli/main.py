@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from desim_uav import __version__
-from desim_uav.cli import learn_cmds, predict_cmd, run_cmds, scenario_cmd
+from desim_uav.cli import learn_cmds, predict_cmd, run_cmds, scenario_cmd, sweep_cmd
 from desim_uav.cli.args import Parser, positive_int
 from desim_uav.errors import DesimError
 
@@ -19,6 +19,7 @@ examples:
   desim-uav simulate --scenario paper --policy greedy --slots 5000 --json
   desim-uav compare --scenario paper --policies random,tdma,greedy,genie -r 5
   desim-uav trace --scenario paper --policy tdma --slots 1000 --seed 1 --out t.npz
+  desim-uav sweep scenarios/sweep_small.toml --out out/sweep --jobs 2
 """
 
 
@@ -34,6 +35,7 @@ def build_parser() -> Parser:
     run_cmds.add_parsers(sub)
     predict_cmd.add_parser(sub)
     learn_cmds.add_parsers(sub)
+    sweep_cmd.add_parser(sub)
     pol = sub.add_parser("policies", help="list the registered policies")
     pol.set_defaults(func=cmd_policies)
     b = sub.add_parser(

@@ -1,0 +1,315 @@
+"""The sweep spec: a TOML file naming a scenario, policies, seeds, slots and the keys to vary.
+
+::
+
+    scenario = "paper"                 # a preset, or a .toml path relative to this file
+    policies = ["random", "greedy@fa"] # anything `desim-uav simulate --policy` accepts
+    seeds = [0, 1, 2]
+    slots = 2000
+    warmup = 0                         # optional (default: the scenario's sim.warmup)
+    [vary]                             # optional: the Cartesian product of these lists
+    "devices.count" = [10, 20, 40]
+    "uav.count" = [1, 2]
+
+:func:`load_spec` checks everything and reports every problem at once, each
+prefixed by its field path, in one :class:`~desim_uav.errors.ScenarioError`
+(the CLI prints one line per problem and exits 2). :func:`expand` turns a
+spec into its runs; a run's id is a hash of its content (resolved scenario,
+policy, seed, slots, warm-up), so neither order nor backend can change it.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from desim_uav.errors import DesimError, ScenarioError
+from desim_uav.scenario import SECTIONS, dump_toml, load_scenario
+
+KEYS = ("scenario", "policies", "seeds", "slots", "warmup", "vary")
+#: at most this many failing vary combinations are listed (then a count of the rest)
+MAX_COMBO_ERRORS = 10
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep spec.
+
+    ``data`` is the spec as parsed (JSON-safe); ``scenario_toml`` the base
+    scenario fully resolved (:func:`~desim_uav.scenario.dump_toml`);
+    ``policy_args`` the policy specs as :func:`analysis.experiment.run_replications`
+    takes them (a run folder resolved against the spec's folder).
+    """
+
+    data: dict[str, Any]
+    scenario_toml: str
+    policies: tuple[str, ...]
+    policy_args: tuple[str, ...]
+    seeds: tuple[int, ...]
+    slots: int
+    warmup: int | None
+    vary: tuple[tuple[str, tuple[Any, ...]], ...]
+
+    @property
+    def vary_keys(self) -> tuple[str, ...]:
+        return tuple(k for k, _ in self.vary)
+
+    @property
+    def hash(self) -> str:
+        """sha256 of what decides the results: the resolved scenario and every list of the spec."""
+        doc = {
+            "scenario_toml": self.scenario_toml,
+            "policies": list(self.policies),
+            "seeds": list(self.seeds),
+            "slots": self.slots,
+            "warmup": self.warmup,
+            "vary": [[k, list(v)] for k, v in self.vary],
+        }
+        return hashlib.sha256(_canonical(doc).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: a pure function of (resolved scenario, policy, seed, slots, warm-up)."""
+
+    run_id: str
+    index: int  #: position in the product (vary values outermost, then policy, then seed)
+    policy: str  #: as written in the spec
+    policy_arg: str  #: as passed to run_replications
+    seed: int
+    slots: int
+    warmup: int | None
+    vary: tuple[tuple[str, Any], ...]
+    scenario_toml: str
+
+    def task(self) -> dict[str, Any]:
+        """The plain dict a worker needs (picklable, small, no paths but a run folder's)."""
+        return {
+            "run_id": self.run_id,
+            "scenario_toml": self.scenario_toml,
+            "policy": self.policy,
+            "policy_arg": self.policy_arg,
+            "seed": self.seed,
+            "slots": self.slots,
+            "warmup": self.warmup,
+        }
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def run_id(scenario_toml: str, policy: str, seed: int, slots: int, warmup: int | None) -> str:
+    """16 hex digits of sha256 over the run's content."""
+    doc = {"scenario": scenario_toml, "policy": policy, "seed": seed, "slots": slots, "warmup": warmup}
+    return hashlib.sha256(_canonical(doc).encode()).hexdigest()[:16]
+
+
+def _suggest(key: str, known) -> str:
+    close = difflib.get_close_matches(key, list(known), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def scenario_keys() -> list[str]:
+    """Every dotted key a scenario has (``seed`` and ``section.field``)."""
+    return ["seed"] + [f"{sec}.{f.name}" for sec, cls in SECTIONS.items() for f in fields(cls)]
+
+
+def _json_safe(x: Any) -> bool:
+    if isinstance(x, bool | int | str):
+        return True
+    if isinstance(x, float):
+        return math.isfinite(x)
+    if isinstance(x, list):
+        return all(_json_safe(v) for v in x)
+    return False
+
+
+def read_spec_file(path: str | Path) -> dict[str, Any]:
+    p = Path(path)
+    if not p.is_file():
+        raise DesimError(f"sweep spec {str(p)!r} does not exist; give a .toml spec file")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise DesimError(f"{p}: not valid TOML ({exc}); fix the syntax") from None
+    except UnicodeDecodeError:
+        raise DesimError(f"{p}: not a UTF-8 text file; give a TOML sweep spec") from None
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and validate a spec file; every problem is reported at once."""
+    return parse_spec(read_spec_file(path), Path(path).resolve().parent)
+
+
+def parse_spec(data: dict[str, Any], folder: Path) -> SweepSpec:
+    """Validate a parsed spec; relative paths (scenario, run folders) resolve against ``folder``."""
+    errors: list[str] = []
+    for k in data:
+        if k not in KEYS:
+            errors.append(f"{k}: unknown key{_suggest(k, KEYS)}; a spec has {', '.join(KEYS)}")
+    for k in ("scenario", "policies", "seeds", "slots"):
+        if k not in data:
+            errors.append(f"{k}: missing; a spec needs scenario, policies, seeds and slots")
+
+    base = _check_scenario(data.get("scenario"), folder, errors) if "scenario" in data else None
+    policies, policy_args = _check_policies(data.get("policies"), folder, errors)
+    seeds = _check_int_list("seeds", data.get("seeds"), 0, errors) if "seeds" in data else ()
+    slots = data.get("slots")
+    if "slots" in data and (not _is_int(slots) or slots < 1):
+        errors.append(f"slots: expected a whole number >= 1, got {slots!r}")
+        slots = None
+    warmup = data.get("warmup")
+    if warmup is not None:
+        if not _is_int(warmup) or warmup < 0:
+            errors.append(f"warmup: expected a whole number >= 0, got {warmup!r}")
+        elif _is_int(slots) and warmup >= slots:
+            errors.append(f"warmup: {warmup} must be smaller than slots ({slots})")
+    vary = _check_vary(data.get("vary", {}), errors)
+    if base is not None and vary and not errors:
+        _check_combinations(base, vary, errors)
+    if errors:
+        raise ScenarioError(errors)
+    return SweepSpec(
+        data=data,
+        scenario_toml=dump_toml(base, with_docs=False),
+        policies=policies,
+        policy_args=policy_args,
+        seeds=seeds,
+        slots=slots,
+        warmup=warmup,
+        vary=vary,
+    )
+
+
+def _check_scenario(value: Any, folder: Path, errors: list[str]):
+    from desim_uav.scenario import preset_names
+
+    if not isinstance(value, str) or not value:
+        errors.append(f"scenario: expected a preset name or a .toml path, got {value!r}")
+        return None
+    source = value if value in preset_names() else str(folder / value)
+    try:
+        return load_scenario(source)
+    except DesimError as exc:
+        errors.extend(f"scenario {value!r}: {line}" for line in exc.lines())
+        return None
+
+
+def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    from analysis.experiment import parse_policy_spec
+    from desim_uav.prediction import predictor_names
+    from policies import policy_names
+
+    if value is None:
+        return (), ()
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        errors.append(f"policies: expected a non-empty list of policy specs such as ['random', 'greedy@fa'], got {value!r}")
+        return (), ()
+    args = []
+    for i, spec in enumerate(value):
+        name, pred = parse_policy_spec(spec)
+        arg = spec
+        if name not in policy_names():
+            run_dir = folder / name
+            if run_dir.is_dir():
+                arg = str(run_dir) + (f"@{pred}" if pred else "")
+            else:
+                errors.append(
+                    f"policies[{i}]: unknown policy {name!r}; choose one of {', '.join(policy_names())} "
+                    "or give a trained run folder (relative to the spec's folder)"
+                )
+        if pred is not None and pred not in predictor_names():
+            errors.append(f"policies[{i}]: unknown predictor {pred!r}; choose one of {', '.join(predictor_names())}")
+        args.append(arg)
+    dup = sorted({v for v in value if value.count(v) > 1})
+    if dup:
+        errors.append(f"policies: {', '.join(dup)} listed more than once; list each policy once")
+    return tuple(value), tuple(args)
+
+
+def _check_int_list(key: str, value: Any, minimum: int, errors: list[str]) -> tuple[int, ...]:
+    if not isinstance(value, list) or not value or not all(_is_int(v) and v >= minimum for v in value):
+        errors.append(f"{key}: expected a non-empty list of whole numbers >= {minimum}, got {value!r}")
+        return ()
+    if len(set(value)) != len(value):
+        errors.append(f"{key}: {value!r} repeats a value; list each once")
+    return tuple(value)
+
+
+def _check_vary(value: Any, errors: list[str]) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    if not isinstance(value, dict):
+        errors.append(f"vary: expected a table of 'section.key' = [values], got {value!r}")
+        return ()
+    known = scenario_keys()
+    out = []
+    for key, vals in value.items():
+        path = f"vary.{key!r}" if "." in key else f"vary.{key}"
+        if isinstance(vals, dict):
+            errors.append(f"{path}: a nested table; quote dotted keys: \"{key}.{next(iter(vals), 'key')}\" = [...]")
+            continue
+        if key in ("sim.slots", "sim.warmup"):
+            errors.append(f"{path}: set the spec's top-level {key.split('.')[1]} instead of varying it")
+            continue
+        if key not in known:
+            errors.append(f"{path}: not a scenario key{_suggest(key, known)}; see `desim-uav scenario show paper`")
+            continue
+        if not isinstance(vals, list) or not vals:
+            errors.append(f"{path}: expected a non-empty list of values, got {vals!r}")
+            continue
+        if not all(_json_safe(v) for v in vals):
+            errors.append(f"{path}: values must be numbers, strings, booleans or lists of them, got {vals!r}")
+            continue
+        canon = [_canonical(v) for v in vals]
+        if len(set(canon)) != len(canon):
+            errors.append(f"{path}: {vals!r} repeats a value; list each once")
+            continue
+        out.append((key, tuple(vals)))
+    return tuple(out)
+
+
+def _combinations(vary) -> list[tuple[tuple[str, Any], ...]]:
+    keys = [k for k, _ in vary]
+    return [tuple(zip(keys, combo, strict=True)) for combo in itertools.product(*(v for _, v in vary))]
+
+
+def _label(combo: tuple[tuple[str, Any], ...]) -> str:
+    return "{" + ", ".join(f"{k} = {_canonical(v)}" for k, v in combo) + "}"
+
+
+def _check_combinations(base, vary, errors: list[str]) -> None:
+    """Every combination must give a valid scenario; list the failures (the first few in full)."""
+    bad = 0
+    for combo in _combinations(vary):
+        try:
+            base.override(dict(combo))
+        except DesimError as exc:
+            bad += 1
+            if bad <= MAX_COMBO_ERRORS:
+                errors.extend(f"vary {_label(combo)}: {line}" for line in exc.lines())
+    if bad > MAX_COMBO_ERRORS:
+        errors.append(f"vary: {bad - MAX_COMBO_ERRORS} more combinations fail in the same way; fix the values above")
+
+
+def expand(spec: SweepSpec) -> list[RunSpec]:
+    """The runs of the spec: vary combinations (outermost, in spec order) x policies x seeds."""
+    base = load_scenario(tomllib.loads(spec.scenario_toml))
+    runs = []
+    for combo in _combinations(spec.vary):
+        toml = dump_toml(base.override(dict(combo)), with_docs=False) if combo else spec.scenario_toml
+        for policy, arg in zip(spec.policies, spec.policy_args, strict=True):
+            for seed in spec.seeds:
+                rid = run_id(toml, policy, seed, spec.slots, spec.warmup)
+                runs.append(RunSpec(rid, len(runs), policy, arg, seed, spec.slots, spec.warmup, combo, toml))
+    return runs

@@ -1,0 +1,293 @@
+"""The results store of one sweep: a folder the driver alone writes.
+
+::
+
+    DIR/manifest.json     the spec, its hash, the resolved base scenario, the run plan, versions
+    DIR/runs/<id>.npz     one finished run: ``record`` (JSON: summary, labels, wall time)
+                          and the per-slot series of :func:`analysis.metrics.series`
+    DIR/runs/<id>.error.json   a run that raised: its traceback and attempt count
+    DIR/results.csv       one row per finished run, in plan order (no wall-clock fields)
+    DIR/stale/<hash>/     runs of an earlier spec that ``--force`` set aside
+
+Every file is written to a temporary name and moved into place
+(``os.replace``), so a killed driver leaves only whole files; a run is
+*done* exactly when its ``.npz`` exists.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import platform
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from analysis.metrics import SUMMARY_METRICS
+from analysis.sweep.spec import RunSpec, SweepSpec
+from desim_uav import __version__
+from desim_uav.errors import DesimError
+from desim_uav.recorder import atomic_savez
+
+LIBRARIES = ("numpy", "scipy", "simpy", "torch", "networkx", "matplotlib", "rich", "ray")
+LABEL_COLUMNS = ("run_id", "policy", "predictor", "seed", "slots")
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _json(obj: Any) -> str:
+    return json.dumps(_finite(obj), indent=1, sort_keys=True)
+
+
+def _finite(obj: Any) -> Any:
+    """JSON-safe: non-finite floats become null, numpy scalars plain Python."""
+    if isinstance(obj, dict):
+        return {str(k): _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if hasattr(obj, "item"):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def versions() -> dict[str, str | None]:
+    """The package, Python and library versions (read from metadata: nothing is imported)."""
+    out: dict[str, str | None] = {"desim_uav": __version__, "python": platform.python_version()}
+    for lib in LIBRARIES:
+        try:
+            out[lib] = metadata.version(lib)
+        except metadata.PackageNotFoundError:
+            out[lib] = None
+    return out
+
+
+def cell(value: Any) -> str:
+    """A csv cell: lists as compact JSON, floats as their shortest repr, None empty."""
+    if value is None:
+        return ""
+    if isinstance(value, (list, tuple)):
+        return json.dumps(value, separators=(",", ":"))
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+@dataclass
+class Status:
+    done: list[dict[str, Any]]  #: plan entries
+    failed: list[tuple[dict[str, Any], dict[str, Any]]]  #: (plan entry, error record)
+    pending: list[dict[str, Any]]
+
+    @property
+    def total(self) -> int:
+        return len(self.done) + len(self.failed) + len(self.pending)
+
+
+class SweepStore:
+    """The folder of one sweep; see the module docstring for its layout."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+        self.runs = self.root / "runs"
+        self.manifest_path = self.root / "manifest.json"
+        self.csv_path = self.root / "results.csv"
+        self._manifest: dict[str, Any] | None = None
+
+    # -- manifest -----------------------------------------------------------------
+    def manifest(self) -> dict[str, Any]:
+        """The manifest (read once, then cached)."""
+        if self._manifest is not None:
+            return self._manifest
+        if not self.manifest_path.exists():
+            raise DesimError(f"{str(self.root)!r} is not a sweep folder (no manifest.json); give the --out of a sweep")
+        try:
+            self._manifest = json.loads(self.manifest_path.read_text(encoding="utf-8"))
+            return self._manifest
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise DesimError(f"{self.manifest_path}: not valid JSON; restore it or start a new --out folder") from None
+
+    def open(self, spec: SweepSpec, plan: list[RunSpec], spec_path: str, force: bool = False) -> list[str]:
+        """Create or reopen the store for ``spec``; returns notes for the user.
+
+        A folder holding another spec's results is refused unless ``force``; then
+        finished runs whose id is still in the new plan are kept (an id is a hash
+        of the run's content, so they are the same runs) and the others are moved
+        to ``stale/<old hash>/``.
+        """
+        notes: list[str] = []
+        if self.manifest_path.exists():
+            old = self.manifest()
+            if old.get("spec_hash") != spec.hash:
+                if not force:
+                    raise DesimError(
+                        f"{str(self.root)!r} holds results of a different spec (hash {str(old.get('spec_hash'))[:12]}, "
+                        f"this spec {spec.hash[:12]}); use a new --out folder, or --force to keep the runs both "
+                        "specs share and set the others aside"
+                    )
+                notes.append(self._set_aside(old, {r.run_id for r in plan}))
+        elif self.root.exists() and any(self.root.iterdir()):
+            raise DesimError(f"{str(self.root)!r} is not empty and holds no sweep; give a new or empty --out folder")
+        try:
+            self.runs.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise DesimError(f"cannot create {str(self.runs)!r}: {exc.strerror}; choose a writable --out") from None
+        created = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+        if self.manifest_path.exists():
+            created = self.manifest().get("created", created)
+        manifest = {
+            "spec": spec.data,
+            "spec_path": spec_path,
+            "spec_hash": spec.hash,
+            "scenario_toml": spec.scenario_toml,
+            "vary_keys": list(spec.vary_keys),
+            "versions": versions(),
+            "created": created,
+            "plan": [_plan_entry(r) for r in plan],
+        }
+        atomic_write_text(self.manifest_path, _json(manifest) + "\n")
+        self._manifest = json.loads(_json(manifest))
+        return notes
+
+    def _set_aside(self, old: dict[str, Any], keep: set[str]) -> str:
+        dest = self.root / "stale" / str(old.get("spec_hash", "unknown"))[:12]
+        moved = 0
+        for f in sorted(self.runs.glob("*")) if self.runs.exists() else []:
+            rid = f.name.split(".")[0]
+            if rid and rid not in keep:
+                (dest / "runs").mkdir(parents=True, exist_ok=True)
+                shutil.move(str(f), dest / "runs" / f.name)
+                moved += 1
+        dest.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(self.manifest_path, dest / "manifest.json")
+        kept = sum(1 for f in self.runs.glob("*.npz"))
+        return f"spec changed (--force): kept {kept} finished runs the new spec shares, moved {moved} files to {dest}"
+
+    # -- runs -----------------------------------------------------------------------
+    def run_path(self, rid: str) -> Path:
+        return self.runs / f"{rid}.npz"
+
+    def error_path(self, rid: str) -> Path:
+        return self.runs / f"{rid}.error.json"
+
+    def is_done(self, rid: str) -> bool:
+        return self.run_path(rid).exists()
+
+    def write_result(self, run: RunSpec, result: dict[str, Any], attempts: int, backend: str) -> dict[str, Any]:
+        """Write the run's file; returns its record (as :meth:`record` reads it back)."""
+        record = {
+            **_plan_entry(run),
+            "summary": result["summary"],
+            "wall_s": result["wall_s"],
+            "host": result["host"],
+            "attempts": attempts,
+            "backend": backend,
+        }
+        arrays = {f"series_{k}": np.asarray(v) for k, v in result["series"].items()}
+        arrays["record"] = np.array(_json(record))
+        atomic_savez(self.run_path(run.run_id), arrays)
+        self.error_path(run.run_id).unlink(missing_ok=True)
+        return json.loads(arrays["record"].item())
+
+    def write_error(self, run: RunSpec, result: dict[str, Any], attempts: int, backend: str) -> None:
+        lines = [ln for ln in str(result["error"]).splitlines() if ln.strip()]
+        record = {
+            **_plan_entry(run),
+            "message": result.get("message") or (lines[-1].strip() if lines else "unknown error"),
+            "error": result["error"],
+            "attempts": attempts,
+            "host": result.get("host"),
+            "backend": backend,
+        }
+        atomic_write_text(self.error_path(run.run_id), _json(record) + "\n")
+
+    def error(self, rid: str) -> dict[str, Any] | None:
+        p = self.error_path(rid)
+        if not p.exists():
+            return None
+        try:
+            return json.loads(p.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            return {"error": "unreadable error record", "attempts": 0}
+
+    def record(self, rid: str) -> dict[str, Any] | None:
+        """A finished run's record (labels and summary), or None if it is not done or unreadable."""
+        try:
+            with np.load(self.run_path(rid), allow_pickle=False) as z:
+                return json.loads(str(z["record"]))
+        except (OSError, KeyError, ValueError):
+            return None
+
+    def series(self, rid: str) -> dict[str, np.ndarray]:
+        with np.load(self.run_path(rid), allow_pickle=False) as z:
+            return {k[len("series_"):]: z[k] for k in z.files if k.startswith("series_")}
+
+    # -- reading it back ---------------------------------------------------------------
+    def status(self) -> Status:
+        st = Status([], [], [])
+        for entry in self.manifest()["plan"]:
+            rid = entry["run_id"]
+            if self.is_done(rid):
+                st.done.append(entry)
+            elif (err := self.error(rid)) is not None:
+                st.failed.append((entry, err))
+            else:
+                st.pending.append(entry)
+        return st
+
+    def records(self) -> list[dict[str, Any]]:
+        """The records of every finished run, in plan order."""
+        out = []
+        for entry in self.manifest()["plan"]:
+            rec = self.record(entry["run_id"]) if self.is_done(entry["run_id"]) else None
+            if rec is not None:
+                out.append(rec)
+        return out
+
+    def write_csv(self, records: list[dict[str, Any]] | None = None) -> Path:
+        """Rewrite results.csv from ``records`` (default: every finished run), in plan order."""
+        man = self.manifest()
+        keys = man["vary_keys"]
+        if records is None:
+            records = self.records()
+        order = {e["run_id"]: i for i, e in enumerate(man["plan"])}
+        records = sorted((r for r in records if r["run_id"] in order), key=lambda r: order[r["run_id"]])
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow([*LABEL_COLUMNS, *keys, *SUMMARY_METRICS])
+        for r in records:
+            s = r["summary"]
+            labels = [r["run_id"], r["policy"], s.get("predictor"), r["seed"], r["slots"]]
+            w.writerow([cell(v) for v in (*labels, *(r["vary"][k] for k in keys), *(s[m] for m in SUMMARY_METRICS))])
+        atomic_write_text(self.csv_path, buf.getvalue())
+        return self.csv_path
+
+
+def _plan_entry(run: RunSpec) -> dict[str, Any]:
+    return {
+        "run_id": run.run_id,
+        "policy": run.policy,
+        "seed": run.seed,
+        "slots": run.slots,
+        "warmup": run.warmup,
+        "vary": dict(run.vary),
+    }
