@@ -18,7 +18,7 @@ $(PY):
 
 $(STAMP): $(PY) setup.cfg pyproject.toml
 	$(PIP) install --quiet --disable-pip-version-check $(TORCH)
-	$(PIP) install --quiet --disable-pip-version-check -e ".[dev,rl]"
+	$(PIP) install --quiet --disable-pip-version-check -e ".[dev,rl,ray]"
 	touch $(STAMP)
 
 venv: $(STAMP)

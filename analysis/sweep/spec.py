@@ -255,7 +255,7 @@ def _check_vary(value: Any, errors: list[str]) -> tuple[tuple[str, tuple[Any, ..
     known = scenario_keys()
     out = []
     for key, vals in value.items():
-        path = f"vary.{key!r}" if "." in key else f"vary.{key}"
+        path = f'vary."{key}"' if "." in key else f"vary.{key}"
         if isinstance(vals, dict):
             errors.append(f"{path}: a nested table; quote dotted keys: \"{key}.{next(iter(vals), 'key')}\" = [...]")
             continue

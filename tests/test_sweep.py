@@ -1,0 +1,330 @@
+"""Sweeps (issue 6): spec validation, the product, run == simulate, resume, failures, kill, Ray."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import analysis.experiment
+import analysis.sweep.backends
+from analysis.metrics import SUMMARY_METRICS
+from analysis.sweep import SweepStore, expand, load_spec, open_sweep
+from analysis.sweep.spec import parse_spec
+from desim_uav.cli.main import main
+from desim_uav.errors import ScenarioError
+from desim_uav.scenario import load_scenario
+
+EXE = [sys.executable, "-m", "desim_uav.cli.main"]
+
+
+def spec_text(policies=("random", "greedy@fa"), seeds=(0, 1), slots=300, vary=None, extra="") -> str:
+    vary = {"devices.count": [5, 8]} if vary is None else vary
+    lines = [
+        'scenario = "paper"',
+        f"policies = {json.dumps(list(policies))}",
+        f"seeds = {list(seeds)}",
+        f"slots = {slots}",
+        extra,
+    ]
+    if vary:
+        lines.append("[vary]")
+        lines += [f'"{k}" = {json.dumps(v)}' for k, v in vary.items()]
+    return "\n".join(lines) + "\n"
+
+
+def write_spec(tmp_path: Path, name="spec.toml", **kw) -> str:
+    p = tmp_path / name
+    p.write_text(spec_text(**kw))
+    return str(p)
+
+
+def sweep(spec: str, out: Path, **kw):
+    sw, _ = open_sweep(spec, str(out), **kw)
+    return sw.run(), sw
+
+
+def counting_execute(monkeypatch) -> list[str]:
+    """Count the runs the in-process backend executes (by policy/seed)."""
+    calls: list[str] = []
+    real = analysis.sweep.backends.execute
+
+    def wrapped(task):
+        calls.append(task["run_id"])
+        return real(task)
+
+    monkeypatch.setattr(analysis.sweep.backends, "execute", wrapped)
+    return calls
+
+
+# -- spec -----------------------------------------------------------------------------------
+
+
+def test_bad_spec_lists_every_error_on_its_own_line(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        'scenario = "paper"\npolices = ["random"]\nseeds = [0, -1]\nslots = 0\n'
+        '[vary]\n"devices.cont" = [5]\n"uav.count" = []\n'
+    )
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert all(line.startswith("desim-uav: error: ") for line in err), err
+    text = "\n".join(err)
+    for words in (
+        "polices: unknown key (did you mean 'policies'?)",
+        "policies: missing",
+        "seeds: expected a non-empty list of whole numbers >= 0",
+        "slots: expected a whole number >= 1, got 0",
+        "not a scenario key (did you mean 'devices.count'?)",
+        'vary."uav.count": expected a non-empty list',
+    ):
+        assert words in text, (words, text)
+    assert len(err) == 6
+    assert not (tmp_path / "o").exists()
+
+
+def test_every_invalid_combination_is_reported(tmp_path):
+    data = tomllib.loads(spec_text(vary={"uav.count": [0, 1, -2], "events.eps_on": [[0.1, 0.2, 0.3], [1.5, 0.2, 0.3]]}))
+    with pytest.raises(ScenarioError) as exc:
+        parse_spec(data, tmp_path)
+    lines = exc.value.lines()
+    # uav.count 0 and -2 fail with either eps list; eps_on 1.5 fails with uav.count = 1 too: 5 combinations
+    bad = {ln.split(":")[0] for ln in lines}
+    assert len(bad) == 5, lines
+    assert any("uav.count: must be >= 1" in ln for ln in lines)
+    assert any("events.eps_on[0]: is a probability" in ln for ln in lines)
+
+
+def test_cli_spec_file_and_scenario_path_errors(tmp_path, capsys):
+    assert main(["sweep", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    p = tmp_path / "s.toml"
+    p.write_text('scenario = "missing.toml"\npolicies = ["nosuch", "tdma@oracle"]\nseeds = [0]\nslots = 10\n')
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert f"scenario 'missing.toml': scenario file {str(tmp_path / 'missing.toml')!r} does not exist" in err
+    assert "policies[0]: unknown policy 'nosuch'" in err and "policies[1]: unknown predictor 'oracle'" in err
+    assert main(["sweep", str(p)]) == 2 and "needs --out" in capsys.readouterr().err
+    assert main(["sweep", "status"]) == 2 and "needs the sweep folder" in capsys.readouterr().err
+    spec = write_spec(tmp_path)
+    assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--address", "x:1"]) == 2
+    assert "--address needs --backend ray" in capsys.readouterr().err
+    (tmp_path / "busy").mkdir()
+    (tmp_path / "busy" / "notes.txt").write_text("mine")
+    assert main(["sweep", spec, "--out", str(tmp_path / "busy")]) == 2
+    assert "is not empty and holds no sweep" in capsys.readouterr().err
+
+
+def test_ray_missing_is_a_one_line_error(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError
+    assert main(["sweep", write_spec(tmp_path), "--out", str(tmp_path / "o"), "--backend", "ray"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ['desim-uav: error: --backend ray needs Ray: pip install -e ".[ray]"']
+
+
+def test_product_and_content_ids(tmp_path):
+    spec = load_spec(write_spec(tmp_path, policies=("random", "tdma", "greedy"), seeds=(0, 4),
+                                vary={"devices.count": [5, 8, 12], "uav.count": [1, 2]}))
+    runs = expand(spec)
+    assert len(runs) == 3 * 2 * 3 * 2
+    assert len({r.run_id for r in runs}) == len(runs)
+    combos = {(r.policy, r.seed, r.vary) for r in runs}
+    assert len(combos) == len(runs)
+    for r in runs:
+        sc = load_scenario(tomllib.loads(r.scenario_toml))
+        assert sc.devices.count == dict(r.vary)["devices.count"] and sc.uav.count == dict(r.vary)["uav.count"]
+    # the same runs listed in another order get the same ids
+    other = expand(load_spec(write_spec(tmp_path, name="b.toml", policies=("greedy", "random", "tdma"), seeds=(4, 0),
+                                        vary={"uav.count": [2, 1], "devices.count": [12, 8, 5]})))
+    assert {r.run_id for r in other} == {r.run_id for r in runs}
+    assert load_spec(str(tmp_path / "b.toml")).hash != spec.hash
+
+
+# -- runs, store, resume ----------------------------------------------------------------
+
+
+def test_run_equals_simulate_json(tmp_path, capsys):
+    spec = write_spec(tmp_path, policies=("greedy@fa",), seeds=(3,), slots=250, vary={"devices.count": [7]},
+                      extra="warmup = 20")
+    out, sw = sweep(spec, tmp_path / "o")
+    assert out.done == 1
+    run = sw.plan[0]
+    rec = sw.store.record(run.run_id)
+    scen = tmp_path / "resolved.toml"
+    scen.write_text(run.scenario_toml)
+    argv = ["simulate", "-s", str(scen), "-p", "greedy@fa", "--seed", "3", "--slots", "250", "--warmup", "20", "--json"]
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert rec["summary"] == json.loads(capsys.readouterr().out)
+    s = sw.store.series(run.run_id)
+    assert len(s["avg_age"]) == 250 - 20
+    assert s["cum_regret"][-1] == rec["summary"]["accumulative_regret"]
+    assert np.isclose(s["avg_age"].mean(), rec["summary"]["ergodic_age"])
+
+
+def test_results_csv_resume_and_status(tmp_path, monkeypatch, capsys):
+    calls = counting_execute(monkeypatch)
+    spec = write_spec(tmp_path)
+    out, sw = sweep(spec, tmp_path / "o")
+    assert (out.done, out.failed, out.skipped, out.total) == (8, 0, 0, 8)
+    assert len(calls) == 8
+    with open(tmp_path / "o" / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 8
+    for col in ("run_id", "policy", "seed", "devices.count", *SUMMARY_METRICS):
+        assert col in rows[0], col
+    assert {(r["policy"], r["seed"], r["devices.count"]) for r in rows} == {
+        (p, s, d) for p in ("random", "greedy@fa") for s in ("0", "1") for d in ("5", "8")
+    }
+    assert all(float(r["ergodic_age"]) > 0 for r in rows)
+    man = json.loads((tmp_path / "o" / "manifest.json").read_text())
+    assert man["spec_hash"] == load_spec(spec).hash and man["versions"]["numpy"] == np.__version__
+    assert man["spec"]["policies"] == ["random", "greedy@fa"]
+    mtimes = {f: f.stat().st_mtime_ns for f in (tmp_path / "o" / "runs").iterdir()}
+    csv_before = (tmp_path / "o" / "results.csv").read_bytes()
+    # rerun: nothing executes, no run file is rewritten, results.csv is unchanged
+    out2, _ = sweep(spec, tmp_path / "o")
+    assert (out2.done, out2.skipped) == (0, 8) and len(calls) == 8
+    assert {f: f.stat().st_mtime_ns for f in (tmp_path / "o" / "runs").iterdir()} == mtimes
+    assert (tmp_path / "o" / "results.csv").read_bytes() == csv_before
+    capsys.readouterr()
+    assert main(["sweep", "status", str(tmp_path / "o")]) == 0
+    assert "8 runs: 8 done, 0 failed, 0 pending" in capsys.readouterr().out
+
+
+def test_changed_spec_is_refused_unless_forced(tmp_path, monkeypatch, capsys):
+    calls = counting_execute(monkeypatch)
+    spec = write_spec(tmp_path, policies=("random", "tdma"), seeds=(0,))
+    sweep(spec, tmp_path / "o")
+    assert len(calls) == 4
+    write_spec(tmp_path, policies=("random",), seeds=(0, 1))  # drop tdma, add seed 1
+    capsys.readouterr()
+    assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds results of a different spec" in err[0] and "--force" in err[0]
+    assert len(calls) == 4
+    assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--force", "--no-progress"]) == 0
+    assert len(calls) == 6  # only the two seed-1 runs are new; random seed 0 is kept
+    assert "kept 2 finished runs" in capsys.readouterr().err
+    stale = list((tmp_path / "o" / "stale").glob("*/runs/*.npz"))
+    assert len(stale) == 2  # tdma's runs, set aside, not deleted
+    st = SweepStore(tmp_path / "o").status()
+    assert (len(st.done), len(st.pending), st.total) == (4, 0, 4)
+
+
+def test_failing_run_is_recorded_retried_a_bounded_number_of_times_and_resumed(tmp_path, monkeypatch, capsys):
+    real = analysis.experiment.run_replications
+    attempts = []
+
+    def flaky(sc, policy, slots, seed, *a, **kw):
+        if seed == 1 and policy == "tdma":
+            attempts.append(seed)
+            raise RuntimeError("boom for tdma seed 1\nsecond line")
+        return real(sc, policy, slots, seed, *a, **kw)
+
+    monkeypatch.setattr(analysis.experiment, "run_replications", flaky)
+    spec = write_spec(tmp_path, policies=("tdma", "random"), seeds=(0, 1), vary={})
+    capsys.readouterr()
+    assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--retries", "2", "--no-progress"]) == 1
+    assert len(attempts) == 3  # 1 + 2 retries, then it gives up
+    assert "1 runs failed" in capsys.readouterr().err
+    with open(tmp_path / "o" / "results.csv", newline="") as fh:
+        assert len(list(csv.DictReader(fh))) == 3  # the others finished
+    assert main(["sweep", "status", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "4 runs: 3 done, 1 failed, 0 pending" in out
+    assert "tdma seed=1 (3 attempts): RuntimeError: boom for tdma seed 1" in out and "second line" not in out
+    # the next invocation tries it again, with its own bound; attempts add up
+    assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--retries", "0", "--no-progress"]) == 1
+    assert len(attempts) == 4
+    capsys.readouterr()
+    assert main(["sweep", "status", str(tmp_path / "o"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["failed"][0]["attempts"] == 4
+    # the cause fixed, a rerun completes it and clears the error record
+    monkeypatch.setattr(analysis.experiment, "run_replications", real)
+    assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    assert not list((tmp_path / "o" / "runs").glob("*.error.json"))
+    assert len(SweepStore(tmp_path / "o").status().done) == 4
+
+
+@pytest.mark.slow
+def test_killed_or_interrupted_sweep_resumes_to_the_same_results(tmp_path):
+    spec = write_spec(tmp_path, policies=("greedy@fa",), seeds=tuple(range(5)), slots=2500, vary={})
+    sweep(spec, tmp_path / "ref")
+    reference = (tmp_path / "ref" / "results.csv").read_bytes()
+    for sig, out in ((signal.SIGKILL, tmp_path / "killed"), (signal.SIGINT, tmp_path / "interrupted")):
+        proc = subprocess.Popen(EXE + ["sweep", spec, "--out", str(out), "--no-progress"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 60
+        while not list((out / "runs").glob("*.npz")) if (out / "runs").exists() else True:
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.005)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+        done = len(SweepStore(out).status().done)
+        assert 1 <= done < 5, f"the sweep should have been stopped mid-way ({done} done)"
+        assert not [f for f in (out / "runs").iterdir() if not f.name.endswith(".npz")]
+        if sig == signal.SIGINT:
+            assert proc.returncode == 130 and "rerun the same command to resume" in err, err
+            with open(out / "results.csv", newline="") as fh:  # written on the way out
+                assert len(list(csv.DictReader(fh))) == done
+        res, _ = sweep(spec, out)
+        assert res.skipped == done and res.done == 5 - done
+        assert (out / "results.csv").read_bytes() == reference
+
+
+# -- backends ------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    """One local Ray instance with 2 CPUs for the module; the sweep uses it and leaves it running."""
+    os.environ.setdefault("RAY_DISABLE_USAGE_STATS", "1")
+    import ray
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.mark.slow
+def test_backends_give_byte_identical_results_csv(tmp_path, ray_local):
+    spec = write_spec(tmp_path)
+    sweep(spec, tmp_path / "inproc", jobs=1)
+    pool, _ = sweep(spec, tmp_path / "pool", jobs=2)
+    ray_res, sw = sweep(spec, tmp_path / "ray", backend="ray", jobs=2)
+    assert pool.done == ray_res.done == 8
+    ref = (tmp_path / "inproc" / "results.csv").read_bytes()
+    assert (tmp_path / "pool" / "results.csv").read_bytes() == ref
+    assert (tmp_path / "ray" / "results.csv").read_bytes() == ref
+    rec = sw.store.record(sw.plan[0].run_id)
+    assert rec["backend"] == "ray" and ray_local.is_initialized()
+    a = SweepStore(tmp_path / "inproc").series(sw.plan[0].run_id)
+    b = sw.store.series(sw.plan[0].run_id)
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+
+
+# -- plots -----------------------------------------------------------------------------------
+
+
+def test_plot_writes_png_per_metric(tmp_path, capsys):
+    spec = write_spec(tmp_path, vary={"devices.count": [5, 8], "uav.count": [1, 2]}, seeds=(0, 1), slots=150)
+    sweep(spec, tmp_path / "o")
+    assert main(["sweep", "plot", str(tmp_path / "o"), "--metric", "ergodic_age,mean_reward"]) == 0
+    for m in ("ergodic_age", "mean_reward"):
+        assert (tmp_path / "o" / "plots" / f"{m}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    flat = write_spec(tmp_path, name="flat.toml", vary={}, slots=150)
+    sweep(flat, tmp_path / "flat")
+    assert main(["sweep", "plot", str(tmp_path / "flat"), "--out", str(tmp_path / "figs")]) == 0
+    assert (tmp_path / "figs" / "ergodic_power_w.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(["sweep", "plot", str(tmp_path / "o"), "--metric", "speed"]) == 2
+    assert "--metric: unknown speed" in capsys.readouterr().err
