@@ -328,3 +328,14 @@ def test_plot_writes_png_per_metric(tmp_path, capsys):
     assert (tmp_path / "figs" / "ergodic_power_w.png").read_bytes()[:4] == b"\x89PNG"
     assert main(["sweep", "plot", str(tmp_path / "o"), "--metric", "speed"]) == 2
     assert "--metric: unknown speed" in capsys.readouterr().err
+
+
+def test_a_worker_with_other_library_versions_is_refused():
+    from analysis.sweep.runner import version_mismatch
+    from analysis.sweep.store import versions
+
+    mine = versions()
+    assert version_mismatch(dict(mine), mine) is None
+    other = {**mine, "numpy": "0.0.1"}
+    msg = version_mismatch(other, mine)
+    assert msg is not None and f"numpy 0.0.1 (driver {mine['numpy']})" in msg and "scipy" not in msg

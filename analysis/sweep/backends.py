@@ -91,9 +91,13 @@ class LocalPool:
             return {"error": traceback.format_exc(), "wall_s": 0.0, "host": None}
 
     def cancel(self, handles: list[cf.Future]) -> None:
+        """Drop the queued runs and stop the running ones now (their results are lost, nothing else)."""
         for h in handles:
             h.cancel()
+        workers = list((getattr(self._pool, "_processes", None) or {}).values())
         self._pool.shutdown(wait=False, cancel_futures=True)
+        for w in workers:
+            w.terminate()
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)

@@ -21,7 +21,8 @@ from analysis.sweep.spec import RunSpec
 from analysis.sweep.store import SweepStore
 
 #: libraries whose version must match between the driver's manifest and a worker
-PINNED = ("desim_uav", "python", "numpy", "scipy", "simpy", "networkx", "torch")
+#: (Ray itself refuses a worker with another Python minor version)
+PINNED = ("desim_uav", "numpy", "scipy", "simpy", "networkx", "torch")
 #: results.csv is rewritten at most this often while the sweep runs (and always at the end)
 CSV_EVERY_S = 2.0
 
