@@ -339,3 +339,28 @@ def test_a_worker_with_other_library_versions_is_refused():
     other = {**mine, "numpy": "0.0.1"}
     msg = version_mismatch(other, mine)
     assert msg is not None and f"numpy 0.0.1 (driver {mine['numpy']})" in msg and "scipy" not in msg
+
+
+def test_reopening_under_other_library_versions_is_refused(tmp_path, capsys):
+    spec = write_spec(tmp_path, policies=("tdma",), seeds=(0,), vary={})
+    sweep(spec, tmp_path / "o")
+    man_path = tmp_path / "o" / "manifest.json"
+    man = json.loads(man_path.read_text())
+    man["versions"]["scipy"] = "0.1"
+    man_path.write_text(json.dumps(man))
+    assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "was started with other versions (scipy 0.1 ->" in err
+    assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--no-progress", "--force"]) == 0
+    assert "versions changed (--force)" in capsys.readouterr().err
+
+
+def test_scenario_file_relative_to_the_spec(tmp_path):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "small.toml").write_text('base = "paper"\n[devices]\ncount = 4\n')
+    (tmp_path / "sub" / "spec.toml").write_text(
+        'scenario = "small.toml"\npolicies = ["tdma"]\nseeds = [0]\nslots = 50\n[vary]\n"uav.count" = [1, 3]\n'
+    )
+    runs = expand(load_spec(tmp_path / "sub" / "spec.toml"))
+    scs = [load_scenario(tomllib.loads(r.scenario_toml)) for r in runs]
+    assert [(s.name, s.devices.count, s.uav.count) for s in scs] == [("small", 4, 1), ("small", 4, 3)]

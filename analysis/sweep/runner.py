@@ -18,11 +18,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from analysis.sweep.spec import RunSpec
-from analysis.sweep.store import SweepStore
+from analysis.sweep.store import PINNED, SweepStore
 
-#: libraries whose version must match between the driver's manifest and a worker
-#: (Ray itself refuses a worker with another Python minor version)
-PINNED = ("desim_uav", "numpy", "scipy", "simpy", "networkx", "torch")
 #: results.csv is rewritten at most this often while the sweep runs (and always at the end)
 CSV_EVERY_S = 2.0
 

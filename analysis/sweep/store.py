@@ -38,6 +38,9 @@ from desim_uav import __version__
 from desim_uav.errors import DesimError
 from desim_uav.recorder import atomic_savez
 
+#: versions that must match between the manifest, the driver and every worker
+#: (Ray itself refuses a worker with another Python minor version)
+PINNED = ("desim_uav", "numpy", "scipy", "simpy", "networkx", "torch")
 LIBRARIES = ("numpy", "scipy", "simpy", "torch", "networkx", "matplotlib", "rich", "ray")
 LABEL_COLUMNS = ("run_id", "policy", "predictor", "seed", "slots")
 
@@ -132,7 +135,8 @@ class SweepStore:
         A folder holding another spec's results is refused unless ``force``; then
         finished runs whose id is still in the new plan are kept (an id is a hash
         of the run's content, so they are the same runs) and the others are moved
-        to ``stale/<old hash>/``.
+        to ``stale/<old hash>/``. So is a folder started under other
+        :data:`PINNED` versions (with ``force`` its runs are kept).
         """
         notes: list[str] = []
         if self.manifest_path.exists():
@@ -145,6 +149,17 @@ class SweepStore:
                         "specs share and set the others aside"
                     )
                 notes.append(self._set_aside(old, {r.run_id for r in plan}))
+            else:
+                now = versions()
+                diff = [f"{k} {old['versions'].get(k)} -> {now.get(k)}" for k in PINNED
+                        if old.get("versions", {}).get(k) != now.get(k)]
+                if diff and not force:
+                    raise DesimError(
+                        f"{str(self.root)!r} was started with other versions ({', '.join(diff)}); install "
+                        "the manifest's versions, or --force to keep its runs and go on with these"
+                    )
+                if diff:
+                    notes.append(f"versions changed (--force): {', '.join(diff)}; earlier runs kept")
         elif self.root.exists() and any(self.root.iterdir()):
             raise DesimError(f"{str(self.root)!r} is not empty and holds no sweep; give a new or empty --out folder")
         try:
