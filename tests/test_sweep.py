@@ -364,3 +364,16 @@ def test_scenario_file_relative_to_the_spec(tmp_path):
     runs = expand(load_spec(tmp_path / "sub" / "spec.toml"))
     scs = [load_scenario(tomllib.loads(r.scenario_toml)) for r in runs]
     assert [(s.name, s.devices.count, s.uav.count) for s in scs] == [("small", 4, 1), ("small", 4, 3)]
+
+
+def test_forced_spec_with_a_new_key_at_its_old_value_keeps_and_relabels_runs(tmp_path, monkeypatch):
+    calls = counting_execute(monkeypatch)
+    spec = write_spec(tmp_path, policies=("tdma",), seeds=(0,), vary={"devices.count": [5]})
+    sweep(spec, tmp_path / "o")
+    write_spec(tmp_path, policies=("tdma",), seeds=(0,), vary={"devices.count": [5], "uav.count": [2, 1]})
+    assert load_scenario("paper").uav.count == 2  # so uav.count = 2 is the same run as before
+    res, _ = sweep(spec, tmp_path / "o", force=True)
+    assert (res.skipped, res.done, len(calls)) == (1, 1, 2)
+    with open(tmp_path / "o" / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["uav.count"] for r in rows] == ["2", "1"]

@@ -270,12 +270,16 @@ class SweepStore:
         return st
 
     def records(self) -> list[dict[str, Any]]:
-        """The records of every finished run, in plan order."""
+        """The records of every finished run, in plan order, labelled by the current plan.
+
+        A run kept across a ``--force`` spec change keeps its summary but takes the
+        new plan's labels (e.g. a newly varied key whose value is the old default).
+        """
         out = []
         for entry in self.manifest()["plan"]:
             rec = self.record(entry["run_id"]) if self.is_done(entry["run_id"]) else None
             if rec is not None:
-                out.append(rec)
+                out.append({**rec, **entry})
         return out
 
     def write_csv(self, records: list[dict[str, Any]] | None = None) -> Path:
