@@ -84,3 +84,33 @@ def paired_differences(results: list[dict[str, Any]], keys, level: float = 0.95)
         for k in keys:
             d = np.subtract([r[k] for r in reps], [r[k] for r in base["replications"]])
             res["paired"][k] = t_interval(d, level).as_dict()
+
+
+def control_variate_interval(values, controls, control_mean: float, level: float = 0.95) -> ConfidenceInterval:
+    """t-interval for E[Y] from replications (Y_r, X_r) with a control X of known mean mu.
+
+    The controlled estimate is the intercept of the least-squares line
+    Y = a + b (X - mu): a = Ybar - b (Xbar - mu), with standard error
+    s sqrt(1/R + (Xbar - mu)^2 / S_xx), s^2 = SSE / (R - 2), and t on R - 2
+    degrees of freedom (Lavenberg and Welch's regression control variate,
+    exact under joint normality of (Y, X)). The interval is valid whatever X
+    is, so long as E[X] = mu; an X strongly correlated with Y makes it much
+    narrower than :func:`t_interval` on Y alone (variance x (1 - rho^2)).
+    Needs R >= 3 replications whose controls are not all equal.
+    """
+    y = np.asarray(values, dtype=float)
+    x = np.asarray(controls, dtype=float) - control_mean
+    n = y.size
+    if n < 3 or x.size != n:
+        raise ValueError("need at least three replications, each with one control value")
+    xc = x - x.mean()
+    sxx = float(xc @ xc)
+    if sxx <= 0:
+        raise ValueError("the control does not vary over the replications")
+    b = float(xc @ (y - y.mean())) / sxx
+    a = float(y.mean() - b * x.mean())
+    resid = y - a - b * x
+    s2 = float(resid @ resid) / (n - 2)
+    se = math.sqrt(s2 * (1.0 / n + float(x.mean()) ** 2 / sxx))
+    hw = float(stats.t.ppf(0.5 + level / 2.0, n - 2)) * se
+    return ConfidenceInterval(a, hw, n, level)

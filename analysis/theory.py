@@ -71,6 +71,35 @@ def rw_mean_aoi_memoryless(q, n_uavs: int, a_max: int) -> float:
     return float(m.mean())
 
 
+def tdma_mean_aoi_memoryless(q, period, a_max: int) -> float:
+    """Mean AoI of round-robin TDMA under memoryless traffic.
+
+    With eps_on + eps_off = 1 device d is active i.i.d. over slots with
+    q_d; TDMA schedules it once every n_d = ``period[d]`` slots, so each
+    service delivers with probability q_d independently. In a slot phi
+    slots after one of its service slots (phi = 0..n_d - 1, each a fraction
+    1/n_d of the time) the last delivery was g whole rounds before, with
+    P(g) = q_d (1 - q_d)^g, so A_d = min(phi + 1 + n_d g, A_max) and
+
+        E[A_d] = (1/n_d) sum_phi sum_{g >= 0} q_d (1 - q_d)^g min(phi + 1 + n_d g, A_max),
+
+    (q_d = 0 gives A_max; q_d = 1 gives the staircase (n_d + 1)/2 of
+    :func:`tdma_mean_aoi_always_active`). Uncapped this is
+    (n_d (2 - q_d)/q_d + 1) / 2. The network mean averages over d. Assumes
+    AoI reset on delivery; recharging trips do not matter (direct-to-BS fallback).
+    """
+    q = np.asarray(q, dtype=float).ravel()
+    n = np.broadcast_to(np.asarray(period, dtype=np.int64), q.shape)
+    g = np.arange(a_max)  # g = a_max rounds is past the cap for any n >= 1
+    out = np.empty(q.size)
+    for d, (qd, nd) in enumerate(zip(q.tolist(), n.tolist(), strict=True)):
+        phi = np.arange(nd)[:, None]
+        weights = qd * (1.0 - qd) ** g
+        body = (weights * np.minimum(phi + 1 + nd * g, a_max)).sum(axis=1)
+        out[d] = float((body + a_max * (1.0 - qd) ** a_max).mean())
+    return float(out.mean())
+
+
 def service_slots_per_charge(
     battery: int, slot_cost: int, max_service_cost: int, fly_cost: int, steps_home: int
 ) -> int:

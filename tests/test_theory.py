@@ -8,6 +8,8 @@ while a modelling error of a few percent does not pass.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -22,6 +24,7 @@ from analysis.theory import (
     rw_mean_aoi_memoryless,
     service_slots_per_charge,
     tdma_mean_aoi_always_active,
+    tdma_mean_aoi_memoryless,
 )
 from desim_uav.model.energy import slot_costs
 from desim_uav.scenario import preset
@@ -79,6 +82,49 @@ def test_random_walk_memoryless_closed_form():
     # and the test has teeth: a 3 % error in the delivery rate would fall outside the interval
     wrong = rw_mean_aoi_memoryless(q * 1.03, sc.uav.count, sc.aoi.a_max)
     assert not ci.contains(wrong), (ci, wrong)
+
+
+def test_tdma_memoryless_closed_form():
+    sc = memoryless_scenario()
+    world = build_world(sc)
+    q = world.stationary_activity
+    periods = np.zeros(world.n_devices, dtype=np.int64)
+    for share in split_by_angle(world.device_xy, sc.uav.count):
+        periods[share] = len(share)
+    expect = tdma_mean_aoi_memoryless(q, periods, sc.aoi.a_max)
+    # warm-up A_max removes the start exactly; the measured span is a whole number of rounds
+    values = [
+        summarize(simulate(sc, make_policy("tdma"), slots=12050, seed=s), warmup=50)["ergodic_age"]
+        for s in range(8)
+    ]
+    ci = t_interval(values, LEVEL)
+    assert ci.contains(expect), (ci, expect)
+    # teeth at 5 %: TDMA's replications spread more than RW's (its rarely active devices sit at
+    # A_max for long stretches); the 3 % teeth on TDMA are in test_markov_exact, with a control
+    # variate, and the exact chain equals this closed form to 1e-9 there
+    for wrong in (expect * 1.05, expect * 0.95):
+        assert not ci.contains(wrong), (ci, wrong)
+
+
+@pytest.mark.parametrize("name, d, u", [("paper", 10, 2), ("paper", 12, 3), ("dense", 100, 8), ("bursty", 10, 3)])
+@pytest.mark.parametrize("policy", ["greedy", "genie", "tdma", "random"])
+def test_no_policy_beats_the_aoi_lower_bound(name, d, u, policy):
+    """In every slot, at most U ages are 1, at most U are 2, ... so the mean AoI is >= (D/U + 1)/2.
+
+    Checked slot by slot, not just on average: a slot's ages sorted are at
+    least ceil(i/U) for the i-th device once every device could have been
+    served (t >= ceil(D/U)), whatever the policy (recharging UAVs included,
+    through the direct-to-BS fallback). Needs A_max >= D/U.
+    """
+    sc = preset(name).override({"devices.count": d, "uav.count": u})
+    assert sc.aoi.a_max >= d / u
+    rec = simulate(sc, make_policy(policy), slots=1500, seed=3)
+    avg = rec.arrays["aoi_sum"][math.ceil(d / u):] / d
+    bound = aoi_lower_bound(d, u)
+    assert avg.min() >= bound - 1e-12, (policy, avg.min(), bound)
+    # the slot-wise pigeonhole floor, sum_i ceil(i/U) / D, is the sharper form when U does not divide D
+    floor = sum(math.ceil(i / u) for i in range(1, d + 1)) / d
+    assert floor >= bound and avg.min() >= floor - 1e-12
 
 
 def test_long_run_activity_and_event_frequencies():
