@@ -115,7 +115,8 @@ class ExactAoi:
             E[A_d(t) | S]          = sum_{a=0}^{A_max-1} prod_{i<a} keep_d(t - i),
             P(A_d(t) = A_max | S)  = prod_{i<A_max-1} keep_d(t - i),
 
-        averaged over d: ``age`` and ``cap``, (T - start,) each. Exact for
+        averaged over d: ``age`` and ``cap``, (T - start,) each, and per device
+        ``device_age``, (T - start, D). Exact for
         t >= A_max - 1, hence ``start >= A_max - 1``. A function of the events
         alone whose time average over whole rounds has expectation ``mean``
         (resp. ``p_cap.mean()``) under stationary events: a control variate
@@ -134,7 +135,7 @@ class ExactAoi:
         for a in range(1, a_max):
             prod *= keep[start - a + 1 : T - a + 1]
             age += prod
-        return {"age": age.mean(axis=1), "cap": prod.mean(axis=1)}
+        return {"age": age.mean(axis=1), "cap": prod.mean(axis=1), "device_age": age}
 
     @property
     def delivery_ratio(self) -> float:

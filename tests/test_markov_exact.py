@@ -105,7 +105,7 @@ def replicate(scenario, policy: str, exact, rounds: int):
     warm = world.scenario.aoi.a_max
     period = math.lcm(*(int(n) for n in set(tdma_periods(world))))
     slots = warm + period * math.ceil(rounds / period)
-    out = {k: [] for k in ("age", "cap", "ratio", "x_age", "x_cap")}
+    out = {k: [] for k in ("age", "cap", "ratio", "x_age", "x_cap", "dev_age", "x_dev_age")}
     for seed in range(R):
         rec = simulate(scenario, make_policy(policy), slots=slots, seed=seed, full=True)
         A = rec.arrays["A"][warm:]
@@ -116,7 +116,9 @@ def replicate(scenario, policy: str, exact, rounds: int):
         given = exact.given_events(rec.arrays["S"], warm)
         out["x_age"].append(float(given["age"].mean()))
         out["x_cap"].append(float(given["cap"].mean()))
-    return out
+        out["dev_age"].append(A.mean(axis=0))
+        out["x_dev_age"].append(given["device_age"].mean(axis=0))
+    return {k: np.array(v) for k, v in out.items()}
 
 
 @pytest.mark.parametrize("name", ["paper", "bursty"])
@@ -133,6 +135,11 @@ def test_simulator_matches_exact_chain(name, policy):
     assert cap.contains(exact.p_cap.mean()), (cap, exact.p_cap.mean())
     ratio = t_interval(runs["ratio"], level)
     assert ratio.contains(exact.delivery_ratio), (ratio, exact.delivery_ratio)
+    # every device on its own (Bonferroni over the D devices)
+    d = world.n_devices
+    for j in range(d):
+        ci = control_variate_interval(runs["dev_age"][:, j], runs["x_dev_age"][:, j], exact.per_device[j], 1 - (1 - LEVEL) / d)
+        assert ci.contains(exact.per_device[j]), (j, ci, exact.per_device[j])
     # without the control the plain interval agrees too, only wider
     plain = t_interval(runs["age"], level)
     assert plain.contains(exact.mean) and plain.half_width > age.half_width
