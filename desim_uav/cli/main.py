@@ -20,6 +20,7 @@ examples:
   desim-uav compare --scenario paper --policies random,tdma,greedy,genie -r 5
   desim-uav trace --scenario paper --policy tdma --slots 1000 --seed 1 --out t.npz
   desim-uav sweep scenarios/sweep_small.toml --out out/sweep --jobs 2
+  desim-uav animate --scenario paper --policy greedy@fa --slots 100 --out uav.gif
 """
 
 
