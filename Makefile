@@ -1,6 +1,7 @@
 # desim-uav: two commands do everything from a fresh machine.
 #   make demo   create .venv, install, compare the baselines (greedy with and without the FA) on the paper scenario
 #   make test   create or refresh .venv and run the whole suite
+#   make figures  regenerate every paper figure and table at the quick profile (<= 20 min) into out/figures
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
@@ -10,8 +11,9 @@ STAMP  := $(VENV)/.installed
 # `torch` would make pip pull a multi-GB CUDA build.
 TORCH  ?= torch==2.13.0
 DEMO_OUT ?= out/demo
+FIGURES_OUT ?= out/figures
 
-.PHONY: demo test venv lint bench clean
+.PHONY: demo test venv lint bench figures clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -31,7 +33,10 @@ test: $(STAMP)
 	$(PY) -m pytest -n 2 -q
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check desim_uav policies analysis tests benchmarks
+	$(VENV)/bin/ruff check desim_uav policies analysis tests benchmarks paper_figures
+
+figures: $(STAMP)
+	$(VENV)/bin/desim-uav figures --profile quick --out $(FIGURES_OUT)
 
 bench: $(STAMP)
 	$(PY) benchmarks/run_matrix.py

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from desim_uav import __version__
-from desim_uav.cli import learn_cmds, predict_cmd, run_cmds, scenario_cmd
+from desim_uav.cli import figures_cmd, learn_cmds, predict_cmd, run_cmds, scenario_cmd
 from desim_uav.cli.args import Parser, positive_int
 from desim_uav.errors import DesimError
 
@@ -34,6 +34,7 @@ def build_parser() -> Parser:
     run_cmds.add_parsers(sub)
     predict_cmd.add_parser(sub)
     learn_cmds.add_parsers(sub)
+    figures_cmd.add_parser(sub)
     pol = sub.add_parser("policies", help="list the registered policies")
     pol.set_defaults(func=cmd_policies)
     b = sub.add_parser(

@@ -1,0 +1,58 @@
+"""``desim-uav figures``: regenerate the paper's figures and tables (``paper_figures``) at one profile."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def _names(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected comma-separated figure names, got {text!r}")
+    return names
+
+
+def add_parser(sub) -> None:
+    from paper_figures import FIGURES
+    from paper_figures.profiles import PROFILES, describe
+
+    f = sub.add_parser(
+        "figures",
+        help="regenerate the paper's figures and tables (Figs. 4a, 4b, 8a-c, 9a-b, Tables II, III)",
+        description="Run the paper_figures scripts at a profile. Each writes its data (CSV/npz/JSON) and "
+        "its images (PNG + PDF) to --out, named after the figure (fig8a.png, table2.md, ...). Trained DQN "
+        "agents are cached in OUT/agents and evaluations in OUT/evals: a rerun reuses them, and an "
+        "interrupted run resumes from the agents' last checkpoints.\n\nprofiles (estimated times from "
+        "measured per-step costs; `smoke` takes seconds):\n  "
+        + "\n  ".join(describe(p) for p in PROFILES.values())
+        + "\n\nsmoke only exercises the code; quick is what docs/REPRODUCTION.md shows; paper is Table I's "
+        "scale (50 000 episodes per agent) and is meant for a long-running machine.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    f.add_argument("--profile", choices=tuple(PROFILES), default="quick", help="smoke, quick or paper (default quick)")
+    f.add_argument("--out", "-o", required=True, help="output folder")
+    f.add_argument("--only", type=_names, default=None,
+                   help=f"comma-separated subset of {','.join(FIGURES)} (default: all)")
+    f.add_argument("--no-progress", action="store_true", help="never draw progress bars")
+    f.set_defaults(func=cmd_figures)
+
+
+def cmd_figures(args) -> int:
+    from paper_figures import check_names, run_all
+    from paper_figures.common import progress_bars
+    from paper_figures.profiles import get_profile
+
+    if args.only:
+        check_names(args.only)  # fail before any work
+    profile = get_profile(args.profile)
+    t0 = time.perf_counter()
+    with progress_bars(not args.no_progress) as cb:
+        written = run_all(profile, args.out, args.only, progress=cb)
+    for name, files in written.items():
+        for f in files:
+            print(f"{name}\t{f}")
+    print(f"figures: {sum(map(len, written.values()))} files, profile {profile.name}, "
+          f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    return 0

@@ -1,0 +1,126 @@
+"""Fig. 4a: the FA's MSE over time for D = 7 and D = 10, and the LSTM's training and validation loss.
+
+Left: MSE(t) = (1/D) sum_d (Y_d(t) - Y~_d(t))^2 between the true activation
+probability Y_d(t) = 1 - prod_k (1 - S_k(t) p_dk) (eq. (activation_Prop)) and
+the FA's prediction from W(0..t-1) (eq. (activation_t_1)), averaged over
+``fa_traces`` independent traces started from the stationary law, with a 95%
+t-band; the prior (the stationary marginal, what the FA predicts at t = 0)
+is drawn beside it, and the paper's 0.5% line. The traffic is the profile
+scenario's with D = 7 and D = 10 devices (its generator draws p_dk for each).
+
+Right: the per-slot binary cross-entropy of the LSTM (Sec. IV-B) on its
+training and validation sequences per epoch, trained on ``lstm_train_slots``
+slots of the D = 10 traffic (early stopping on the validation loss).
+
+Writes fig4a.{png,pdf}, fig4a_mse.csv, fig4a_lstm.csv, fig4a_summary.json.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from desim_uav.model.traffic import activation_probability
+from desim_uav.prediction.forward import predict
+from desim_uav.prediction.joint import JointChain
+from desim_uav.prediction.kpi import mse_over_time
+from desim_uav.prediction.synthetic import sample_activity
+from desim_uav.scenario import load_scenario
+from desim_uav.world import build_world
+from paper_figures import common
+from paper_figures.common import Progress
+from paper_figures.plotting import band, figure, finish
+from paper_figures.profiles import Profile
+
+THRESHOLD = 0.005  # "after 12 time slots the MSE decreases to less than 0.5 %"
+CLAIM_SLOT = 12
+
+
+def traffic(profile: Profile, n_devices: int):
+    """(eps_on, eps_off, p_dk) of the profile's scenario with ``n_devices`` devices."""
+    world = build_world(load_scenario(profile.scenario).override({"devices.count": n_devices}))
+    return world.eps_on, world.eps_off, world.activation
+
+
+def mse_curves(profile: Profile, n_devices: int, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(R, T) FA MSE curves and (R, T) prior MSE curves over ``fa_traces`` traces of ``fa_trace_slots`` slots."""
+    eps_on, eps_off, p = traffic(profile, n_devices)
+    chain = JointChain.from_params(eps_on, eps_off, p)
+    prior = chain.init @ chain.q  # (D,) the stationary marginal
+    fa, base = [], []
+    for r in range(profile.fa_traces):
+        w, s = sample_activity(eps_on, eps_off, p, profile.fa_trace_slots, profile.eval_seed + r)
+        truth = activation_probability(s, p)
+        fa.append(mse_over_time(truth, predict(chain, w, "fa")))
+        base.append(mse_over_time(truth, np.broadcast_to(prior, truth.shape)))
+        if progress and (r + 1) % 50 == 0:
+            progress(f"fig4a: FA MSE, D = {n_devices}", r + 1, profile.fa_traces)
+    return np.array(fa), np.array(base)
+
+
+def first_slot_below(curve: np.ndarray, threshold: float) -> int | None:
+    """The first slot t from which curve[t:] stays below ``threshold`` (None if never)."""
+    above = np.flatnonzero(curve >= threshold)
+    t = 0 if above.size == 0 else int(above[-1]) + 1
+    return t if t < curve.size else None
+
+
+def lstm_losses(profile: Profile, progress: Progress | None = None):
+    from desim_uav.prediction.lstm import LstmConfig, LstmModel
+
+    eps_on, eps_off, p = traffic(profile, 10)
+    w, _ = sample_activity(eps_on, eps_off, p, profile.lstm_train_slots, profile.seed)
+    model = LstmModel(w.shape[1], LstmConfig(seed=profile.seed, max_epochs=profile.lstm_max_epochs))
+    cb = (lambda e, n: progress("fig4a: LSTM epochs", e, n)) if progress else None
+    return model.fit(w, progress=cb)
+
+
+def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> list[Path]:
+    """Fig. 4a: FA MSE over time (D = 7, 10) and LSTM training/validation loss."""
+    out_dir = Path(out_dir)
+    fig, (ax, ax2) = figure(11.0, 4.2, ncols=2)
+    t = np.arange(profile.fa_trace_slots)
+    cols: dict[str, np.ndarray] = {"slot": t}
+    summary: dict = {"profile": profile.name, "traces": profile.fa_traces, "slots": profile.fa_trace_slots,
+                     "threshold": THRESHOLD, "claim_slot": CLAIM_SLOT}
+    for d, color in ((7, "tab:blue"), (10, "tab:red")):
+        fa, base = mse_curves(profile, d, progress)
+        mean, half = band(ax, t, fa, f"FA, D = {d}", color)
+        prior, _ = band(ax, t, base, f"prior (stationary), D = {d}", color, ls=":")
+        cols.update({f"fa D={d}": mean, f"fa D={d} lo": mean - half, f"fa D={d} hi": mean + half,
+                     f"prior D={d}": prior})
+        tail = slice(min(CLAIM_SLOT, t.size - 1), None)
+        summary[f"D={d}"] = {
+            "mse_slot0": float(mean[0]), "mse_at_claim_slot": float(mean[min(CLAIM_SLOT, t.size - 1)]),
+            "mean_mse_from_claim_slot": float(mean[tail].mean()), "prior_mse": float(prior.mean()),
+            "first_slot_staying_below": first_slot_below(mean, THRESHOLD),
+        }
+    ax.axhline(THRESHOLD, color="k", lw=0.8, ls="--", label="0.5 %")
+    ax.set_yscale("log")
+    ax.set_xlabel("time slot t (prediction from W(0..t-1))")
+    ax.set_ylabel("MSE of the activation probability")
+    ax.set_title("FA prediction error", fontsize=10)
+
+    rep = lstm_losses(profile, progress)
+    ep = np.arange(1, len(rep.train_loss) + 1)
+    ax2.plot(ep, rep.train_loss, "o-", ms=3, label="LSTM training loss")
+    ax2.plot(ep, rep.val_loss, "s-", ms=3, label="LSTM validation loss")
+    ax2.axvline(rep.best_epoch + 1, color="k", lw=0.8, ls=":", label=f"best epoch ({rep.best_epoch + 1})")
+    ax2.set_xlabel("epoch")
+    ax2.set_ylabel("binary cross-entropy per slot and device")
+    ax2.set_title(f"LSTM (64, 128, 64), D = 10, {profile.lstm_train_slots} training slots", fontsize=10)
+    summary["lstm"] = {"epochs": len(rep.train_loss), "best_epoch": rep.best_epoch + 1, "seconds": rep.seconds,
+                       "final_train_loss": rep.train_loss[-1], "best_val_loss": min(rep.val_loss)}
+    cap = common.caption(profile, extra=f"{profile.fa_traces} traces x {profile.fa_trace_slots} slots of the "
+                         f"{profile.scenario} traffic, seeds {profile.eval_seed}.., bands: 95% t-intervals", dqn=False)
+    written = finish(fig, [ax, ax2], out_dir / "fig4a", "Fig. 4a: FA MSE over time and LSTM losses", cap)
+    written.append(common.write_csv(out_dir / "fig4a_mse.csv", cols))
+    written.append(common.write_csv(out_dir / "fig4a_lstm.csv", {"epoch": ep, "train_loss": rep.train_loss,
+                                                                   "val_loss": rep.val_loss}))
+    written.append(common.write_json(out_dir / "fig4a_summary.json", summary))
+    return written
+
+
+if __name__ == "__main__":
+    raise SystemExit(common.script_main("fig4a", run))

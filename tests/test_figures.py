@@ -1,0 +1,173 @@
+"""The paper_figures scripts at the smoke profile: every file, its columns, caching, and data that must hold."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from desim_uav.cli.main import main
+from paper_figures import FIGURES, run_all
+from paper_figures.fig4a import first_slot_below
+from paper_figures.profiles import PAPER, QUICK, SMOKE, estimate_seconds
+from paper_figures.table3 import block_means, checkpoints
+
+EXPECTED = {
+    "fig4a": ["fig4a.png", "fig4a.pdf", "fig4a_mse.csv", "fig4a_lstm.csv", "fig4a_summary.json"],
+    "fig4b": ["fig4b.png", "fig4b.pdf", "fig4b.npz", "fig4b_summary.json"],
+    "fig8": [f"fig8{p}.{e}" for p in "abc" for e in ("png", "pdf", "csv")] + ["fig8_ergodic.csv", "fig8_summary.json"],
+    "fig9": ["fig9a.png", "fig9a.pdf", "fig9b.png", "fig9b.pdf", "fig9.csv", "fig9_summary.json"],
+    "table2": ["table2.csv", "table2.md", "table2_summary.json"],
+    "table3": ["table3.csv", "table3.md", "table3.png", "table3.pdf", "table3_summary.json"],
+}
+SMOKE_POLICIES = ["RW", "TDMA", "greedy-AoI (FA)", "greedy-genie", "FA-DRL", "genie-DRL", "Bayes-DRL"]
+
+
+def read_csv(path):
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], rows[1:]
+
+
+def columns(path) -> dict[str, np.ndarray]:
+    header, rows = read_csv(path)
+    return {h: np.array([float(r[i]) for r in rows]) for i, h in enumerate(header)}
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    out = tmp_path_factory.mktemp("figures")
+    written = run_all(SMOKE, out)
+    return out, written
+
+
+@pytest.mark.slow
+def test_every_figure_writes_its_files(smoke):
+    out, written = smoke
+    assert list(written) == list(FIGURES)
+    for name, files in EXPECTED.items():
+        names = {p.name for p in written[name]}
+        assert set(files) <= names, (name, set(files) - names)
+        for f in files:
+            assert (out / f).stat().st_size > 0, f
+    import matplotlib.image
+
+    for png in out.glob("*.png"):
+        img = matplotlib.image.imread(png)
+        assert img.ndim == 3 and img.shape[0] > 100 and img.shape[1] > 100
+        assert png.stat().st_size < 400_000
+
+
+@pytest.mark.slow
+def test_csv_columns_and_finite_values(smoke):
+    out, _ = smoke
+    for panel in "abc":
+        c = columns(out / f"fig8{panel}.csv")
+        assert c["slot"].tolist() == list(range(1, SMOKE.eval_slots + 1))
+        for p in SMOKE_POLICIES:
+            for suffix in ("", " lo", " hi"):
+                assert np.all(np.isfinite(c[p + suffix])), (panel, p)
+            assert np.all(c[p + " lo"] <= c[p] + 1e-12) and np.all(c[p] <= c[p + " hi"] + 1e-12)
+    header, rows = read_csv(out / "fig9.csv")
+    assert header[:5] == ["zeta1", "zeta2", "predictor", "ergodic_age", "ergodic_age ci95"]
+    assert len(rows) == len(SMOKE.zeta_grid) * len(SMOKE.fig9_predictors) + 1  # + the RW reference
+    assert all(np.isfinite(float(v)) for r in rows for v in r[3:])
+    t3 = columns(out / "table3.csv")
+    assert t3["episode"].tolist() == checkpoints(SMOKE.train_episodes, SMOKE.table3_rows)
+    assert set(t3) == {"episode", "FA-DRL", "genie-DRL", "Bayes-DRL"}
+    assert all(np.all(np.isfinite(t3[k])) and np.all(t3[k] < 0) for k in t3 if k != "episode")
+    mse = columns(out / "fig4a_mse.csv")
+    assert {"slot", "fa D=7", "fa D=10", "prior D=7", "prior D=10"} <= set(mse)
+    lstm = columns(out / "fig4a_lstm.csv")
+    assert list(lstm) == ["epoch", "train_loss", "val_loss"] and np.all(lstm["val_loss"] > 0)
+
+
+@pytest.mark.slow
+def test_tables_markdown_rows(smoke):
+    out, _ = smoke
+    t2 = (out / "table2.md").read_text().splitlines()
+    assert t2[0].startswith("| quantity | FA (paper) | LSTM (paper) | FA (ours) | LSTM (ours)")
+    for q in ("training time per device", "DQN time per test episode", "memory per device", "confusion matrix",
+              "overall accuracy", "mean square error"):
+        assert sum(line.startswith(f"| {q}") for line in t2) == 1, q
+    t3 = [line for line in (out / "table3.md").read_text().splitlines() if line.startswith("| ")]
+    assert len(t3) == 2 + len(checkpoints(SMOKE.train_episodes, SMOKE.table3_rows))  # header, rule, rows
+
+
+@pytest.mark.slow
+def test_figure_data_holds_what_it_must(smoke):
+    out, _ = smoke
+    # 8b, 8c: accumulative curves never decrease; the genie never wastes a resource
+    for panel in "bc":
+        c = columns(out / f"fig8{panel}.csv")
+        for p in SMOKE_POLICIES:
+            assert np.all(np.diff(c[p]) >= -1e-9), (panel, p)
+    assert np.all(columns(out / "fig8b.csv")["greedy-genie"] == 0)
+    # 8a is the running mean of A-bar(t): at T it is the ergodic age of fig8_ergodic.csv
+    a = columns(out / "fig8a.csv")
+    header, rows = read_csv(out / "fig8_ergodic.csv")
+    erg = {r[0]: float(r[header.index("ergodic_age")]) for r in rows}
+    for p in SMOKE_POLICIES:
+        assert a[p][-1] == pytest.approx(erg[p], rel=1e-6)
+    # 4a: at t = 0 the FA predicts the stationary law (the prior); later it is far below it
+    m = columns(out / "fig4a_mse.csv")
+    for d in (7, 10):
+        assert m[f"fa D={d}"][0] == pytest.approx(m[f"prior D={d}"][0], rel=1e-9)
+        assert m[f"fa D={d}"][12:].mean() < 0.25 * m[f"prior D={d}"][12:].mean()
+
+
+@pytest.mark.slow
+def test_rerun_reuses_agents_and_evaluations(smoke, capsys):
+    out, _ = smoke
+    stamps = {p: p.stat().st_mtime_ns for p in list(out.glob("agents/*/checkpoint.pt")) + list(out.glob("evals/*"))}
+    assert len([p for p in stamps if p.name == "checkpoint.pt"]) >= len(SMOKE.drl_predictors) + 1
+    before = (out / "fig8a.csv").read_bytes()
+    assert main(["figures", "--profile", "smoke", "--out", str(out), "--only", "table3,fig8", "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "fig8\t" in printed and "table3\t" in printed and "fig4a" not in printed
+    after = {p: p.stat().st_mtime_ns for p in stamps}
+    assert after == stamps  # nothing retrained, nothing re-evaluated
+    assert (out / "fig8a.csv").read_bytes() == before
+
+
+@pytest.mark.slow
+def test_a_script_runs_alone(smoke):
+    out, _ = smoke
+    res = subprocess.run([sys.executable, "-m", "paper_figures.table3", "--profile", "smoke", "--out", str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert str(out / "table3.md") in res.stdout.splitlines()
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--only", "fig8,fig99"], "--only: unknown figure 'fig99'; choose from"),
+    (["--profile", "huge"], "invalid choice: 'huge'"),
+    (["--only", ","], "argument --only: expected comma-separated figure names"),
+])
+def test_bad_arguments_exit_2_with_one_line(tmp_path, argv, words):
+    res = subprocess.run([sys.executable, "-m", "desim_uav.cli.main", "figures", "--out", str(tmp_path), *argv],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert words in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "Traceback" not in res.stderr and not any(tmp_path.iterdir())
+
+
+def test_table3_checkpoints_and_blocks():
+    assert checkpoints(10_000, 6) == [1, 2000, 4000, 6000, 8000, 10_000]
+    assert checkpoints(3, 6) == [1, 2, 3]
+    r = np.array([-10.0, -8.0, -6.0, -4.0, -2.0])
+    assert block_means(r, [1, 3, 5]) == [-10.0, -7.0, -3.0]
+
+
+def test_first_slot_below():
+    assert first_slot_below(np.array([0.3, 0.01, 0.001, 0.02, 0.001, 0.0]), 0.005) == 4
+    assert first_slot_below(np.array([0.001, 0.002]), 0.005) == 0
+    assert first_slot_below(np.array([0.001, 0.2]), 0.005) is None
+
+
+def test_profiles_scale_up():
+    assert estimate_seconds(SMOKE) < estimate_seconds(QUICK) < 20 * 60 < estimate_seconds(PAPER)
+    assert PAPER.train_episodes == 50_000 and PAPER.train_steps(2) == 50_000 * PAPER.horizon * 2
