@@ -86,20 +86,21 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
                      "threshold": THRESHOLD, "claim_slot": CLAIM_SLOT}
     for d, color in ((7, "tab:blue"), (10, "tab:red")):
         fa, base = mse_curves(profile, d, progress)
-        mean, half = band(ax, t, fa, f"FA, D = {d}", color)
-        prior, _ = band(ax, t, base, f"prior (stationary), D = {d}", color, ls=":")
+        mean, half = band(ax, t, fa, f"FA, D = {d}", color, floor=1e-5)
+        prior, _ = band(ax, t, base, f"prior (stationary), D = {d}", color, ls=":", floor=1e-5)
         cols.update({f"fa D={d}": mean, f"fa D={d} lo": mean - half, f"fa D={d} hi": mean + half,
                      f"prior D={d}": prior})
         tail = slice(min(CLAIM_SLOT, t.size - 1), None)
         summary[f"D={d}"] = {
             "mse_slot0": float(mean[0]), "mse_at_claim_slot": float(mean[min(CLAIM_SLOT, t.size - 1)]),
             "mean_mse_from_claim_slot": float(mean[tail].mean()), "prior_mse": float(prior.mean()),
+            "share_of_slots_below_from_claim_slot": float(np.mean(mean[tail] < THRESHOLD)),
             "first_slot_staying_below": first_slot_below(mean, THRESHOLD),
         }
     ax.axhline(THRESHOLD, color="k", lw=0.8, ls="--", label="0.5 %")
     ax.set_yscale("log")
     ax.set_xlabel("time slot t (prediction from W(0..t-1))")
-    ax.set_ylabel("MSE of the activation probability")
+    ax.set_ylabel("MSE of the activation probability (log scale)")
     ax.set_title("FA prediction error", fontsize=10)
 
     rep = lstm_losses(profile, progress)

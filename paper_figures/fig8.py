@@ -102,7 +102,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
             cols[f"{res['policy']} hi"] = mean + half
         ax.set_xlabel("time slot t")
         ax.set_ylabel(ylabel)
-        written += finish(fig, [ax], out_dir / name, title, cap)
+        written += finish(fig, [ax], out_dir / name, title, cap, legend_below=True)
         written.append(common.write_csv(out_dir / f"{name}.csv", cols))
     written += _tables(profile, out_dir, results)
     return written

@@ -53,7 +53,7 @@ class Profile:
     """(zeta_1, zeta_2) settings of Fig. 9, one FA-DRL and one LSTM-DRL agent each"""
     fig9_replications: int = 3
     """evaluation runs per agent in Fig. 9"""
-    fa_traces: int = 200
+    fa_traces: int = 2000
     """independent traces averaged in Fig. 4a's MSE curves"""
     fa_trace_slots: int = 60
     """slots per Fig. 4a trace"""
@@ -86,15 +86,17 @@ SMOKE = Profile(
 QUICK = Profile(name="quick")
 PAPER = Profile(
     name="paper", train_episodes=50_000, eval_slots=5000, replications=10, fig9_replications=10,
-    fa_traces=1000, fa_trace_slots=60, table2_slots=200_000, dqn_test_episodes=30, fig4b_predictor="lstm",
+    fa_traces=10_000, fa_trace_slots=60, table2_slots=200_000, dqn_test_episodes=30, fig4b_predictor="lstm",
 )
 PROFILES = {p.name: p for p in (SMOKE, QUICK, PAPER)}
 
-#: DQN training speed on the paper scenario (D = 10, U = 2), environment steps per second on
-#: one of these 2 cores, read from the quick run's log.csv files (docs/REPRODUCTION.md)
-MEASURED_STEPS_PER_S = {"fa": 870.0, "bayes": 870.0, "genie": 1000.0, "lstm": 520.0}
-#: evaluation cost per simulated slot (s): baselines, FA-/Bayes-/genie-DRL, LSTM-DRL
-MEASURED_S_PER_SLOT = {"baseline": 5e-5, "drl": 2.5e-4, "lstm": 1.3e-3}
+#: DQN training speed on the paper scenario (D = 10, U = 2), environment steps per second on one
+#: core: the median over the quick run's agents of the rate in the last row of their log.csv (the
+#: quick run of docs/REPRODUCTION.md; other work shared the 2 cores, so single rates ranged 330-1730)
+MEASURED_STEPS_PER_S = {"fa": 1600.0, "bayes": 960.0, "genie": 810.0, "lstm": 795.0}
+#: evaluation cost per simulated slot (s): baselines (desim-uav bench: 53-77 k slots/s), and the
+#: DQN test episodes of Table II (FA-/Bayes-/genie-DRL 0.13-0.22 ms, LSTM-DRL 1.05 ms per slot)
+MEASURED_S_PER_SLOT = {"baseline": 2e-5, "drl": 2.2e-4, "lstm": 1.05e-3}
 
 
 def get_profile(name: str) -> Profile:
