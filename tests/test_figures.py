@@ -171,3 +171,17 @@ def test_first_slot_below():
 def test_profiles_scale_up():
     assert estimate_seconds(SMOKE) < estimate_seconds(QUICK) < 20 * 60 < estimate_seconds(PAPER)
     assert PAPER.train_episodes == 50_000 and PAPER.train_steps(2) == 50_000 * PAPER.horizon * 2
+
+
+@pytest.mark.slow
+def test_report_reads_the_summaries_and_copies_small_images(smoke, tmp_path):
+    from paper_figures.report import IMAGES, copy_images, lines
+
+    out, _ = smoke
+    text = "\n".join(lines(out))
+    for key in ("fig4a D=10", "fig8 RW: A_e", "fig8 claim aoi: FA-DRL < RW", "fig9 FA-DRL (0, 0)", "table3 FA-DRL",
+                "table2 lstm: accuracy"):
+        assert key in text, key
+    copied = copy_images(out, tmp_path)
+    assert [p.stem for p in copied] == list(IMAGES)
+    assert all(0 < p.stat().st_size < 150_000 for p in copied)
