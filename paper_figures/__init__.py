@@ -27,8 +27,12 @@ def check_names(names) -> list[str]:
 def run_all(profile, out_dir: str | Path, only=None, progress=None) -> dict[str, list[Path]]:
     """Run the figure scripts (all, or ``only`` those named) and return the files each wrote."""
     names = check_names(only) if only else list(FIGURES)
+    from paper_figures.common import OVERALL, report
+
     written: dict[str, list[Path]] = {}
-    for name in names:
+    for i, name in enumerate(names):
+        report(progress, OVERALL, i, len(names))
         module = importlib.import_module(f"paper_figures.{name}")
         written[name] = module.run(profile, Path(out_dir), progress)
+    report(progress, OVERALL, len(names), len(names))
     return written

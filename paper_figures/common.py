@@ -38,6 +38,9 @@ from paper_figures.profiles import PROFILES, Profile, get_profile
 #: ``progress(label, done, total)``: what long work reports, e.g. ("fig8: train fa", 2048, 30000)
 Progress = Callable[[str, int, int], None]
 
+#: the label of the whole set's bar (``desim-uav figures``)
+OVERALL = "figures"
+
 #: display names: the paper's where it has one
 LABELS = {
     "random": "RW",
@@ -229,7 +232,8 @@ def progress_bars(enabled: bool = True) -> Iterator[Progress | None]:
         def update(label: str, done: int, total: int) -> None:
             if label not in tasks:
                 tasks[label] = bars.add_task(label, total=total)
-            bars.update(tasks[label], completed=done, total=total)
+            # finished work leaves the display, so it shows the overall bar and what runs now
+            bars.update(tasks[label], completed=done, total=total, visible=done < total or label == OVERALL)
 
         yield update
 

@@ -146,6 +146,7 @@ def test_a_script_runs_alone(smoke):
     (["--only", "fig8,fig99"], "--only: unknown figure 'fig99'; choose from"),
     (["--profile", "huge"], "invalid choice: 'huge'"),
     (["--only", ","], "argument --only: expected comma-separated figure names"),
+    (["--out", "/proc/forbidden/figs"], "--out /proc/forbidden/figs: cannot create it"),
 ])
 def test_bad_arguments_exit_2_with_one_line(tmp_path, argv, words):
     res = subprocess.run([sys.executable, "-m", "desim_uav.cli.main", "figures", "--out", str(tmp_path), *argv],

@@ -40,6 +40,9 @@ def add_parser(sub) -> None:
 
 
 def cmd_figures(args) -> int:
+    from pathlib import Path
+
+    from desim_uav.errors import DesimError
     from paper_figures import check_names, run_all
     from paper_figures.common import progress_bars
     from paper_figures.profiles import get_profile
@@ -47,6 +50,10 @@ def cmd_figures(args) -> int:
     if args.only:
         check_names(args.only)  # fail before any work
     profile = get_profile(args.profile)
+    try:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DesimError(f"--out {args.out}: cannot create it ({exc.strerror}); choose a writable folder") from None
     t0 = time.perf_counter()
     with progress_bars(not args.no_progress) as cb:
         written = run_all(profile, args.out, args.only, progress=cb)
