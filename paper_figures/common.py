@@ -94,8 +94,23 @@ def agent(profile: Profile, scenario, predictor: str, out_dir: Path, progress: P
     z1, z2 = sc.reward.zeta1, sc.reward.zeta2
     run = Path(out_dir) / "agents" / f"{predictor}_z{z1:g}-{z2:g}_n{cfg.total_timesteps}_s{cfg.seed}_{digest(sc)}"
     what = f"{label}train {predictor}-DRL z=({z1:g}, {z2:g})"
-    train(sc, predictor, cfg, run, progress=(lambda s, n: report(progress, what, s, n)) if progress else None)
+    with _locked(run.with_name(run.name + ".lock")):  # a second process on the same OUT waits, then reuses it
+        train(sc, predictor, cfg, run, progress=(lambda s, n: report(progress, what, s, n)) if progress else None)
     return run
+
+
+@contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    """An exclusive advisory lock (``fcntl.flock``) on ``path`` while the block runs."""
+    import fcntl
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def log_rows(run_dir: Path) -> list[dict[str, float]]:
@@ -193,7 +208,7 @@ def caption(profile: Profile, replications: int | None = None, slots: int | None
     parts = [f"profile {profile.name}"]
     if replications:
         parts.append(f"{replications} replications x {slots} slots, seeds {profile.eval_seed}..{profile.eval_seed + replications - 1}, "
-                     "bands: 95% t-intervals")
+                     "shaded / error bars: 95% t-intervals")
     if dqn:
         parts.append(f"DQN {profile.train_episodes} episodes x {profile.horizon} slots, seed {profile.seed}")
     if extra:

@@ -49,7 +49,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     rw = common.evaluate(out_dir, common.scenario_for(profile), "random", n, seed, reps, progress, label="fig9: ")
     x = np.arange(len(grid))
     ticks = [f"({a:g}, {b:g})" for a, b in grid]
-    cap = common.caption(profile, reps, n, f"{profile.scenario}; error bars: 95% t-intervals")
+    cap = common.caption(profile, reps, n, f"{profile.scenario}; RW: dashed line")
     written: list[Path] = []
     for name, key, title, ylabel, scale in PANELS:
         fig, (ax,) = figure()

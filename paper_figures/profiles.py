@@ -91,9 +91,9 @@ PAPER = Profile(
 PROFILES = {p.name: p for p in (SMOKE, QUICK, PAPER)}
 
 #: DQN training speed on the paper scenario (D = 10, U = 2), environment steps per second on one
-#: core: the median over the quick run's agents of the rate in the last row of their log.csv (the
-#: quick run of docs/REPRODUCTION.md; other work shared the 2 cores, so single rates ranged 330-1730)
-MEASURED_STEPS_PER_S = {"fa": 1600.0, "bayes": 960.0, "genie": 810.0, "lstm": 795.0}
+#: core: the median over the agents of the quick run of docs/REPRODUCTION.md (run alone, 98 % of a
+#: core) of the rate in the last row of their log.csv; with other work on the 2 cores it was 330-1730
+MEASURED_STEPS_PER_S = {"fa": 1900.0, "bayes": 1830.0, "genie": 2000.0, "lstm": 1330.0}
 #: evaluation cost per simulated slot (s): baselines (desim-uav bench: 53-77 k slots/s), and the
 #: DQN test episodes of Table II (FA-/Bayes-/genie-DRL 0.13-0.22 ms, LSTM-DRL 1.05 ms per slot)
 MEASURED_S_PER_SLOT = {"baseline": 2e-5, "drl": 2.2e-4, "lstm": 1.05e-3}
