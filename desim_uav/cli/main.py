@@ -5,7 +5,15 @@ from __future__ import annotations
 import sys
 
 from desim_uav import __version__
-from desim_uav.cli import animate_cmd, learn_cmds, predict_cmd, run_cmds, scenario_cmd, sweep_cmd
+from desim_uav.cli import (
+    animate_cmd,
+    figures_cmd,
+    learn_cmds,
+    predict_cmd,
+    run_cmds,
+    scenario_cmd,
+    sweep_cmd,
+)
 from desim_uav.cli.args import Parser, positive_int
 from desim_uav.errors import DesimError
 
@@ -21,6 +29,7 @@ examples:
   desim-uav trace --scenario paper --policy tdma --slots 1000 --seed 1 --out t.npz
   desim-uav sweep scenarios/sweep_small.toml --out out/sweep --jobs 2
   desim-uav animate --scenario paper --policy greedy@fa --slots 100 --out uav.gif
+  desim-uav figures --profile quick --out out/figures
 """
 
 
@@ -38,6 +47,7 @@ def build_parser() -> Parser:
     learn_cmds.add_parsers(sub)
     sweep_cmd.add_parser(sub)
     animate_cmd.add_parser(sub)
+    figures_cmd.add_parser(sub)
     pol = sub.add_parser("policies", help="list the registered policies")
     pol.set_defaults(func=cmd_policies)
     b = sub.add_parser(
