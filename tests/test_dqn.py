@@ -200,8 +200,8 @@ def test_numpy_inference_matches_torch(tmp_path):
     assert np.array_equal(a.arrays["served"], b.arrays["served"])
 
 
-@pytest.mark.parametrize("loss", ["mse", "huber"])
-def test_hand_written_td_gradient_equals_autograd(loss):
+@pytest.mark.parametrize("loss, double_q", [("mse", False), ("huber", False), ("mse", True)])
+def test_hand_written_td_gradient_equals_autograd(loss, double_q):
     """td_update's back-propagation by hand gives autograd's gradient and the same Adam step."""
     import torch
 
@@ -223,11 +223,29 @@ def test_hand_written_td_gradient_equals_autograd(loss):
         torch.rand(b, n_act, generator=gen) < 0.6,
     )
     batch[5][:, 0] = True  # "nobody, hover" is always valid
-    ref = td_loss_autograd(q2, target, batch, 0.9, loss)
+    ref = td_loss_autograd(q2, target, batch, 0.9, loss, double_q)
     ref.backward()
     opt = torch.optim.SGD(q.parameters(), lr=0.0)  # no step: compare the raw gradients
-    value = td_update(linear_layers(q), linear_layers(target), opt, batch, 0.9, loss)
+    value = td_update(linear_layers(q), linear_layers(target), opt, batch, 0.9, loss, double_q)
     assert value == pytest.approx(ref.item(), rel=1e-5)
     for p, p2 in zip(q.parameters(), q2.parameters(), strict=True):
         assert p.grad is not None and float(p2.grad.abs().max()) > 0
         torch.testing.assert_close(p.grad, p2.grad, rtol=1e-4, atol=1e-6)
+
+
+def test_linear_epsilon_schedule_and_double_q_are_part_of_the_run(tmp_path):
+    import csv
+
+    cfg = DqnConfig(**{**TINY, "epsilon_schedule": "linear", "exploration_fraction": 0.5})
+    train("paper", "fa", cfg, tmp_path / "lin")
+    rows = list(csv.DictReader((tmp_path / "lin" / "log.csv").open()))
+    eps = [float(r["epsilon"]) for r in rows]
+    steps = [int(r["step"]) for r in rows]
+    half = cfg.exploration_fraction * cfg.total_timesteps
+    for s, e in zip(steps, eps, strict=True):  # logged at episode ends: the value of the episode's last step
+        assert e == pytest.approx(max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * (s - 1) / half), abs=1e-9)
+    assert eps[-1] == cfg.end_e and eps[0] < 1.0
+    # other settings: refused on the same folder; the defaults keep the digest runs were written with
+    with pytest.raises(DesimError, match="other settings"):
+        train("paper", "fa", DqnConfig(**{**TINY, "epsilon_schedule": "linear", "double_q": True}), tmp_path / "lin")
+    assert DqnConfig(**TINY).digest() != DqnConfig(**{**TINY, "double_q": True}).digest()

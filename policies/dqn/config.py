@@ -38,6 +38,14 @@ class DqnConfig:
     """floor of the exploration rate"""
     e_decay: float = 0.995
     """epsilon <- max(end_e, epsilon * e_decay) at the end of every episode (Table I)"""
+    epsilon_schedule: str = "episode"
+    """'episode': the e_decay rule above (Table I); 'linear': from start_e to end_e over the first
+    exploration_fraction of the steps, per step (CleanRL's), independent of the episode length"""
+    exploration_fraction: float = 0.5
+    """share of the steps over which the 'linear' schedule decays"""
+    double_q: bool = False
+    """Double DQN targets: the estimate network picks argmax a', the target network values it
+    (not in the paper; off by default)"""
     loss: str = "mse"
     """'mse' (Table I) or 'huber'"""
     reward_scale: float = 1.0
@@ -63,6 +71,12 @@ class DqnConfig:
             errors.append(f"reward_scale: expected a finite value > 0, got {self.reward_scale!r}")
         if self.loss not in ("mse", "huber"):
             errors.append(f"loss: expected 'mse' or 'huber', got {self.loss!r}")
+        if self.epsilon_schedule not in ("episode", "linear"):
+            errors.append(f"epsilon_schedule: expected 'episode' or 'linear', got {self.epsilon_schedule!r}")
+        if not 0 < self.exploration_fraction <= 1:
+            errors.append(f"exploration_fraction: expected a value in (0, 1], got {self.exploration_fraction!r}")
+        if not isinstance(self.double_q, bool):
+            errors.append(f"double_q: expected true or false, got {self.double_q!r}")
         if not 0 < self.e_decay <= 1:
             errors.append(f"e_decay: expected a value in (0, 1], got {self.e_decay!r}")
         if not (isinstance(self.learning_starts, int) and self.learning_starts >= 0):
@@ -91,4 +105,14 @@ class DqnConfig:
         return cls(**d)
 
     def digest(self) -> str:
-        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+        """A hash of the settings; fields added after a run format was fixed count only when not at
+        their defaults, so runs written before they existed still resume and load."""
+        d = self.to_dict()
+        for key, default in _ADDED_LATER.items():
+            if d.get(key) == default:
+                del d[key]
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+#: fields added in session 2, with their defaults (see :meth:`DqnConfig.digest`)
+_ADDED_LATER = {"epsilon_schedule": "episode", "exploration_fraction": 0.5, "double_q": False}

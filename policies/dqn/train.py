@@ -119,6 +119,7 @@ def train(
     q_views = numpy_layers(q)
     q_layers, target_layers = linear_layers(q), linear_layers(target)
 
+    linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
     loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
@@ -148,6 +149,8 @@ def train(
         # -- Algorithm 1, lines 10-19: episodes of steps ---------------------------------
         while step < cfg.total_timesteps:
             # line 12: a random valid action with probability epsilon, else the greedy one
+            if linear_e:
+                epsilon = max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * step / linear_e)
             mask = info["action_mask"]
             if rng.random() < epsilon:
                 action = int(rng.choice(np.flatnonzero(mask)))
@@ -166,7 +169,7 @@ def train(
             if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
                 # (y = r + gamma max_a' Q(s', a' | theta_2); the gradient by hand, see update.py)
                 batch = memory.sample(cfg.batch_size, rng)
-                loss_value = td_update(q_layers, target_layers, optimizer, batch, cfg.gamma, cfg.loss)
+                loss_value = td_update(q_layers, target_layers, optimizer, batch, cfg.gamma, cfg.loss, cfg.double_q)
                 if not np.isfinite(loss_value):
                     raise TrainingDiverged(f"step {step}: the loss is {loss_value}; lower the learning rate or the reward scale")
             # line 15: theta_2 <- theta_1 every O steps
@@ -179,7 +182,8 @@ def train(
                 progress(step, cfg.total_timesteps)
             if terminated or truncated:
                 episode += 1
-                epsilon = max(cfg.end_e, epsilon * cfg.e_decay)
+                if not linear_e:
+                    epsilon = max(cfg.end_e, epsilon * cfg.e_decay)
                 rate = (step - s_start) / max(time.perf_counter() - t_start, 1e-9)
                 row = [step, episode, episode_reward, episode_aoi / max(n_slots, 1), epsilon, loss_value, round(rate, 1)]
                 log.writerow(row)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from policies.dqn.network import QNetwork, masked_max
+from policies.dqn.network import QNetwork, masked_argmax, masked_max
 
 _NEG = torch.finfo(torch.float32).min
 
@@ -31,14 +31,26 @@ def linear_layers(q: QNetwork) -> list[nn.Linear]:
     return [m for m in q.net if isinstance(m, nn.Linear)]
 
 
-@torch.no_grad()
-def td_targets(target: list[nn.Linear], r, s2, done, m2, gamma: float) -> torch.Tensor:
-    """y = r + gamma (1 - done) max over the valid a' of Q(s', a' | theta_2)."""
-    x = s2
-    for lin in target[:-1]:
+def _forward(layers: list[nn.Linear], x: torch.Tensor) -> torch.Tensor:
+    for lin in layers[:-1]:
         x = torch.addmm(lin.bias, x, lin.weight.t()).clamp_(min=0.0)
-    q_next = torch.addmm(target[-1].bias, x, target[-1].weight.t())
-    return r + gamma * (1.0 - done) * torch.where(m2, q_next, _NEG).amax(dim=1)
+    return torch.addmm(layers[-1].bias, x, layers[-1].weight.t())
+
+
+@torch.no_grad()
+def td_targets(target: list[nn.Linear], r, s2, done, m2, gamma: float, estimate: list[nn.Linear] | None = None):
+    """y = r + gamma (1 - done) max over the valid a' of Q(s', a' | theta_2).
+
+    With ``estimate`` (Double DQN, van Hasselt et al. 2016): y = r + gamma (1 - done)
+    Q(s', argmax_a' Q(s', a' | theta_1) | theta_2), over the valid a'.
+    """
+    q_next = _forward(target, s2)
+    if estimate is None:
+        best = torch.where(m2, q_next, _NEG).amax(dim=1)
+    else:
+        pick = torch.where(m2, _forward(estimate, s2), _NEG).argmax(dim=1)
+        best = q_next.gather(1, pick[:, None]).squeeze(1)
+    return r + gamma * (1.0 - done) * best
 
 
 @torch.no_grad()
@@ -49,10 +61,11 @@ def td_update(
     batch: tuple[torch.Tensor, ...],
     gamma: float,
     loss: str = "mse",
+    double_q: bool = False,
 ) -> float:
     """Set the gradients of ``estimate``'s layers to dL/dtheta_1, step ``optimizer``; return L."""
     s, a, r, s2, done, m2 = batch
-    y = td_targets(target, r, s2, done, m2, gamma)
+    y = td_targets(target, r, s2, done, m2, gamma, estimate if double_q else None)
     # forward pass of theta_1, keeping each layer's input for the backward pass
     inputs = [s]
     x = s
@@ -83,11 +96,16 @@ def td_update(
     return value
 
 
-def td_loss_autograd(q: QNetwork, target: QNetwork, batch: tuple[torch.Tensor, ...], gamma: float, loss: str = "mse"):
+def td_loss_autograd(q: QNetwork, target: QNetwork, batch: tuple[torch.Tensor, ...], gamma: float, loss: str = "mse",
+                     double_q: bool = False):
     """The same loss through autograd (the reference the hand-written gradient is tested against)."""
     s, a, r, s2, done, m2 = batch
     with torch.no_grad():
-        y = r + gamma * (1.0 - done) * masked_max(target(s2), m2)
+        if double_q:
+            pick = masked_argmax(q(s2), m2)
+            y = r + gamma * (1.0 - done) * target(s2).gather(1, pick[:, None]).squeeze(1)
+        else:
+            y = r + gamma * (1.0 - done) * masked_max(target(s2), m2)
     q_sa = q(s).gather(1, a[:, None]).squeeze(1)
     if loss == "mse":
         return nn.functional.mse_loss(q_sa, y)
