@@ -11,21 +11,10 @@ the end. The trace is drawn from the scenario's traffic model with
 from __future__ import annotations
 
 import json
-import resource
 import sys
 import time
 
-
-def peak_rss_mb() -> float:
-    """VmHWM of this process (MB); ru_maxrss where /proc is missing."""
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+from desim_uav.resources import peak_rss_mb
 
 
 def probe(spec: dict) -> dict:

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import resource
 import time
 
 import numpy as np
 
 from desim_uav.cli.args import positive_int
 from desim_uav.errors import DesimError
+from desim_uav.resources import peak_rss_mb
 
 
 def add_parser(sub) -> None:
@@ -28,22 +28,6 @@ def add_parser(sub) -> None:
     p.add_argument("--out", "-o", required=True, help="output .npz with prob and decision")
     p.add_argument("--json", action="store_true", help="print the KPIs as JSON")
     p.set_defaults(func=cmd_predict)
-
-
-def _peak_rss_mb() -> float:
-    """Peak resident memory of this process (MB).
-
-    VmHWM belongs to the address space, which ``execve`` replaces; getrusage's
-    ru_maxrss survives fork + exec on Linux and would report the parent's peak.
-    """
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def cmd_predict(args) -> int:
@@ -111,7 +95,7 @@ def cmd_predict(args) -> int:
     info["mse"] = mse(truth[held], prob[held])
     info["mse_all_rows"] = mse(truth, prob)
     info.update(classification(W[held], decision[held]))
-    info["peak_rss_mb"] = _peak_rss_mb()
+    info["peak_rss_mb"] = peak_rss_mb()
     out_prob = decision.astype(float) if args.binary else prob
     try:
         path = atomic_savez(args.out, {"prob": out_prob, "decision": decision, "mse_t": mse_over_time(truth, prob), **extra},
