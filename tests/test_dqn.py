@@ -195,9 +195,25 @@ def test_numpy_inference_matches_torch(tmp_path):
     x = np.random.default_rng(0).random((50, fast.n_inputs)).astype(np.float32)
     with torch.no_grad():
         np.testing.assert_allclose(np.stack([fast.q_values(r) for r in x]), ref.q(torch.from_numpy(x)).numpy(), rtol=1e-4, atol=1e-4)
+    # the numpy path batches UAV u + 1's forward speculatively with UAV u's; same decisions
     a = simulate("paper", fast, slots=300, seed=2, predictor="fa")
     b = simulate("paper", ref, slots=300, seed=2, predictor="fa")
-    assert np.array_equal(a.arrays["served"], b.arrays["served"])
+    for key in ("served", "uav_cell", "battery"):
+        assert np.array_equal(a.arrays[key], b.arrays[key]), key
+    # an untrained network's picks vary with the state: every kind of decision is compared
+    from policies.dqn.network import QNetwork
+
+    torch.manual_seed(1)
+    net = QNetwork(fast.n_inputs, fast.q.net[-1].out_features)
+    with torch.no_grad():
+        for p in net.parameters():
+            p.mul_(4.0)  # larger weights: picks that depend strongly on the state
+    fast, ref = DqnPolicy(net, fast.n_inputs, "fa", "random-net"), DqnPolicy(net, fast.n_inputs, "fa", "random-net", use_torch=True)
+    a = simulate("paper", fast, slots=300, seed=2, predictor="fa")
+    b = simulate("paper", ref, slots=300, seed=2, predictor="fa")
+    for key in ("served", "uav_cell", "battery"):
+        assert np.array_equal(a.arrays[key], b.arrays[key]), key
+    assert len(set(a.arrays["served"].ravel().tolist())) > 3
 
 
 @pytest.mark.parametrize("loss, double_q", [("mse", False), ("huber", False), ("mse", True)])
