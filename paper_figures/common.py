@@ -68,7 +68,10 @@ def report(progress: Progress | None, label: str, done: int, total: int) -> None
 def scenario_for(profile: Profile, zeta: tuple[float, float] | None = None):
     """The profile's scenario with reward weights ``zeta`` (default: the profile's)."""
     z1, z2 = profile.zeta if zeta is None else zeta
-    return load_scenario(profile.scenario).override({"reward.zeta1": float(z1), "reward.zeta2": float(z2)})
+    return load_scenario(profile.scenario).override({
+        "reward.zeta1": float(z1), "reward.zeta2": float(z2),
+        "observation.lstm_train_slots": profile.lstm_train_slots,  # what LSTM-DRL's online predictor trains on
+    })
 
 
 def digest(scenario) -> str:

@@ -58,7 +58,8 @@ class Profile:
     fa_trace_slots: int = 60
     """slots per Fig. 4a trace"""
     lstm_train_slots: int = 10_000
-    """activity slots the LSTM trains on (Fig. 4a's loss curves, Table II)"""
+    """activity slots the LSTM trains on (Fig. 4a's loss curves, Table II, and LSTM-DRL's online
+    predictor through the scenario's observation.lstm_train_slots)"""
     lstm_max_epochs: int = 60
     """upper bound on LSTM epochs (early stopping on the validation loss)"""
     table2_slots: int = 20_000
@@ -76,10 +77,10 @@ class Profile:
         return self.train_episodes * self.horizon * n_uavs
 
 
-#: smoke leaves out LSTM-DRL: the simulator's online LSTM trains on 10 000 slots (10-17 s here) the
-#: first time a process uses it, more than all the rest of smoke; fig4a and table2 still run the LSTM.
+#: smoke's online LSTM (LSTM-DRL) trains on lstm_train_slots = 1024 slots (the scenario's
+#: observation.lstm_train_slots), so every predictor runs in seconds.
 SMOKE = Profile(
-    name="smoke", drl_predictors=("fa", "genie", "bayes"), fig9_predictors=("fa",), train_episodes=4, horizon=50, learning_starts=100, eval_slots=200, replications=2,
+    name="smoke", train_episodes=4, horizon=50, learning_starts=100, eval_slots=200, replications=2,
     zeta_grid=((0.0, 0.0), (25.0, 500.0)), fig9_replications=2, fa_traces=8, fa_trace_slots=30,
     lstm_train_slots=1024, lstm_max_epochs=2, table2_slots=1600, dqn_test_episodes=2, fig4b_slots=50, table3_rows=3,
 )

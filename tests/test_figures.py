@@ -23,7 +23,7 @@ EXPECTED = {
     "table2": ["table2.csv", "table2.md", "table2_summary.json"],
     "table3": ["table3.csv", "table3.md", "table3.png", "table3.pdf", "table3_summary.json"],
 }
-SMOKE_POLICIES = ["RW", "TDMA", "greedy-AoI (FA)", "greedy-genie", "FA-DRL", "genie-DRL", "Bayes-DRL"]
+SMOKE_POLICIES = ["RW", "TDMA", "greedy-AoI (FA)", "greedy-genie", "FA-DRL", "LSTM-DRL", "genie-DRL", "Bayes-DRL"]
 
 
 def read_csv(path):
@@ -77,7 +77,7 @@ def test_csv_columns_and_finite_values(smoke):
     assert all(np.isfinite(float(v)) for r in rows for v in r[3:])
     t3 = columns(out / "table3.csv")
     assert t3["episode"].tolist() == checkpoints(SMOKE.train_episodes, SMOKE.table3_rows)
-    assert set(t3) == {"episode", "FA-DRL", "genie-DRL", "Bayes-DRL"}
+    assert set(t3) == {"episode", "FA-DRL", "LSTM-DRL", "genie-DRL", "Bayes-DRL"}
     assert all(np.all(np.isfinite(t3[k])) and np.all(t3[k] < 0) for k in t3 if k != "episode")
     mse = columns(out / "fig4a_mse.csv")
     assert {"slot", "fa D=7", "fa D=10", "prior D=7", "prior D=10"} <= set(mse)

@@ -243,18 +243,20 @@ class LstmPredictor:
     name = "lstm"
     needs_truth = False
 
-    def __init__(self, train_slots: int = 10_000, config: LstmConfig | None = None, binary: bool = False):
+    def __init__(self, train_slots: int | None = None, config: LstmConfig | None = None, binary: bool = False):
+        #: None: the scenario's ``observation.lstm_train_slots``
         self.train_slots = train_slots
         self.config = config or LstmConfig()
         self.binary = binary
 
     def reset(self, world) -> None:
-        key = (world.eps_on.tobytes(), world.eps_off.tobytes(), world.activation.tobytes(), self.train_slots, self.config.seed)
+        n = self.train_slots or world.scenario.observation.lstm_train_slots
+        key = (world.eps_on.tobytes(), world.eps_off.tobytes(), world.activation.tobytes(), n, self.config.seed)
         model = _CACHE.get(key)
         if model is None:
             from desim_uav.prediction.synthetic import sample_activity
 
-            w, _ = sample_activity(world.eps_on, world.eps_off, world.activation, self.train_slots, world.seed)
+            w, _ = sample_activity(world.eps_on, world.eps_off, world.activation, n, world.seed)
             model = LstmModel(world.n_devices, self.config)
             model.fit(w)
             _CACHE[key] = model

@@ -152,6 +152,12 @@ class ObservationSpec:
         "Sec. IV",
         ("stationary", "fa", "bayes", "lstm", "genie"),
     )
+    lstm_train_slots: int = _f(
+        10_000,
+        "slots of activity drawn from the scenario's own model (predictor stream) to train the lstm "
+        "predictor, once per traffic model and process",
+        "Sec. IV-B",
+    )
 
 
 @dataclass(frozen=True)

@@ -132,6 +132,7 @@ def validate_scenario(sc: Scenario) -> None:
     c.nonneg("reward.zeta1", sc.reward.zeta1)
     c.nonneg("reward.zeta2", sc.reward.zeta2)
     c.count("sim.slots", sc.sim.slots)
+    c.count("observation.lstm_train_slots", sc.observation.lstm_train_slots, minimum=200)
     if not isinstance(sc.sim.fixed_world, bool):
         c.err("sim.fixed_world", f"must be true or false, got {sc.sim.fixed_world!r}")
     if c.count("sim.warmup", sc.sim.warmup, minimum=0) and _is_int(sc.sim.slots):
