@@ -195,7 +195,7 @@ def test_numpy_inference_matches_torch(tmp_path):
     x = np.random.default_rng(0).random((50, fast.n_inputs)).astype(np.float32)
     with torch.no_grad():
         np.testing.assert_allclose(np.stack([fast.q_values(r) for r in x]), ref.q(torch.from_numpy(x)).numpy(), rtol=1e-4, atol=1e-4)
-    # the numpy path batches UAV u + 1's forward speculatively with UAV u's; same decisions
+    # the numpy path (one float32 forward per UAV) makes the torch path's decisions
     a = simulate("paper", fast, slots=300, seed=2, predictor="fa")
     b = simulate("paper", ref, slots=300, seed=2, predictor="fa")
     for key in ("served", "uav_cell", "battery"):

@@ -64,52 +64,19 @@ class DqnPolicy(Policy):
         torch.set_num_threads(1)
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
-        if self.use_torch:
-            return self._predict_torch(obs)
-        D, U = self._D, self._U
-        taken: list[int] = []
-        rows = []
-        shared = encode_shared(obs, *self._enc)
-        turn0, taken0 = 2 * D + 4 * U, 2 * D + 5 * U  # offsets of the deciding-UAV and taken blocks
-        u = 0
-        while u < U:
-            x = with_turn(shared, D, U, u, taken)
-            if u + 1 < U:
-                # UAV u and, speculatively, UAV u + 1 for each device u might take (row 1: nobody):
-                # one batched forward instead of two in a row; only the row u's pick selects counts
-                batch = np.repeat(x[None], D + 2, axis=0)
-                batch[1:, turn0 + u] = 0.0
-                batch[1:, turn0 + u + 1] = 1.0
-                batch[np.arange(2, D + 2), taken0 + np.arange(D)] = 1.0
-                q_all = self.q_values(batch)
-                q = q_all[0]
-            else:
-                q = self.q_values(x)
-            q[action_mask(obs, u, taken, D) == 0] = -np.inf
-            dev, mv = decode(int(q.argmax()))
-            rows.append((dev, mv))
-            if dev >= 0:
-                taken.append(dev)
-            if u + 1 < U:
-                q = q_all[dev + 2]
-                q[action_mask(obs, u + 1, taken, D) == 0] = -np.inf
-                dev, mv = decode(int(q.argmax()))
-                rows.append((dev, mv))
-                if dev >= 0:
-                    taken.append(dev)
-            u += 2
-        return np.array(rows, dtype=np.int64)
-
-    def _predict_torch(self, obs: Observation) -> np.ndarray:
-        """The same decisions one UAV after another through the torch network (the reference)."""
         taken: list[int] = []
         rows = []
         shared = encode_shared(obs, *self._enc)
         for u in range(self._U):
             x = with_turn(shared, self._D, self._U, u, taken)
-            valid = action_mask(obs, u, taken, self._D) == 1
-            with torch.inference_mode():
-                a = int(masked_argmax(self.q(torch.from_numpy(x)), torch.from_numpy(valid)))
+            invalid = action_mask(obs, u, taken, self._D) == 0
+            if self.use_torch:
+                with torch.inference_mode():
+                    a = int(masked_argmax(self.q(torch.from_numpy(x)), torch.from_numpy(~invalid)))
+            else:
+                q = self.q_values(x)
+                q[invalid] = -np.inf
+                a = int(q.argmax())
             dev, mv = decode(a)
             rows.append((dev, mv))
             if dev >= 0:
