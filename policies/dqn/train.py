@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -155,9 +156,11 @@ def train(
             if rng.random() < epsilon:
                 action = int(rng.choice(np.flatnonzero(mask)))
             else:  # the estimate network's current weights, read through numpy views
-                action = int(np.argmax(np.where(mask.astype(bool), forward_numpy(q_views, obs), -np.inf)))
+                q_obs = forward_numpy(q_views, obs)
+                q_obs[mask == 0] = -np.inf
+                action = int(q_obs.argmax())
             next_obs, reward, terminated, truncated, next_info = env.step(action)
-            if not np.isfinite(reward):
+            if not math.isfinite(reward):
                 raise TrainingDiverged(f"step {step}: the reward is {reward}; check the scenario's reward weights")
             # line 13: save <s, a, r, s'> in the replay memory
             memory.add(obs, action, reward * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
