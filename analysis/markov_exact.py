@@ -284,3 +284,21 @@ def exact_aoi(scenario: Any, policy: str, seed: int | None = None) -> ExactAoi:
         reset_q,
         a_max,
     )
+
+
+def serve_all_bound(scenario: Any, seed: int | None = None) -> ExactAoi:
+    """Exact stationary AoI when every active device delivers in every slot: a bound for any policy.
+
+    AoI resets only on a delivery, and a delivery needs the device active
+    (eq. (AoI_update)), so along any traffic path A_d(t) >= min(A_max, slots
+    since device d was last active) whatever the schedule, the number of UAVs
+    or the predictor. The right side is the AoI of serving every active device
+    every slot, i.e. the random-walk chain with U = D (service probability 1),
+    so ``serve_all_bound(sc).mean`` is a lower bound on the ergodic age of every
+    policy on ``sc``'s traffic (tighter than (D/U + 1)/2 when devices are often
+    silent). Assumes AoI reset on delivery (``aoi.reset = "delivery"``).
+    """
+    sc = build_world(scenario, seed).scenario
+    if sc.aoi.reset != "delivery":
+        raise DesimError('serve_all_bound needs aoi.reset = "delivery" (with reset on scheduling no traffic bound holds)')
+    return exact_aoi(sc.override({"uav.count": sc.devices.count}), "random", seed)

@@ -191,3 +191,25 @@ def test_control_has_the_exact_mean(policy):
     assert cap == pytest.approx(exact.p_cap.mean(), abs=1e-12)
     with pytest.raises(ValueError, match="start must be"):
         exact.given_events(np.zeros((T, 1)), 0)
+
+
+def test_serving_every_active_device_bounds_every_policy_slot_by_slot():
+    """Same seed, same activity (CRN): no U = 2 policy's AoI is below the serve-all path at any slot,
+    and the serve-all path is what genie with U = D delivers; its exact mean lies below every policy's."""
+    from analysis.markov_exact import serve_all_bound
+
+    sc = preset("paper")
+    d = sc.devices.count
+    everyone = sc.override({"uav.count": d})
+    for seed in (3, 4):
+        floor = simulate(everyone, make_policy("genie"), 1500, seed=seed, full=True).arrays
+        assert floor["regret"].sum() == 0  # every active device served: none left waiting
+        for name in ("random", "tdma", "greedy", "genie"):
+            a = simulate(sc, make_policy(name), 1500, seed=seed, full=True).arrays
+            assert np.all(a["aoi_sum"] >= floor["aoi_sum"]), (name, seed)
+            assert a["aoi_sum"].sum() > floor["aoi_sum"].sum()  # U = 2 cannot keep up with every device
+    bound = serve_all_bound(sc).mean
+    assert bound < exact_aoi(sc, "tdma").mean < exact_aoi(sc, "random").mean
+    assert bound > (d / sc.uav.count + 1) / 2  # tighter than the (D/U + 1)/2 bound here
+    with pytest.raises(DesimError, match="aoi.reset"):
+        serve_all_bound(sc.override({"aoi.reset": "schedule"}))
