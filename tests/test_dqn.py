@@ -284,3 +284,18 @@ def load_paper_with(changes):
     from desim_uav.scenario import load_scenario
 
     return load_scenario("paper").override(changes)
+
+
+def test_slot_credit_stores_one_transition_per_uav_and_slot(tmp_path):
+    """credit = "slot": each transition spans a slot for one UAV and carries that slot's reward."""
+    from policies.dqn.config import DqnConfig as Cfg
+
+    train("paper", "genie", Cfg(**{**TINY, "credit": "slot"}), tmp_path / "run")
+    rp = checkpoint.load(tmp_path / "run")["replay"]
+    d, u = 10, 2
+    turn = 2 * d + 4 * u
+    obs, nxt, r = rp["obs"].numpy(), rp["next_obs"].numpy(), rp["rewards"].numpy()
+    assert int(rp["size"]) == TINY["total_timesteps"]  # every decision ends up in one transition
+    assert np.all(r < 0)  # every one carries a slot's reward (AoI >= 1 makes it negative)
+    assert np.array_equal(obs[:, turn:turn + u].argmax(1), nxt[:, turn:turn + u].argmax(1))  # same UAV's turn
+    assert np.mean(np.any(obs[:, :d] != nxt[:, :d], axis=1)) > 0.9  # a slot has passed: the ages moved

@@ -43,6 +43,10 @@ class DqnConfig:
     exploration_fraction of the steps, per step (CleanRL's), independent of the episode length"""
     exploration_fraction: float = 0.5
     """share of the steps over which the 'linear' schedule decays"""
+    credit: str = "step"
+    """'step': one transition per UAV decision, the slot's reward on the last (docs/MODEL.md L1);
+    'slot': one transition per UAV and slot, each credited with the slot's reward
+    (policies/dqn/credit.py; not in the paper)"""
     double_q: bool = False
     """Double DQN targets: the estimate network picks argmax a', the target network values it
     (not in the paper; off by default)"""
@@ -75,6 +79,8 @@ class DqnConfig:
             errors.append(f"epsilon_schedule: expected 'episode' or 'linear', got {self.epsilon_schedule!r}")
         if not 0 < self.exploration_fraction <= 1:
             errors.append(f"exploration_fraction: expected a value in (0, 1], got {self.exploration_fraction!r}")
+        if self.credit not in ("step", "slot"):
+            errors.append(f"credit: expected 'step' or 'slot', got {self.credit!r}")
         if not isinstance(self.double_q, bool):
             errors.append(f"double_q: expected true or false, got {self.double_q!r}")
         if not 0 < self.e_decay <= 1:
@@ -115,4 +121,4 @@ class DqnConfig:
 
 
 #: fields added in session 2, with their defaults (see :meth:`DqnConfig.digest`)
-_ADDED_LATER = {"epsilon_schedule": "episode", "exploration_fraction": 0.5, "double_q": False}
+_ADDED_LATER = {"epsilon_schedule": "episode", "exploration_fraction": 0.5, "double_q": False, "credit": "step"}

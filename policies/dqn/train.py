@@ -30,6 +30,7 @@ from desim_uav.errors import DesimError
 from desim_uav.scenario import dump_toml, load_scenario
 from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
+from policies.dqn.credit import SlotCredit
 from policies.dqn.network import QNetwork, forward_numpy, numpy_layers
 from policies.dqn.replay import ReplayBuffer
 from policies.dqn.update import linear_layers, td_update
@@ -121,6 +122,7 @@ def train(
     q_layers, target_layers = linear_layers(q), linear_layers(target)
 
     linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
+    credit = SlotCredit(memory, env.core.n_devices, env.core.n_uavs, cfg.reward_scale) if cfg.credit == "slot" else None
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
     loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
@@ -162,8 +164,17 @@ def train(
             next_obs, reward, terminated, truncated, next_info = env.step(action)
             if not math.isfinite(reward):
                 raise TrainingDiverged(f"step {step}: the reward is {reward}; check the scenario's reward weights")
-            # line 13: save <s, a, r, s'> in the replay memory
-            memory.add(obs, action, reward * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
+            # line 13: save <s, a, r, s'> in the replay memory (per slot and UAV with credit = "slot")
+            if credit is None:
+                memory.add(obs, action, reward * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
+            else:
+                credit.acted(obs, action, info["uav"])
+                if next_info["slot"] != info["slot"] or truncated:
+                    credit.slot_done(reward)
+                if truncated or terminated:
+                    credit.episode_end(next_obs, lambda u, m=next_info["action_mask"]: m if u == 0 else env.core.mask(u, []))
+                else:
+                    credit.decision(next_obs, next_info["action_mask"], next_info["uav"])
             episode_reward += reward
             if "mean_aoi" in next_info:
                 episode_aoi += next_info["mean_aoi"]
