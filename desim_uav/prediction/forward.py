@@ -187,10 +187,6 @@ class OnlineFilter:
         self.method = method
         self._dense = chain.dense_transition() if chain.n_states <= DENSE_LIMIT else None
         self._fa = fa_table(chain) if method == "fa" else None
-        # log P(W | S = s) = W @ llw + ll0 when every device is seen (JointChain.log_likelihood)
-        lq, l1 = chain._finite_logs
-        self._llw = np.ascontiguousarray((lq - l1).T)
-        self._ll0 = l1.sum(axis=1)
         self.reset()
 
     def reset(self) -> None:
@@ -204,7 +200,8 @@ class OnlineFilter:
     def update(self, w: np.ndarray, seen: np.ndarray | None = None) -> None:
         """Condition on the slot's activity (only ``seen`` devices, if given) and step forward."""
         if seen is None:  # the common case, in a few vector operations
-            ll = np.asarray(w, dtype=float) @ self._llw + self._ll0
+            weights, offset = self.chain.emission_weights
+            ll = np.asarray(w, dtype=float) @ weights + offset
             top = ll.max()
             if top < -1e200:
                 _emissions(self.chain, np.asarray(w)[None], None, 0)  # raises the message

@@ -115,11 +115,25 @@ class JointChain:
         observed (the other factors are marginalised out, i.e. equal 1).
         """
         w = np.asarray(w, dtype=float)
+        if seen is None:
+            weights, offset = self.emission_weights
+            return w @ weights + offset
         lq, l1 = self._finite_logs
-        if seen is None:  # sum_d w_d log q + (1 - w_d) log(1 - q) = w @ (lq - l1) + sum_d l1
-            return w @ (lq - l1).T + l1.sum(axis=1)
         seen = np.asarray(seen, dtype=float)
         return (w * seen) @ lq.T + ((1.0 - w) * seen) @ l1.T
+
+    @property
+    def emission_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """(D, 2^K) and (2^K,): log P(W | S = s) = W @ weights + offset when every device is seen.
+
+        sum_d w_d log q + (1 - w_d) log(1 - q) = w @ (log q - log(1 - q)) + sum_d log(1 - q).
+        """
+        cached = self.__dict__.get("_emission_weights_cache")
+        if cached is None:
+            lq, l1 = self._finite_logs
+            cached = (np.ascontiguousarray((lq - l1).T), l1.sum(axis=1))
+            object.__setattr__(self, "_emission_weights_cache", cached)
+        return cached
 
     @property
     def _finite_logs(self) -> tuple[np.ndarray, np.ndarray]:
