@@ -21,9 +21,13 @@ def add_parsers(sub) -> None:
                    help="traffic predictor in the state (default fa: FA-DRL)")
     t.add_argument("--steps", "-n", type=positive_int, default=40_000, help="environment steps (one UAV decision each)")
     t.add_argument("--seed", type=nonneg_int, default=0, help="seed (network, exploration, replay, environment)")
-    t.add_argument("--horizon", type=positive_int, default=200, help="slots per training episode (default 200)")
-    t.add_argument("--loss", choices=("mse", "huber"), default="mse", help="TD loss (Table I: mse)")
-    t.add_argument("--reward-scale", type=float, default=1.0, help="multiply rewards in the TD targets (default 1)")
+    t.add_argument("--recipe", choices=("table1", "tuned"), default="table1",
+                   help="starting settings: table1 = the paper's Table I (default); tuned = the per-device network, "
+                   "linear epsilon, Double DQN, Huber, reward scale 0.01, horizon 1000, which is what learns on the "
+                   "paper scenario (docs/PERFORMANCE.md). Flags and --set override either")
+    t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (table1: 200)")
+    t.add_argument("--loss", choices=("mse", "huber"), default=None, help="TD loss (Table I: mse)")
+    t.add_argument("--reward-scale", type=float, default=None, help="multiply rewards in the TD targets (table1: 1)")
     t.add_argument("--out", "-o", required=True, help="run folder")
     t.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
                    help="any other DQN setting by its DqnConfig name, repeatable: e.g. --set learning_rate=1e-3 "
@@ -72,9 +76,10 @@ def cmd_train(args) -> int:
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
-    cfg = DqnConfig.from_dict({
-        "total_timesteps": args.steps, "seed": args.seed, "horizon": args.horizon, "loss": args.loss,
-        "reward_scale": args.reward_scale, **_settings(args.settings),
+    flags = {"horizon": args.horizon, "loss": args.loss, "reward_scale": args.reward_scale}
+    cfg = DqnConfig.from_recipe(args.recipe, **{
+        "total_timesteps": args.steps, "seed": args.seed, **{k: v for k, v in flags.items() if v is not None},
+        **_settings(args.settings),
     })
     with slot_progress(args.steps, "train", enabled=not args.no_progress) as cb:
         res = train(args.scenario, args.predictor, cfg, args.out, progress=(lambda s, n: cb(s)) if cb else None,

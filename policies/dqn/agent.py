@@ -13,7 +13,7 @@ from desim_uav.errors import DesimError
 from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy
 from policies.dqn import checkpoint
-from policies.dqn.network import QNetwork, forward_numpy, masked_argmax, numpy_layers
+from policies.dqn.network import build_q_network, masked_argmax, numpy_forward
 
 
 class DqnPolicy(Policy):
@@ -27,18 +27,18 @@ class DqnPolicy(Policy):
     ``use_torch=True`` runs the torch network instead (they agree, tested).
     """
 
-    def __init__(self, q: QNetwork, n_inputs: int, predictor: str, run_dir: str, use_torch: bool = False):
+    def __init__(self, q: torch.nn.Module, n_inputs: int, predictor: str, run_dir: str, use_torch: bool = False):
         super().__init__()
         self.q = q.eval()
         self.n_inputs = n_inputs
         self.predictor = predictor
         self.name = str(run_dir)
         self.use_torch = use_torch
-        self._layers = numpy_layers(self.q)
+        self._forward = numpy_forward(self.q)
 
     def q_values(self, x: np.ndarray) -> np.ndarray:
         """Q(s, .) for one float32 state, in numpy."""
-        return forward_numpy(self._layers, x)
+        return self._forward(x)
 
     @classmethod
     def load(cls, run_dir: str | Path) -> DqnPolicy:
@@ -47,7 +47,8 @@ class DqnPolicy(Policy):
         name = checkpoint.POLICY_FILENAME if (run_dir / checkpoint.POLICY_FILENAME).exists() else checkpoint.FILENAME
         ck = checkpoint.load(run_dir, name)
         cfg = ck["config"]
-        q = QNetwork(ck["n_inputs"], ck["n_actions"], tuple(cfg["hidden"]))
+        q = build_q_network(cfg.get("network", "mlp"), ck["n_inputs"], ck["n_actions"], tuple(cfg["hidden"]),
+                            cfg.get("device_width", 64))
         q.load_state_dict(ck["q"])
         return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir))
 

@@ -22,6 +22,11 @@ class DqnConfig:
     """discount factor (Table I)"""
     hidden: tuple[int, ...] = (64, 128, 128, 64)
     """MLP layer sizes with ReLU (Table I: DQN layers)"""
+    network: str = "mlp"
+    """'mlp': Table I's MLP on the state vector; 'device': one shared scorer per device
+    (policies/dqn/device_network.py; not in the paper; needs sim.fixed_world = true)"""
+    device_width: int = 64
+    """width of every layer of the 'device' network (unused by 'mlp')"""
     buffer_size: int = 100_000
     """replay memory (Table I)"""
     batch_size: int = 64
@@ -63,7 +68,7 @@ class DqnConfig:
 
     def __post_init__(self) -> None:
         errors = []
-        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints"):
+        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints", "device_width"):
             v = getattr(self, f)
             if not isinstance(v, int) or v < 1:
                 errors.append(f"{f}: expected a whole number >= 1, got {v!r}")
@@ -79,6 +84,8 @@ class DqnConfig:
             errors.append(f"epsilon_schedule: expected 'episode' or 'linear', got {self.epsilon_schedule!r}")
         if not 0 < self.exploration_fraction <= 1:
             errors.append(f"exploration_fraction: expected a value in (0, 1], got {self.exploration_fraction!r}")
+        if self.network not in ("mlp", "device"):
+            errors.append(f"network: expected 'mlp' or 'device', got {self.network!r}")
         if self.credit not in ("step", "slot"):
             errors.append(f"credit: expected 'step' or 'slot', got {self.credit!r}")
         if not isinstance(self.double_q, bool):
@@ -98,6 +105,13 @@ class DqnConfig:
         d = asdict(self)
         d["hidden"] = list(self.hidden)
         return d
+
+    @classmethod
+    def from_recipe(cls, recipe: str, **settings: Any) -> DqnConfig:
+        """A :data:`RECIPES` entry with ``settings`` on top (they win)."""
+        if recipe not in RECIPES:
+            raise DesimError(f"recipe: expected one of {', '.join(RECIPES)}, got {recipe!r}")
+        return cls.from_dict({**RECIPES[recipe], **settings})
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> DqnConfig:
@@ -120,5 +134,18 @@ class DqnConfig:
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-#: fields added in session 2, with their defaults (see :meth:`DqnConfig.digest`)
-_ADDED_LATER = {"epsilon_schedule": "episode", "exploration_fraction": 0.5, "double_q": False, "credit": "step"}
+#: fields added after session 1, with their defaults (see :meth:`DqnConfig.digest`)
+_ADDED_LATER = {"epsilon_schedule": "episode", "exploration_fraction": 0.5, "double_q": False, "credit": "step",
+                "network": "mlp", "device_width": 64}
+
+
+#: Named starting points (``desim-uav train --recipe``); explicit settings override them.
+#: 'table1' is the paper's Table I (the field defaults). 'tuned' is what learns the paper's
+#: schedules on our model (docs/PERFORMANCE.md, docs/MODEL.md L14): the per-device network,
+#: CleanRL's per-step epsilon over the first 30 % of the steps, Double DQN, Huber loss on rewards
+#: scaled by 0.01 (the optimal policy is unchanged), and 1 000-slot episodes.
+RECIPES: dict[str, dict[str, Any]] = {
+    "table1": {},
+    "tuned": {"network": "device", "epsilon_schedule": "linear", "exploration_fraction": 0.3, "double_q": True,
+              "loss": "huber", "reward_scale": 0.01, "horizon": 1000},
+}

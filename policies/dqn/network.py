@@ -48,3 +48,25 @@ def forward_numpy(layers: list[tuple], x):
     for w, b in hidden:
         x = np.maximum(x @ w + b, 0.0)
     return x @ w_out + b_out
+
+
+def build_q_network(network: str, n_inputs: int, n_actions: int, hidden=(64, 128, 128, 64), width: int = 64,
+                    device_cells=None) -> nn.Module:
+    """The estimate/target network of ``DqnConfig.network``: Table I's MLP, or the per-device
+    network of :mod:`policies.dqn.device_network` (its D and U follow from the state and action sizes)."""
+    if network == "mlp":
+        return QNetwork(n_inputs, n_actions, tuple(hidden))
+    from policies.dqn.device_network import DeviceQNetwork
+
+    d = n_actions // 5 - 1
+    return DeviceQNetwork(d, (n_inputs - 3 * d) // 5, width, device_cells)
+
+
+def numpy_forward(q: nn.Module):
+    """x -> Q(x, .) for one float32 state in numpy, on views of ``q``'s current parameters."""
+    if isinstance(q, QNetwork):
+        layers = numpy_layers(q)
+        return lambda x: forward_numpy(layers, x)
+    from policies.dqn.device_network import device_numpy_forward
+
+    return device_numpy_forward(q)

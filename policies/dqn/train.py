@@ -31,9 +31,9 @@ from desim_uav.scenario import dump_toml, load_scenario
 from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
 from policies.dqn.credit import SlotCredit
-from policies.dqn.network import QNetwork, forward_numpy, numpy_layers
+from policies.dqn.network import QNetwork, build_q_network, numpy_forward
 from policies.dqn.replay import ReplayBuffer
-from policies.dqn.update import linear_layers, td_update
+from policies.dqn.update import linear_layers, td_loss_autograd, td_update
 
 LOG_FIELDS = ("step", "episode", "episode_reward", "mean_aoi", "epsilon", "loss", "steps_per_s")
 
@@ -84,8 +84,9 @@ def train(
     n_in = int(env.observation_space.shape[0])
     n_act = int(env.action_space.n)
     torch.manual_seed(cfg.seed)
-    q = QNetwork(n_in, n_act, cfg.hidden)  # estimate network, theta_1
-    target = QNetwork(n_in, n_act, cfg.hidden)  # target network, theta_2
+    cells = _device_cells(sc) if cfg.network == "device" else None
+    q = build_q_network(cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells)  # estimate network, theta_1
+    target = build_q_network(cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells)  # target network, theta_2
     target.load_state_dict(q.state_dict())
     optimizer = torch.optim.Adam(q.parameters(), lr=cfg.learning_rate, fused=True)
     memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act)
@@ -118,8 +119,21 @@ def train(
     log_path = run_dir / "log.csv"
     _truncate_log(log_path, log_rows)
     board = None if writer is None else writer(str(tensorboard), purge_step=step if step else None)
-    q_views = numpy_layers(q)
-    q_layers, target_layers = linear_layers(q), linear_layers(target)
+    q_forward = numpy_forward(q)
+    if isinstance(q, QNetwork):  # Table I's MLP: the gradient by hand (update.py)
+        q_layers, target_layers = linear_layers(q), linear_layers(target)
+
+        def gradient_step(batch) -> float:
+            return td_update(q_layers, target_layers, optimizer, batch, cfg.gamma, cfg.loss, cfg.double_q)
+    else:  # any other network: the same loss through autograd
+
+        def gradient_step(batch) -> float:
+            optimizer.zero_grad(set_to_none=True)
+            with torch.enable_grad():
+                value = td_loss_autograd(q, target, batch, cfg.gamma, cfg.loss, cfg.double_q)
+                value.backward()
+            optimizer.step()
+            return float(value.detach())
 
     linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
     credit = SlotCredit(memory, env.core.n_devices, env.core.n_uavs, cfg.reward_scale) if cfg.credit == "slot" else None
@@ -158,7 +172,7 @@ def train(
             if rng.random() < epsilon:
                 action = int(rng.choice(np.flatnonzero(mask)))
             else:  # the estimate network's current weights, read through numpy views
-                q_obs = forward_numpy(q_views, obs)
+                q_obs = q_forward(obs)
                 q_obs[mask == 0] = -np.inf
                 action = int(q_obs.argmax())
             next_obs, reward, terminated, truncated, next_info = env.step(action)
@@ -183,7 +197,7 @@ def train(
             if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
                 # (y = r + gamma max_a' Q(s', a' | theta_2); the gradient by hand, see update.py)
                 batch = memory.sample(cfg.batch_size, rng)
-                loss_value = td_update(q_layers, target_layers, optimizer, batch, cfg.gamma, cfg.loss, cfg.double_q)
+                loss_value = gradient_step(batch)
                 if not np.isfinite(loss_value):
                     raise TrainingDiverged(f"step {step}: the loss is {loss_value}; lower the learning rate or the reward scale")
             # line 15: theta_2 <- theta_1 every O steps
@@ -219,6 +233,16 @@ def train(
     if progress is not None:
         progress(step, cfg.total_timesteps)
     return TrainResult(run_dir, step, episode, resumed_from)
+
+
+def _device_cells(sc) -> np.ndarray:
+    """The devices' grid cells / (cells - 1), the constants of the per-device network."""
+    from desim_uav.world import build_world
+
+    if not sc.sim.fixed_world:
+        raise DesimError("network=device needs sim.fixed_world = true: the device positions are part of the "
+                         "network; set it in the scenario or use --set network=mlp")
+    return np.asarray(build_world(sc).device_cell, dtype=float) / max(sc.grid.cells - 1, 1)
 
 
 def _board_writer(folder: str | Path | None):

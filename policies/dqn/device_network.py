@@ -1,0 +1,120 @@
+"""A per-device Q-network (``DqnConfig.network = "device"``; not in the paper).
+
+Table I's MLP maps the whole state to 5 (D + 1) values, so it must learn
+"serve the oldest active device nearby" once for every device index. This
+network scores every device with one shared scorer instead, from that
+device's own features and a summary of the whole state:
+
+    c        = ctx(s)                                  (MLP on the state vector of envs/features.py)
+    e_d      = ReLU(enc(phi_d(s)) + c)                 (one row per device)
+    Q(s, (d, m)) = head(e_d)[m]                        (m: the 5 moves)
+    Q(s, (nobody, m)) = none(c)[m]
+
+It reads the same state vector and gives the same 5 (D + 1) outputs in the
+same order (``a = 5 (d + 1) + m``) as :class:`policies.dqn.network.QNetwork`,
+so replay, masking, targets, checkpoints and :class:`~policies.dqn.agent.DqnPolicy`
+are shared. The device features phi_d (all from the state, plus the devices'
+grid cells, constants of a fixed-layout world held as a buffer):
+
+=====================  ==============================================
+A_d / A_max, p̂_d       the device's AoI and predicted activity
+taken_d                already scheduled this slot by an earlier UAV
+A_d p̂_d                their product (the expected age a service removes)
+dx, dy, |dx| + |dy|    device cell minus the deciding UAV's, / (cells - 1)
+other                  Manhattan distance to the nearest *other* UAV (capped at 2)
+Delta, away            the deciding UAV's energy margin and away flag
+x_d, y_d               the device's own cell, / (cells - 1)
+=====================  ==============================================
+
+:func:`device_forward_numpy` is the same forward pass in numpy for one state
+(the acting path), equal to the torch module within float32 (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+N_FEATURES = 12
+_OTHER_FAR = 4.0  # added to the deciding UAV's own distance so that the min skips it
+_OTHER_CAP = 2.0
+
+
+class DeviceQNetwork(nn.Module):
+    def __init__(self, n_devices: int, n_uavs: int, width: int = 64, device_cells: np.ndarray | None = None):
+        super().__init__()
+        self.n_devices, self.n_uavs = int(n_devices), int(n_uavs)
+        cells = np.zeros((n_devices, 2)) if device_cells is None else np.asarray(device_cells, dtype=float)
+        self.register_buffer("device_cells", torch.as_tensor(cells, dtype=torch.float32).reshape(n_devices, 2))
+        h = int(width)
+        n_in = 3 * n_devices + 5 * n_uavs
+        self.ctx = nn.Sequential(nn.Linear(n_in, h), nn.ReLU(), nn.Linear(h, h))
+        self.enc = nn.Linear(N_FEATURES, h)
+        self.head = nn.Sequential(nn.Linear(h, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 5))
+        self.none = nn.Sequential(nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 5))
+
+    def features(self, s: torch.Tensor) -> torch.Tensor:
+        """phi_d(s) of the module docstring, (B, D, N_FEATURES)."""
+        d, u = self.n_devices, self.n_uavs
+        b = s.shape[0]
+        aoi, prob = s[:, :d], s[:, d : 2 * d]
+        pos = s[:, 2 * d : 2 * d + 2 * u].reshape(b, u, 2)
+        delta, away = s[:, 2 * d + 2 * u : 2 * d + 3 * u], s[:, 2 * d + 3 * u : 2 * d + 4 * u]
+        turn, taken = s[:, 2 * d + 4 * u : 2 * d + 5 * u], s[:, 2 * d + 5 * u :]
+        dev = self.device_cells
+        me = (turn[:, :, None] * pos).sum(1)
+        rel = dev[None] - me[:, None]
+        dist = (dev[None, None] - pos[:, :, None]).abs().sum(-1)  # (B, U, D)
+        other = (dist + turn[:, :, None] * _OTHER_FAR).amin(1).clamp(max=_OTHER_CAP)
+        my_delta = (turn * delta).sum(1, keepdim=True).expand(b, d)
+        my_away = (turn * away).sum(1, keepdim=True).expand(b, d)
+        cols = [aoi, prob, taken, aoi * prob, rel[..., 0], rel[..., 1], rel.abs().sum(-1), other, my_delta, my_away,
+                dev[None, :, 0].expand(b, d), dev[None, :, 1].expand(b, d)]
+        return torch.stack(cols, -1)
+
+    def forward(self, s: torch.Tensor) -> torch.Tensor:
+        if s.dim() == 1:  # one state, as QNetwork accepts
+            return self.forward(s[None])[0]
+        c = self.ctx(s)
+        e = torch.relu(self.enc(self.features(s)) + c[:, None, :])
+        q_dev = self.head(e)
+        q_none = self.none(c)[:, None, :]
+        return torch.cat([q_none, q_dev], 1).reshape(s.shape[0], 5 * (self.n_devices + 1))
+
+
+def _views(seq: nn.Sequential) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(m.weight.detach().numpy().T, m.bias.detach().numpy()) for m in seq if isinstance(m, nn.Linear)]
+
+
+def device_numpy_forward(net: DeviceQNetwork):
+    """A function x -> Q(x, .) for one float32 state, on numpy *views* of ``net``'s parameters
+    (so it follows the optimiser's in-place updates, like :func:`policies.dqn.network.numpy_layers`)."""
+    d, u = net.n_devices, net.n_uavs
+    dev = net.device_cells.numpy()
+    dev_x, dev_y = dev[:, 0], dev[:, 1]
+    (c1, cb1), (c2, cb2) = _views(net.ctx)
+    we, be = net.enc.weight.detach().numpy().T, net.enc.bias.detach().numpy()
+    (h1, hb1), (h2, hb2), (h3, hb3) = _views(net.head)
+    (n1, nb1), (n2, nb2) = _views(net.none)
+    relu = np.maximum
+    o_pos, o_delta, o_away, o_turn, o_taken = 2 * d, 2 * d + 2 * u, 2 * d + 3 * u, 2 * d + 4 * u, 2 * d + 5 * u
+
+    def forward(x: np.ndarray) -> np.ndarray:
+        aoi, prob, taken = x[:d], x[d:o_pos], x[o_taken:]
+        pos = x[o_pos:o_delta].reshape(u, 2)
+        turn = x[o_turn:o_taken]
+        me = turn @ pos
+        rx, ry = dev_x - me[0], dev_y - me[1]
+        dist = np.abs(dev[None] - pos[:, None]).sum(-1)
+        other = np.minimum((dist + turn[:, None] * _OTHER_FAR).min(0), _OTHER_CAP)
+        my_delta, my_away = turn @ x[o_delta:o_away], turn @ x[o_away:o_turn]
+        phi = np.stack([aoi, prob, taken, aoi * prob, rx, ry, np.abs(rx) + np.abs(ry), other,
+                        np.full(d, my_delta, np.float32), np.full(d, my_away, np.float32), dev_x, dev_y], 1)
+        c = relu(x @ c1 + cb1, 0.0) @ c2 + cb2
+        e = relu(phi.astype(np.float32, copy=False) @ we + be + c, 0.0)
+        q_dev = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3
+        q_none = relu(relu(c, 0.0) @ n1 + nb1, 0.0) @ n2 + nb2
+        return np.concatenate([q_none, q_dev.ravel()])
+
+    return forward

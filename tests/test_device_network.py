@@ -1,0 +1,135 @@
+"""The per-device Q-network option (DqnConfig.network = "device"): forward passes, symmetry, runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("gymnasium")
+
+from desim_uav.errors import DesimError  # noqa: E402
+from desim_uav.simulation import simulate  # noqa: E402
+from policies.dqn import checkpoint  # noqa: E402
+from policies.dqn.agent import DqnPolicy  # noqa: E402
+from policies.dqn.config import DqnConfig  # noqa: E402
+from policies.dqn.device_network import DeviceQNetwork, device_numpy_forward  # noqa: E402
+from policies.dqn.train import train  # noqa: E402
+
+D, U = 6, 2
+
+
+def _state(rng, d=D, u=U, turn=0, taken=()):
+    """A valid state vector of envs/features.py: values in [0, 1], a one-hot turn, taken flags."""
+    x = rng.random(3 * d + 5 * u).astype(np.float32)
+    x[2 * d + 4 * u : 2 * d + 5 * u] = 0.0
+    if turn is not None:
+        x[2 * d + 4 * u + turn] = 1.0
+    x[2 * d + 5 * u :] = 0.0
+    for dev in taken:
+        x[2 * d + 5 * u + dev] = 1.0
+    return x
+
+
+def _net(seed=0):
+    torch.manual_seed(seed)
+    cells = np.random.default_rng(seed).integers(0, 11, size=(D, 2)) / 10.0
+    return DeviceQNetwork(D, U, 32, cells)
+
+
+def test_numpy_forward_equals_the_torch_module():
+    net, rng = _net(), np.random.default_rng(1)
+    f = device_numpy_forward(net)
+    for turn, taken in [(0, ()), (1, (2,)), (None, ())]:
+        x = _state(rng, turn=turn, taken=taken)
+        want = net(torch.from_numpy(x)[None])[0].detach().numpy()
+        got = f(x)
+        assert got.shape == (5 * (D + 1),)
+        np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5)
+
+
+def test_numpy_forward_follows_in_place_updates():
+    net, rng = _net(), np.random.default_rng(2)
+    f, x = device_numpy_forward(net), _state(rng)
+    before = f(x).copy()
+    with torch.no_grad():
+        net.head[-1].bias.add_(1.0)
+    np.testing.assert_allclose(f(x)[5:], before[5:] + 1.0, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(f(x)[:5], before[:5], rtol=1e-6)  # the 'nobody' row has its own head
+
+
+def test_relabelling_devices_permutes_their_q_rows():
+    """One shared scorer: swap two devices' state entries *and* cells, and their Q rows swap.
+
+    (The context MLP sees the state vector in device order, so this holds only for an
+    equal context; the test zeroes its first layer's weights on the permuted entries.)
+    """
+    net, rng = _net(3), np.random.default_rng(3)
+    perm = np.array([1, 0, 2, 3, 4, 5])
+    with torch.no_grad():
+        w = net.ctx[0].weight
+        for block in (0, D, 2 * D + 5 * U):  # aoi, prob, taken blocks
+            w[:, block : block + 2] = 0.0
+    x = _state(rng, taken=(1,))
+    y = x.copy()
+    for block in (0, D, 2 * D + 5 * U):
+        y[block : block + D] = x[block : block + D][perm]
+    swapped = DeviceQNetwork(D, U, 32, net.device_cells.numpy()[perm])
+    swapped.load_state_dict({**net.state_dict(), "device_cells": net.device_cells[perm]})
+    qx = net(torch.from_numpy(x)[None])[0].reshape(D + 1, 5)
+    qy = swapped(torch.from_numpy(y)[None])[0].reshape(D + 1, 5)
+    torch.testing.assert_close(qy[1:], qx[1:][perm])
+    torch.testing.assert_close(qy[0], qx[0])
+    assert not torch.allclose(qx[1], qx[2])  # the rows differ, so the check has teeth
+
+
+TINY = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=3, network="device", device_width=16)
+
+
+def test_device_run_saves_loads_and_resumes_bit_identically(tmp_path):
+    train("scenarios/tiny.toml", "genie", DqnConfig(**TINY), tmp_path / "a")
+    train("scenarios/tiny.toml", "genie", DqnConfig(**TINY), tmp_path / "b", stop_after=470)
+    assert checkpoint.load(tmp_path / "b")["step"] == 360  # the last episode end past a tenth of the run
+    assert train("scenarios/tiny.toml", "genie", DqnConfig(**TINY), tmp_path / "b").resumed_from == 360
+    wa, wb = checkpoint.load(tmp_path / "a")["q"], checkpoint.load(tmp_path / "b")["q"]
+    assert "device_cells" in wa
+    for k in wa:
+        assert torch.equal(wa[k], wb[k]), k
+    policy = DqnPolicy.load(tmp_path / "a")
+    assert isinstance(policy.q, DeviceQNetwork)
+    torch_policy = DqnPolicy(policy.q, policy.n_inputs, "genie", "a", use_torch=True)
+    r1 = simulate("scenarios/tiny.toml", policy, slots=150, seed=5, predictor="genie")
+    r2 = simulate("scenarios/tiny.toml", torch_policy, slots=150, seed=5, predictor="genie")
+    assert np.array_equal(r1.arrays["served"], r2.arrays["served"])
+    assert np.array_equal(r1.arrays["uav_cell"], r2.arrays["uav_cell"])
+
+
+def test_device_network_needs_a_fixed_layout(tmp_path):
+    sc = {"base": "scenarios/tiny.toml", "sim": {"fixed_world": False}}
+    with pytest.raises(DesimError, match="fixed_world"):
+        train(sc, "genie", DqnConfig(**TINY), tmp_path / "c")
+    with pytest.raises(DesimError, match="network"):
+        DqnConfig(network="cnn")
+
+
+def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):
+    import json
+
+    from desim_uav.cli.main import main
+
+    out = tmp_path / "r"
+    assert main(["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "-n", "300", "--recipe", "tuned",
+                 "--horizon", "50", "--set", "learning_starts=100", "--no-progress", "--out", str(out)]) == 0
+    cfg = json.loads((out / "config.json").read_text())
+    assert (cfg["network"], cfg["loss"], cfg["double_q"], cfg["epsilon_schedule"]) == ("device", "huber", True, "linear")
+    assert (cfg["reward_scale"], cfg["horizon"], cfg["learning_starts"]) == (0.01, 50, 100)
+    plain = tmp_path / "p"
+    assert main(["train", "-s", "scenarios/tiny.toml", "-n", "200", "--no-progress", "--out", str(plain),
+                 "--set", "learning_starts=100"]) == 0
+    cfg = json.loads((plain / "config.json").read_text())
+    assert (cfg["network"], cfg["loss"], cfg["horizon"], cfg["reward_scale"]) == ("mlp", "mse", 200, 1.0)
+    with pytest.raises(SystemExit) as e:
+        main(["train", "-s", "scenarios/tiny.toml", "--recipe", "fast", "--out", str(tmp_path / "x")])
+    assert e.value.code == 2
+    with pytest.raises(DesimError, match="recipe"):
+        DqnConfig.from_recipe("fast")
