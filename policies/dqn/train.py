@@ -32,6 +32,7 @@ from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
 from policies.dqn.credit import SlotCredit
 from policies.dqn.network import QNetwork, build_q_network, numpy_forward
+from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
 from policies.dqn.update import linear_layers, td_loss_autograd, td_update
 
@@ -88,7 +89,7 @@ def train(
     q = build_q_network(cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells)  # estimate network, theta_1
     target = build_q_network(cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells)  # target network, theta_2
     target.load_state_dict(q.state_dict())
-    optimizer = torch.optim.Adam(q.parameters(), lr=cfg.learning_rate, fused=True)
+    optimizer = FlatAdam(q, cfg.learning_rate)  # Adam (Table I), over one flat buffer: optim.py
     memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act)
     rng = np.random.default_rng(cfg.seed)
     step, episode, epsilon, log_rows = 0, 0, cfg.start_e, 0
@@ -128,7 +129,7 @@ def train(
     else:  # any other network: the same loss through autograd
 
         def gradient_step(batch) -> float:
-            optimizer.zero_grad(set_to_none=True)
+            optimizer.zero_grad()
             with torch.enable_grad():
                 value = td_loss_autograd(q, target, batch, cfg.gamma, cfg.loss, cfg.double_q)
                 value.backward()
@@ -170,7 +171,8 @@ def train(
                 epsilon = max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * step / linear_e)
             mask = info["action_mask"]
             if rng.random() < epsilon:
-                action = int(rng.choice(np.flatnonzero(mask)))
+                valid = np.flatnonzero(mask)
+                action = int(valid[rng.integers(len(valid))])  # the same draw as rng.choice(valid), cheaper
             else:  # the estimate network's current weights, read through numpy views
                 q_obs = q_forward(obs)
                 q_obs[mask == 0] = -np.inf

@@ -12,8 +12,9 @@ more than the arithmetic for a 64-row batch through layers of 64-128 units,
 and the hand-written pass halves the update time (docs/PERFORMANCE.md). The
 gradients equal autograd's to float32 rounding (tested against
 :func:`td_loss_autograd`, which is the same loss written the plain way).
-The optimiser is the caller's (``Adam(fused=True)``), so its state and the
-checkpoint format are unchanged.
+The optimiser is the caller's (:class:`policies.dqn.optim.FlatAdam` in training;
+any ``torch.optim`` optimiser works), and the gradients are written into the
+parameters' existing ``.grad`` tensors.
 """
 
 from __future__ import annotations
@@ -88,8 +89,11 @@ def td_update(
     g[rows, a] = d_q
     for i in range(len(estimate) - 1, -1, -1):
         lin = estimate[i]
-        lin.weight.grad = g.t() @ inputs[i]
-        lin.bias.grad = g.sum(dim=0)
+        if lin.weight.grad is None:  # a torch optimiser's first step
+            lin.weight.grad, lin.bias.grad = torch.empty_like(lin.weight), torch.empty_like(lin.bias)
+        # into the existing .grad tensors: FlatAdam's are views of its one gradient buffer
+        torch.mm(g.t(), inputs[i], out=lin.weight.grad)
+        torch.sum(g, dim=0, out=lin.bias.grad)
         if i:
             g = (g @ lin.weight).mul_(inputs[i] > 0)
     optimizer.step()
