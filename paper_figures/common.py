@@ -3,7 +3,7 @@
 Layout of an output folder::
 
     OUT/fig8a.png, fig8a.pdf, fig8a.csv, fig8_summary.json, table2.csv, table2.md, ...
-    OUT/agents/<predictor>_z<z1>-<z2>_n<steps>_s<seed>_<scenario digest>/   DQN run folders
+    OUT/agents/<predictor>_z<z1>-<z2>_n<steps>_s<seed>_<scenario digest>_<DQN settings digest>/   DQN run folders
     OUT/evals/<key>.json + <key>.npz                                         cached evaluations
 
 An agent folder is keyed by everything that determines it (predictor, the
@@ -83,8 +83,8 @@ def digest(scenario) -> str:
 def dqn_config(profile: Profile, n_uavs: int):
     from policies.dqn.config import DqnConfig
 
-    return DqnConfig(total_timesteps=profile.train_steps(n_uavs), horizon=profile.horizon, seed=profile.seed,
-                     learning_starts=profile.learning_starts)
+    return DqnConfig.from_recipe(profile.recipe, total_timesteps=profile.train_steps(n_uavs), horizon=profile.horizon,
+                                 seed=profile.seed, learning_starts=profile.learning_starts)
 
 
 def agent(profile: Profile, scenario, predictor: str, out_dir: Path, progress: Progress | None = None,
@@ -95,7 +95,8 @@ def agent(profile: Profile, scenario, predictor: str, out_dir: Path, progress: P
     sc = load_scenario(scenario)
     cfg = dqn_config(profile, sc.uav.count)
     z1, z2 = sc.reward.zeta1, sc.reward.zeta2
-    run = Path(out_dir) / "agents" / f"{predictor}_z{z1:g}-{z2:g}_n{cfg.total_timesteps}_s{cfg.seed}_{digest(sc)}"
+    run = (Path(out_dir) / "agents"
+           / f"{predictor}_z{z1:g}-{z2:g}_n{cfg.total_timesteps}_s{cfg.seed}_{digest(sc)}_{cfg.digest()[:8]}")
     what = f"{label}train {predictor}-DRL z=({z1:g}, {z2:g})"
     with _locked(run.with_name(run.name + ".lock")):  # a second process on the same OUT waits, then reuses it
         train(sc, predictor, cfg, run, progress=(lambda s, n: report(progress, what, s, n)) if progress else None)

@@ -31,6 +31,9 @@ class Profile:
     """preset or TOML file of Figs. 8, 9 and Tables II, III (D = 10, U = 2 in the paper)"""
     seed: int = 0
     """seed of the DQN training runs and of the LSTM's weights"""
+    recipe: str = "tuned"
+    """DQN settings (``train --recipe``): 'tuned' learns the schedules on our model, 'table1' is the
+    paper's Table I (docs/MODEL.md L15); the profile's horizon and learning_starts apply on top"""
     zeta: tuple[float, float] = (25.0, 500.0)
     """(zeta_1, zeta_2) of Figs. 4b, 8 and Table III (the paper's optimised values)"""
     train_episodes: int = 75
@@ -84,7 +87,7 @@ SMOKE = Profile(
     zeta_grid=((0.0, 0.0), (25.0, 500.0)), fig9_replications=2, fa_traces=8, fa_trace_slots=30,
     lstm_train_slots=1024, lstm_max_epochs=2, table2_slots=1600, dqn_test_episodes=2, fig4b_slots=50, table3_rows=3,
 )
-QUICK = Profile(name="quick")
+QUICK = Profile(name="quick", train_episodes=150, eval_slots=4000, replications=10)
 PAPER = Profile(
     name="paper", train_episodes=50_000, eval_slots=5000, replications=10, fig9_replications=10,
     fa_traces=10_000, fa_trace_slots=60, table2_slots=200_000, dqn_test_episodes=30, fig4b_predictor="lstm",

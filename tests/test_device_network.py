@@ -9,6 +9,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("gymnasium")
 
 from desim_uav.errors import DesimError  # noqa: E402
+from desim_uav.scenario import load_scenario  # noqa: E402
 from desim_uav.simulation import simulate  # noqa: E402
 from policies.dqn import checkpoint  # noqa: E402
 from policies.dqn.agent import DqnPolicy  # noqa: E402
@@ -105,7 +106,7 @@ def test_device_run_saves_loads_and_resumes_bit_identically(tmp_path):
 
 
 def test_device_network_needs_a_fixed_layout(tmp_path):
-    sc = {"base": "scenarios/tiny.toml", "sim": {"fixed_world": False}}
+    sc = load_scenario("scenarios/tiny.toml").override({"sim.fixed_world": False})
     with pytest.raises(DesimError, match="fixed_world"):
         train(sc, "genie", DqnConfig(**TINY), tmp_path / "c")
     with pytest.raises(DesimError, match="network"):
@@ -133,3 +134,10 @@ def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):
     assert e.value.code == 2
     with pytest.raises(DesimError, match="recipe"):
         DqnConfig.from_recipe("fast")
+
+
+def test_device_policy_refuses_another_layout(tmp_path):
+    train("scenarios/tiny.toml", "genie", DqnConfig(**TINY), tmp_path / "a")
+    moved = load_scenario("scenarios/tiny.toml").override({"devices.positions": [[-200.0, -200.0], [200.0, 0.0], [0.0, -200.0]]})
+    with pytest.raises(DesimError, match="other device positions"):
+        simulate(moved, DqnPolicy.load(tmp_path / "a"), slots=10, seed=1, predictor="genie")

@@ -9,6 +9,8 @@ from desim_uav.errors import DesimError
 
 
 def add_parsers(sub) -> None:
+    from policies.dqn.config import RECIPES  # plain dicts, no torch
+
     t = sub.add_parser(
         "train",
         help="train a DQN (FA-, Bayes-, LSTM- or genie-DRL); resumable",
@@ -21,9 +23,9 @@ def add_parsers(sub) -> None:
                    help="traffic predictor in the state (default fa: FA-DRL)")
     t.add_argument("--steps", "-n", type=positive_int, default=40_000, help="environment steps (one UAV decision each)")
     t.add_argument("--seed", type=nonneg_int, default=0, help="seed (network, exploration, replay, environment)")
-    t.add_argument("--recipe", choices=("table1", "tuned"), default="table1",
+    t.add_argument("--recipe", choices=tuple(RECIPES), default="table1",
                    help="starting settings: table1 = the paper's Table I (default); tuned = the per-device network, "
-                   "linear epsilon, Double DQN, Huber, reward scale 0.01, horizon 1000, which is what learns on the "
+                   "linear epsilon, Double DQN, Huber, reward scale 0.01, which is what learns on the "
                    "paper scenario (docs/PERFORMANCE.md). Flags and --set override either")
     t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (table1: 200)")
     t.add_argument("--loss", choices=("mse", "huber"), default=None, help="TD loss (Table I: mse)")
@@ -51,6 +53,8 @@ def add_parsers(sub) -> None:
     u.add_argument("--episodes", "-e", type=positive_int, default=30, help="outer DQN episodes (arm pulls)")
     u.add_argument("--eval-slots", type=positive_int, default=500, help="slots per evaluation")
     u.add_argument("--seed", type=nonneg_int, default=0)
+    u.add_argument("--recipe", choices=tuple(RECIPES), default="table1",
+                   help="settings of the inner DQNs, as in `train --recipe` (default table1)")
     u.add_argument("--out", "-o", required=True, help="output folder")
     u.add_argument("--json", action="store_true", help="print tune.json")
     u.add_argument("--no-progress", action="store_true")
@@ -133,7 +137,8 @@ def cmd_tune(args) -> int:
     grid = parse_grid(args.grid)
     with slot_progress(len(grid) + args.episodes, "tune", enabled=not args.no_progress) as cb:
         res = tune(args.scenario, args.predictor, grid, args.out, inner_steps=args.steps, episodes=args.episodes,
-                   eval_slots=args.eval_slots, seed=args.seed, progress=(lambda i, n: cb(i)) if cb else None)
+                   eval_slots=args.eval_slots, seed=args.seed, progress=(lambda i, n: cb(i)) if cb else None,
+                   recipe=args.recipe)
     if args.json:
         print_json(res.as_dict())
     else:

@@ -60,6 +60,14 @@ class DqnPolicy(Policy):
                 f"{self.name} was trained for a state of {self.n_inputs} inputs, but this scenario "
                 f"(D={context.n_devices}, U={context.n_uavs}) has {expect}; use the scenario it was trained on"
             )
+        cells = getattr(self.q, "device_cells", None)  # the per-device network holds the layout it was trained on
+        if cells is not None:
+            here = np.asarray(context.device_cell, dtype=np.float32) / max(context.cells - 1, 1)
+            if not np.allclose(cells.numpy(), here, atol=1e-6):
+                raise DesimError(
+                    f"{self.name} is a per-device network trained for other device positions than this "
+                    "scenario's; evaluate it on the layout it was trained on, or train one for this scenario"
+                )
         self._enc = (sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
         self._D, self._U = context.n_devices, context.n_uavs
         torch.set_num_threads(1)

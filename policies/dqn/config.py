@@ -142,10 +142,10 @@ _ADDED_LATER = {"epsilon_schedule": "episode", "exploration_fraction": 0.5, "dou
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.
 #: 'table1' is the paper's Table I (the field defaults). 'tuned' is what learns the paper's
 #: schedules on our model (docs/PERFORMANCE.md, docs/MODEL.md L14): the per-device network,
-#: CleanRL's per-step epsilon over the first 30 % of the steps, Double DQN, Huber loss on rewards
-#: scaled by 0.01 (the optimal policy is unchanged), and 1 000-slot episodes.
+#: CleanRL's per-step epsilon over the first 30 % of the steps, Double DQN, and Huber loss on
+#: rewards scaled by 0.01 (the optimal policy is unchanged).
 RECIPES: dict[str, dict[str, Any]] = {
     "table1": {},
     "tuned": {"network": "device", "epsilon_schedule": "linear", "exploration_fraction": 0.3, "double_q": True,
-              "loss": "huber", "reward_scale": 0.01, "horizon": 1000},
+              "loss": "huber", "reward_scale": 0.01},
 }

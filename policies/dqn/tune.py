@@ -93,8 +93,11 @@ def tune(
     eval_slots: int = 500,
     seed: int = 0,
     progress=None,
+    recipe: str = "table1",
 ) -> TuneResult:
-    """Run the grid search and the outer DQN of Algorithm 3 (see the module docstring)."""
+    """Run the grid search and the outer DQN of Algorithm 3 (see the module docstring).
+
+    ``recipe`` names the inner DQNs' settings (:data:`policies.dqn.config.RECIPES`)."""
     sc = load_scenario(scenario)
     out = Path(out)
     agents: dict[int, DqnPolicy] = {}
@@ -104,7 +107,8 @@ def tune(
             z1, z2 = grid[i]
             sc_i = sc.override({"reward.zeta1": z1, "reward.zeta2": z2})
             run = out / "inner" / f"z1={z1:g}_z2={z2:g}"
-            train(sc_i, predictor, DqnConfig(total_timesteps=inner_steps, seed=seed, horizon=min(200, eval_slots)), run)
+            cfg = DqnConfig.from_recipe(recipe, total_timesteps=inner_steps, seed=seed, horizon=min(200, eval_slots))
+            train(sc_i, predictor, cfg, run)
             agents[i] = DqnPolicy.load(run)
         return agents[i]
 
