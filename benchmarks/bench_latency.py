@@ -1,6 +1,6 @@
 """Testing latency: wall time of one 100-slot test episode of a trained DQN (FA-DRL, LSTM-DRL, ...).
 
-    python benchmarks/bench_latency.py [--episodes 30] [--predictors fa,lstm] [--profile]
+    python benchmarks/bench_latency.py [--episodes 30] [--predictors fa,lstm] [--recipes table1,tuned] [--profile]
 
 A short training (``--train-steps``, default 2 000: the weights' values do not
 change the cost) gives a run folder per predictor; then each test episode is
@@ -31,6 +31,7 @@ def main() -> None:
     ap.add_argument("--predictors", default="fa,lstm")
     ap.add_argument("--scenario", default="paper")
     ap.add_argument("--train-steps", type=int, default=2000)
+    ap.add_argument("--recipes", default="table1", help="comma-separated train recipes to time, e.g. table1,tuned")
     ap.add_argument("--profile", action="store_true", help="print a cProfile of the episodes")
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -44,11 +45,12 @@ def main() -> None:
 
     sc = load_scenario(args.scenario)
     world = build_world(sc)
-    print(f"| variant | median ms per {args.slots}-slot episode | p90 ms | decisions' share |")
-    print("| --- | ---: | ---: | ---: |")
-    for pred in args.predictors.split(","):
+    print(f"| variant | recipe | median ms per {args.slots}-slot episode | p90 ms | decisions' share |")
+    print("| --- | --- | ---: | ---: | ---: |")
+    for pred, recipe in [(p, r) for r in args.recipes.split(",") for p in args.predictors.split(",")]:
         run = tempfile.mkdtemp(prefix=f"lat-{pred}-")
-        train(sc, pred, DqnConfig(total_timesteps=args.train_steps, learning_starts=500, horizon=200), run)
+        cfg = DqnConfig.from_recipe(recipe, total_timesteps=args.train_steps, learning_starts=500, horizon=200)
+        train(sc, pred, cfg, run)
         policy = DqnPolicy.load(run)
         simulate(world, policy, args.slots, predictor=pred)  # warm: LSTM training, imports, caches
         inner = [0.0]
@@ -74,7 +76,7 @@ def main() -> None:
         times.sort()
         med = statistics.median(times) * 1e3
         p90 = times[int(0.9 * (len(times) - 1))] * 1e3
-        print(f"| {pred.upper()}-DRL | {med:.2f} | {p90:.2f} | {inner[0] / sum(times):.0%} |")
+        print(f"| {pred.upper()}-DRL | {recipe} | {med:.2f} | {p90:.2f} | {inner[0] / sum(times):.0%} |")
         if prof:
             pstats.Stats(prof).sort_stats("tottime").print_stats(25)
 

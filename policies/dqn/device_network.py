@@ -89,30 +89,41 @@ def _views(seq: nn.Sequential) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def device_numpy_forward(net: DeviceQNetwork):
     """A function x -> Q(x, .) for one float32 state, on numpy *views* of ``net``'s parameters
-    (so it follows the optimiser's in-place updates, like :func:`policies.dqn.network.numpy_layers`)."""
+    (so it follows the optimiser's in-place updates, like :func:`policies.dqn.network.numpy_layers`).
+
+    Written for few numpy calls (each costs ≈ 1 µs here, more than its arithmetic at D ≈ 10): the
+    per-device columns go into one preallocated block, and the features that are the same for
+    every device (the deciding UAV's Δ and away flag) or constant (the device cells) enter the
+    encoder as one vector and one matrix product instead of as columns.
+    """
     d, u = net.n_devices, net.n_uavs
     dev = net.device_cells.numpy()
-    dev_x, dev_y = dev[:, 0], dev[:, 1]
+    dev_b = np.ascontiguousarray(dev[None])  # (1, D, 2)
     (c1, cb1), (c2, cb2) = _views(net.ctx)
     we, be = net.enc.weight.detach().numpy().T, net.enc.bias.detach().numpy()
+    w_var, w_delta, w_away, w_cells = we[:8], we[8], we[9], we[10:12]
     (h1, hb1), (h2, hb2), (h3, hb3) = _views(net.head)
     (n1, nb1), (n2, nb2) = _views(net.none)
     relu = np.maximum
     o_pos, o_delta, o_away, o_turn, o_taken = 2 * d, 2 * d + 2 * u, 2 * d + 3 * u, 2 * d + 4 * u, 2 * d + 5 * u
+    phi = np.empty((8, d), dtype=np.float32)  # rows: the first 8 features of the module docstring
 
     def forward(x: np.ndarray) -> np.ndarray:
-        aoi, prob, taken = x[:d], x[d:o_pos], x[o_taken:]
         pos = x[o_pos:o_delta].reshape(u, 2)
         turn = x[o_turn:o_taken]
-        me = turn @ pos
-        rx, ry = dev_x - me[0], dev_y - me[1]
-        dist = np.abs(dev[None] - pos[:, None]).sum(-1)
-        other = np.minimum((dist + turn[:, None] * _OTHER_FAR).min(0), _OTHER_CAP)
-        my_delta, my_away = turn @ x[o_delta:o_away], turn @ x[o_away:o_turn]
-        phi = np.stack([aoi, prob, taken, aoi * prob, rx, ry, np.abs(rx) + np.abs(ry), other,
-                        np.full(d, my_delta, np.float32), np.full(d, my_away, np.float32), dev_x, dev_y], 1)
+        rel = dev - turn @ pos
+        phi[0] = x[:d]
+        phi[1] = x[d:o_pos]
+        phi[2] = x[o_taken:]
+        np.multiply(phi[0], phi[1], out=phi[3])
+        phi[4:6] = rel.T
+        np.abs(rel).sum(1, out=phi[6])
+        dist = np.abs(dev_b - pos[:, None]).sum(-1)
+        dist += turn[:, None] * _OTHER_FAR
+        np.minimum(dist.min(0), _OTHER_CAP, out=phi[7])
         c = relu(x @ c1 + cb1, 0.0) @ c2 + cb2
-        e = relu(phi.astype(np.float32, copy=False) @ we + be + c, 0.0)
+        shared = c + be + (turn @ x[o_delta:o_away]) * w_delta + (turn @ x[o_away:o_turn]) * w_away
+        e = relu(phi.T @ w_var + dev @ w_cells + shared, 0.0)
         q_dev = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3
         q_none = relu(relu(c, 0.0) @ n1 + nb1, 0.0) @ n2 + nb2
         return np.concatenate([q_none, q_dev.ravel()])
