@@ -94,13 +94,15 @@ PAPER = Profile(
 )
 PROFILES = {p.name: p for p in (SMOKE, QUICK, PAPER)}
 
-#: DQN training speed on the paper scenario (D = 10, U = 2), environment steps per second on one
-#: core: the median over the agents of the quick run of docs/REPRODUCTION.md (run alone, 98 % of a
-#: core) of the rate in the last row of their log.csv; with other work on the 2 cores it was 330-1730
-MEASURED_STEPS_PER_S = {"fa": 1900.0, "bayes": 1830.0, "genie": 2000.0, "lstm": 1330.0}
+#: DQN training speed on the paper scenario (D = 10, U = 2) with the 'tuned' recipe (per-device
+#: network), environment steps per second: the rate in the last row of each Fig. 8 agent's log.csv in
+#: the session-3 quick run, two figure processes sharing the 2 cores (one core each; 615-995 across
+#: all 13 agents). Table I's MLP ('table1') runs ≈ 1 330-2 000 steps/s.
+MEASURED_STEPS_PER_S = {"fa": 720.0, "bayes": 765.0, "genie": 725.0, "lstm": 615.0}
 #: evaluation cost per simulated slot (s): baselines (desim-uav bench: 53-77 k slots/s), and the
-#: DQN test episodes of Table II (FA-/Bayes-/genie-DRL 0.13-0.22 ms, LSTM-DRL 1.05 ms per slot)
-MEASURED_S_PER_SLOT = {"baseline": 2e-5, "drl": 2.2e-4, "lstm": 1.05e-3}
+#: DQN test episodes of Table II (per-device network: FA-/Bayes-DRL 0.32-0.33 ms, LSTM-DRL 0.41 ms
+#: per slot on a shared machine; the LSTM's one-off training per traffic model is counted in 'lstm')
+MEASURED_S_PER_SLOT = {"baseline": 2e-5, "drl": 3.3e-4, "lstm": 1.05e-3}
 
 
 def get_profile(name: str) -> Profile:

@@ -170,7 +170,7 @@ def test_first_slot_below():
 
 
 def test_profiles_scale_up():
-    assert estimate_seconds(SMOKE) < estimate_seconds(QUICK) < 20 * 60 < estimate_seconds(PAPER)
+    assert estimate_seconds(SMOKE) < estimate_seconds(QUICK) < 30 * 60 < estimate_seconds(PAPER)
     assert PAPER.train_episodes == 50_000 and PAPER.train_steps(2) == 50_000 * PAPER.horizon * 2
 
 
