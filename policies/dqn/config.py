@@ -52,6 +52,9 @@ class DqnConfig:
     """'step': one transition per UAV decision, the slot's reward on the last (docs/MODEL.md L1);
     'slot': one transition per UAV and slot, each credited with the slot's reward
     (policies/dqn/credit.py; not in the paper)"""
+    n_step: int = 1
+    """transitions span up to n steps with the discounted reward sum and a gamma^n bootstrap
+    (policies/dqn/nstep.py; not in the paper; needs credit = 'step')"""
     double_q: bool = False
     """Double DQN targets: the estimate network picks argmax a', the target network values it
     (not in the paper; off by default)"""
@@ -68,7 +71,7 @@ class DqnConfig:
 
     def __post_init__(self) -> None:
         errors = []
-        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints", "device_width"):
+        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints", "device_width", "n_step"):
             v = getattr(self, f)
             if not isinstance(v, int) or v < 1:
                 errors.append(f"{f}: expected a whole number >= 1, got {v!r}")
@@ -88,6 +91,8 @@ class DqnConfig:
             errors.append(f"network: expected 'mlp' or 'device', got {self.network!r}")
         if self.credit not in ("step", "slot"):
             errors.append(f"credit: expected 'step' or 'slot', got {self.credit!r}")
+        if self.credit == "slot" and self.n_step != 1:
+            errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
         if not isinstance(self.double_q, bool):
             errors.append(f"double_q: expected true or false, got {self.double_q!r}")
         if not 0 < self.e_decay <= 1:
@@ -136,7 +141,7 @@ class DqnConfig:
 
 #: fields added after session 1, with their defaults (see :meth:`DqnConfig.digest`)
 _ADDED_LATER = {"epsilon_schedule": "episode", "exploration_fraction": 0.5, "double_q": False, "credit": "step",
-                "network": "mlp", "device_width": 64}
+                "network": "mlp", "device_width": 64, "n_step": 1}
 
 
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.

@@ -32,6 +32,7 @@ from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
 from policies.dqn.credit import SlotCredit
 from policies.dqn.network import QNetwork, build_q_network, numpy_forward
+from policies.dqn.nstep import NStep
 from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
 from policies.dqn.update import linear_layers, td_loss_autograd, td_update
@@ -138,6 +139,7 @@ def train(
 
     linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
     credit = SlotCredit(memory, env.core.n_devices, env.core.n_uavs, cfg.reward_scale) if cfg.credit == "slot" else None
+    nstep = NStep(memory, cfg.n_step, cfg.gamma) if cfg.n_step > 1 else None
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
     loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
@@ -181,7 +183,11 @@ def train(
             if not math.isfinite(reward):
                 raise TrainingDiverged(f"step {step}: the reward is {reward}; check the scenario's reward weights")
             # line 13: save <s, a, r, s'> in the replay memory (per slot and UAV with credit = "slot")
-            if credit is None:
+            if nstep is not None:  # n-step returns (nstep.py), the window flushed at the episode end
+                nstep.add(obs, action, reward * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
+                if truncated:
+                    nstep.flush(next_obs, next_info["action_mask"])
+            elif credit is None:
                 memory.add(obs, action, reward * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
             else:
                 credit.acted(obs, action, info["uav"])

@@ -1,0 +1,79 @@
+"""n-step returns (DqnConfig.n_step): the stored transitions and the TD targets they give."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from desim_uav.errors import DesimError  # noqa: E402
+from policies.dqn.config import DqnConfig  # noqa: E402
+from policies.dqn.nstep import NStep  # noqa: E402
+from policies.dqn.replay import ReplayBuffer  # noqa: E402
+from policies.dqn.update import td_targets  # noqa: E402
+
+
+def _run(n, rewards, gamma=0.5, terminal_at=None):
+    mem = ReplayBuffer(16, 1, 2)
+    ns = NStep(mem, n, gamma)
+    for t, r in enumerate(rewards):
+        term = terminal_at == t
+        ns.add(np.array([t], np.float32), t % 2, r, np.array([t + 1], np.float32), term, np.array([1, 1]))
+        if term:
+            break
+    ns.flush(np.array([len(rewards)], np.float32), np.array([1, 1]))
+    k = mem.size
+    return mem.obs[:k, 0].tolist(), mem.rewards[:k].tolist(), mem.next_obs[:k, 0].tolist(), mem.dones[:k].tolist()
+
+
+def test_three_step_windows_by_hand():
+    # gamma 0.5, rewards 1, 2, 3, 4 then truncation: s0 -> 1 + 0.5*2 + 0.25*3 = 2.75, bootstrap from s3, etc.
+    obs, ret, nxt, done = _run(3, [1.0, 2.0, 3.0, 4.0])
+    assert obs == [0, 1, 2, 3]
+    assert ret == [2.75, 4.5, 5.0, 4.0]
+    assert nxt == [3, 4, 4, 4]
+    # gamma (1 - done) is the bootstrap discount gamma^k: 0.125, 0.125, 0.25, 0.5
+    assert [0.5 * (1 - d) for d in done] == [0.125, 0.125, 0.25, 0.5]
+
+
+def test_one_step_is_the_plain_transition_and_termination_cuts_the_bootstrap():
+    obs, ret, nxt, done = _run(1, [1.0, 2.0])
+    assert (obs, ret, nxt, done) == ([0, 1], [1.0, 2.0], [1, 2], [0.0, 0.0])
+    obs, ret, nxt, done = _run(3, [1.0, 2.0, 3.0], terminal_at=1)
+    assert ret == [2.0, 2.0] and done == [1.0, 1.0] and nxt == [2, 2]
+
+
+def test_td_target_of_an_n_step_transition():
+    from policies.dqn.network import QNetwork
+    from policies.dqn.update import linear_layers
+
+    torch.manual_seed(0)
+    net = QNetwork(1, 2, (4,))
+    mem = ReplayBuffer(8, 1, 2)
+    ns = NStep(mem, 2, 0.9)
+    ns.add(np.array([0.0], np.float32), 0, 1.0, np.array([1.0], np.float32), False, np.array([1, 1]))
+    ns.add(np.array([1.0], np.float32), 1, 2.0, np.array([2.0], np.float32), False, np.array([1, 1]))
+    y = td_targets(linear_layers(net), mem.rewards[:1], mem.next_obs[:1], mem.dones[:1], mem.next_masks[:1], 0.9)
+    with torch.no_grad():
+        q2 = net(torch.tensor([[2.0]])).max()
+    torch.testing.assert_close(y[0], torch.tensor(1.0 + 0.9 * 2.0) + 0.81 * q2)
+
+
+def test_n_step_needs_step_credit():
+    with pytest.raises(DesimError, match="n_step"):
+        DqnConfig(n_step=3, credit="slot")
+    with pytest.raises(DesimError, match="n_step"):
+        DqnConfig(n_step=0)
+
+
+def test_training_with_n_step_resumes_bit_identically(tmp_path):
+    from policies.dqn import checkpoint
+    from policies.dqn.train import train
+
+    cfg = DqnConfig(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=3, n_step=3)
+    train("paper", "fa", cfg, tmp_path / "a")
+    train("paper", "fa", cfg, tmp_path / "b", stop_after=470)
+    train("paper", "fa", cfg, tmp_path / "b")
+    wa, wb = checkpoint.load(tmp_path / "a")["q"], checkpoint.load(tmp_path / "b")["q"]
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
