@@ -141,3 +141,16 @@ def test_device_policy_refuses_another_layout(tmp_path):
     moved = load_scenario("scenarios/tiny.toml").override({"devices.positions": [[-200.0, -200.0], [200.0, 0.0], [0.0, -200.0]]})
     with pytest.raises(DesimError, match="other device positions"):
         simulate(moved, DqnPolicy.load(tmp_path / "a"), slots=10, seed=1, predictor="genie")
+
+
+def test_device_policy_refuses_another_problem_of_the_same_input_size(tmp_path):
+    """D = 10, U = 2 and D = 5, U = 5 both have 3D + 5U = 40 inputs: the layout check still refuses it."""
+    from desim_uav.observation import PolicyContext
+
+    net = DeviceQNetwork(10, 2, 8, np.zeros((10, 2)))
+    policy = DqnPolicy(net, 40, "genie", "x")
+    sc = load_scenario("paper").override({"uav.count": 5, "devices.count": 5})
+    ctx = PolicyContext(n_devices=5, n_uavs=5, cells=11, spacing_m=100.0, a_max=sc.aoi.a_max,
+                        device_xy=np.zeros((5, 2)), device_cell=np.zeros((5, 2)), depots=np.zeros((4, 2)), scenario=sc)
+    with pytest.raises(DesimError, match="other device positions"):
+        policy.reset(seed=0, context=ctx)

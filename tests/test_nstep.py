@@ -74,6 +74,7 @@ def test_training_with_n_step_resumes_bit_identically(tmp_path):
     cfg = DqnConfig(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=3, n_step=3)
     train("paper", "fa", cfg, tmp_path / "a")
     train("paper", "fa", cfg, tmp_path / "b", stop_after=470)
-    train("paper", "fa", cfg, tmp_path / "b")
+    assert checkpoint.load(tmp_path / "b")["step"] == 400
+    assert train("paper", "fa", cfg, tmp_path / "b").resumed_from == 400
     wa, wb = checkpoint.load(tmp_path / "a")["q"], checkpoint.load(tmp_path / "b")["q"]
     assert all(torch.equal(wa[k], wb[k]) for k in wa)

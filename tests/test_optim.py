@@ -18,6 +18,7 @@ def test_flat_adam_takes_torch_adams_steps():
     torch.manual_seed(0)
     a, b = QNetwork(7, 5, (16, 8)), QNetwork(7, 5, (16, 8))
     b.load_state_dict(a.state_dict())
+    start = {k: v.clone() for k, v in a.state_dict().items()}
     ours, ref = FlatAdam(a, 1e-2), torch.optim.Adam(b.parameters(), lr=1e-2, foreach=False)
     x = torch.randn(32, 7)
     for _ in range(25):
@@ -27,13 +28,12 @@ def test_flat_adam_takes_torch_adams_steps():
         ref.zero_grad()
         _loss(b, x).backward()
         ref.step()
-    moved = 0.0
     for (k, p), q in zip(a.state_dict().items(), b.state_dict().values(), strict=True):
         torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6, msg=k)
-        moved += float((p - QNetwork(7, 5, (16, 8)).state_dict()[k]).abs().sum())
-    assert moved > 0
+        assert float((p - start[k]).abs().max()) > 1e-3, k  # every tensor moved
     # the parameters are views of the flat buffer, and autograd wrote into the flat gradient
-    assert all(p.data_ptr() >= ours.flat.data_ptr() for p in a.parameters())
+    lo, hi = ours.flat.data_ptr(), ours.flat.data_ptr() + 4 * ours.flat.numel()
+    assert all(lo <= p.data_ptr() < hi and p.untyped_storage().data_ptr() == lo for p in a.parameters())
     assert float(ours.grad.abs().sum()) > 0
 
 
@@ -53,6 +53,9 @@ def test_state_round_trip_and_torch_adam_state_are_loaded():
     again = FlatAdam(c, 1e-3)
     again.load_state_dict(ours.state_dict())
     assert again.t == 3 and torch.equal(again.m, ours.m) and torch.equal(again.v, ours.v)
+    never_stepped = FlatAdam(QNetwork(4, 3, (8,)), 1e-3)
+    never_stepped.load_state_dict(torch.optim.Adam(QNetwork(4, 3, (8,)).parameters()).state_dict())
+    assert never_stepped.t == 0 and float(never_stepped.m.abs().sum()) == 0.0
     from_torch = FlatAdam(QNetwork(4, 3, (8,)), 1e-3)
     from_torch.load_state_dict(ref.state_dict())  # a checkpoint written with torch.optim.Adam
     assert from_torch.t == 3

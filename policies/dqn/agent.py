@@ -63,7 +63,7 @@ class DqnPolicy(Policy):
         cells = getattr(self.q, "device_cells", None)  # the per-device network holds the layout it was trained on
         if cells is not None:
             here = np.asarray(context.device_cell, dtype=np.float32) / max(context.cells - 1, 1)
-            if not np.allclose(cells.numpy(), here, atol=1e-6):
+            if cells.shape != here.shape or not np.allclose(cells.numpy(), here, atol=1e-6):
                 raise DesimError(
                     f"{self.name} is a per-device network trained for other device positions than this "
                     "scenario's; evaluate it on the layout it was trained on, or train one for this scenario"

@@ -72,6 +72,11 @@ class FlatAdam:
             self.t = int(state["t"])
             return
         per_param = state["state"]
+        if not per_param:  # a torch Adam that never stepped (a checkpoint before learning_starts)
+            self.m.zero_()
+            self.v.zero_()
+            self.t = 0
+            return
         if len(per_param) != len(self.params):
             raise ValueError(f"optimizer state for {len(per_param)} parameters, the network has {len(self.params)}")
         offset = 0
@@ -80,4 +85,4 @@ class FlatAdam:
             self.m[offset : offset + k].copy_(per_param[i]["exp_avg"].reshape(-1))
             self.v[offset : offset + k].copy_(per_param[i]["exp_avg_sq"].reshape(-1))
             offset += k
-        self.t = int(float(per_param[0]["step"])) if per_param else 0
+        self.t = int(float(per_param[0]["step"]))
