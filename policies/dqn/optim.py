@@ -8,11 +8,11 @@ weight decay):
 
 The network's parameters are re-pointed at views of one flat tensor, and their
 ``.grad`` at views of one flat gradient tensor, so a step is seven whole-buffer
-operations instead of one kernel launch per parameter and moment. For the
-paper's MLP (≈ 45 000 weights in 10 tensors) that is several times cheaper than
-``torch.optim.Adam`` (fused or not) and it needs no ``torch._dynamo`` import at the
-first step (≈ 1–2 s, which ``fused=True`` pays); docs/PERFORMANCE.md. Equal to
-``torch.optim.Adam`` to float32 rounding (tested).
+operations instead of work per parameter tensor. For the paper's MLP (≈ 45 000
+weights in 10 tensors) a step takes ≈ 70 µs against ≈ 108 µs for
+``torch.optim.Adam(fused=True)`` and ≈ 350 µs for the plain one, and it needs no
+``torch._dynamo`` import at the first step (≈ 1–2 s, which ``fused=True`` pays);
+docs/PERFORMANCE.md. Equal to ``torch.optim.Adam`` to float32 rounding (tested).
 
 Gradients are written *into* ``p.grad`` (the hand-written update uses ``out=``;
 autograd accumulates in place into an existing ``.grad``), and :meth:`zero_grad`
