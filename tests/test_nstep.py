@@ -78,3 +78,40 @@ def test_training_with_n_step_resumes_bit_identically(tmp_path):
     assert train("paper", "fa", cfg, tmp_path / "b").resumed_from == 400
     wa, wb = checkpoint.load(tmp_path / "a")["q"], checkpoint.load(tmp_path / "b")["q"]
     assert all(torch.equal(wa[k], wb[k]) for k in wa)
+
+
+def test_potential_shaping_by_hand():
+    from policies.dqn.shaping import Shaping
+
+    sh = Shaping(coef=10.0, gamma=0.9, n_devices=2, a_max=50)
+    s = np.array([10 / 50, 30 / 50, 0.7, 0.1], np.float32)  # ages 10 and 30, then other features
+    s2 = np.array([11 / 50, 1 / 50, 0.7, 0.1], np.float32)  # the second device served: ages 11 and 1
+    # Phi(s) = -10 * 20 = -200, Phi(s') = -10 * 6 = -60: F = 0.9 * -60 + 200 = 146
+    assert sh(-6.0, s, s2) == pytest.approx(-6.0 + 146.0, rel=1e-5)
+    with pytest.raises(DesimError, match="shaping"):
+        DqnConfig(shaping=-1.0)
+    with pytest.raises(DesimError, match="shaping"):
+        DqnConfig(shaping=1.0, credit="slot")
+
+
+def test_shaping_changes_the_learner_rewards_only(tmp_path):
+    """Same seed: the first (all-random, epsilon = 1) episode logs the same rewards, and the replay
+    memory's rewards differ by exactly gamma Phi(s') - Phi(s)."""
+    from policies.dqn import checkpoint
+    from policies.dqn.shaping import Shaping
+    from policies.dqn.train import train
+
+    base = dict(total_timesteps=80, horizon=40, learning_starts=80, buffer_size=200, seed=2, checkpoints=1)
+    train("paper", "fa", DqnConfig(**base), tmp_path / "plain")
+    train("paper", "fa", DqnConfig(**base, shaping=5.0), tmp_path / "shaped")
+    row = lambda run: (tmp_path / run / "log.csv").read_text().splitlines()[1].split(",")[:4]  # noqa: E731
+    assert row("plain") == row("shaped")
+    a, b = checkpoint.load(tmp_path / "plain")["replay"], checkpoint.load(tmp_path / "shaped")["replay"]
+    assert torch.equal(a["obs"], b["obs"]) and torch.equal(a["actions"], b["actions"])
+    from desim_uav.scenario import load_scenario
+
+    sc = load_scenario("paper")
+    sh = Shaping(5.0, 0.99, sc.devices.count, sc.aoi.a_max)
+    want = [sh(float(r), s.numpy(), s2.numpy()) for r, s, s2 in zip(a["rewards"], a["obs"], a["next_obs"], strict=True)]
+    np.testing.assert_allclose(b["rewards"].numpy(), want, rtol=1e-4, atol=1e-3)
+    assert not torch.allclose(a["rewards"], b["rewards"])

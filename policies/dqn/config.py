@@ -55,6 +55,9 @@ class DqnConfig:
     n_step: int = 1
     """transitions span up to n steps with the discounted reward sum and a gamma^n bootstrap
     (policies/dqn/nstep.py; not in the paper; needs credit = 'step')"""
+    shaping: float = 0.0
+    """c of the potential Phi(s) = -c mean_d A_d added as gamma Phi(s') - Phi(s) to the learner's
+    rewards (policies/dqn/shaping.py; policy-invariant; not in the paper; 0: off; needs credit = 'step')"""
     double_q: bool = False
     """Double DQN targets: the estimate network picks argmax a', the target network values it
     (not in the paper; off by default)"""
@@ -91,6 +94,10 @@ class DqnConfig:
             errors.append(f"network: expected 'mlp' or 'device', got {self.network!r}")
         if self.credit not in ("step", "slot"):
             errors.append(f"credit: expected 'step' or 'slot', got {self.credit!r}")
+        if not (0 <= self.shaping < float("inf")):
+            errors.append(f"shaping: expected a finite value >= 0, got {self.shaping!r}")
+        if self.credit == "slot" and self.shaping:
+            errors.append("shaping: reward shaping needs credit = 'step'; set shaping = 0 or credit = 'step'")
         if self.credit == "slot" and self.n_step != 1:
             errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
         if not isinstance(self.double_q, bool):
@@ -141,7 +148,7 @@ class DqnConfig:
 
 #: fields added after session 1, with their defaults (see :meth:`DqnConfig.digest`)
 _ADDED_LATER = {"epsilon_schedule": "episode", "exploration_fraction": 0.5, "double_q": False, "credit": "step",
-                "network": "mlp", "device_width": 64, "n_step": 1}
+                "network": "mlp", "device_width": 64, "n_step": 1, "shaping": 0.0}
 
 
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.

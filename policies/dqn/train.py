@@ -35,6 +35,7 @@ from policies.dqn.network import QNetwork, build_q_network, numpy_forward
 from policies.dqn.nstep import NStep
 from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
+from policies.dqn.shaping import Shaping
 from policies.dqn.update import linear_layers, td_loss_autograd, td_update
 
 LOG_FIELDS = ("step", "episode", "episode_reward", "mean_aoi", "epsilon", "loss", "steps_per_s")
@@ -140,6 +141,7 @@ def train(
     linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
     credit = SlotCredit(memory, env.core.n_devices, env.core.n_uavs, cfg.reward_scale) if cfg.credit == "slot" else None
     nstep = NStep(memory, cfg.n_step, cfg.gamma) if cfg.n_step > 1 else None
+    shape = Shaping(cfg.shaping, cfg.gamma, env.core.n_devices, sc.aoi.a_max) if cfg.shaping else None
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
     loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
@@ -183,12 +185,13 @@ def train(
             if not math.isfinite(reward):
                 raise TrainingDiverged(f"step {step}: the reward is {reward}; check the scenario's reward weights")
             # line 13: save <s, a, r, s'> in the replay memory (per slot and UAV with credit = "slot")
+            learn_r = reward if shape is None else shape(reward, obs, next_obs)  # shaping.py (option)
             if nstep is not None:  # n-step returns (nstep.py), the window flushed at the episode end
-                nstep.add(obs, action, reward * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
+                nstep.add(obs, action, learn_r * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
                 if truncated:
                     nstep.flush(next_obs, next_info["action_mask"])
             elif credit is None:
-                memory.add(obs, action, reward * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
+                memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
             else:
                 credit.acted(obs, action, info["uav"])
                 if next_info["slot"] != info["slot"] or truncated:

@@ -1,0 +1,30 @@
+"""Potential-based reward shaping (``DqnConfig.shaping``; not in the paper, default 0: off).
+
+Ng, Harada & Russell (1999): adding F(s, s') = gamma Phi(s') - Phi(s) to every reward leaves the
+optimal policy of the discounted MDP unchanged, for any potential Phi. Here
+
+    Phi(s) = -c (1/D) sum_d A_d            (c = ``shaping``; A_d read from the state vector)
+
+so serving a device of age A, which lowers the mean age by (A - 1)/D, is paid c (A - 1)/D at once
+instead of only through the bootstrapped future rewards; with c = 1/(1 - gamma_slot) that is the
+discounted AoI it saves if it were never served again. Only the learner's targets see F: the
+logged episode rewards and every evaluation use r(t) of eq. (reward_function) unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Shaping:
+    def __init__(self, coef: float, gamma: float, n_devices: int, a_max: int):
+        self.gamma = float(gamma)
+        self.scale = -float(coef) * float(a_max) / float(n_devices)  # the state holds A_d / A_max
+        self.d = int(n_devices)
+
+    def potential(self, obs: np.ndarray) -> float:
+        return self.scale * float(obs[: self.d].sum(dtype=np.float64))
+
+    def __call__(self, reward: float, obs: np.ndarray, next_obs: np.ndarray) -> float:
+        """r + gamma Phi(s') - Phi(s)."""
+        return reward + self.gamma * self.potential(next_obs) - self.potential(obs)
