@@ -1,4 +1,4 @@
-"""n-step returns (DqnConfig.n_step): the stored transitions and the TD targets they give."""
+"""Learner options: n-step returns (DqnConfig.n_step) and potential-based shaping (DqnConfig.shaping)."""
 
 from __future__ import annotations
 
