@@ -36,6 +36,7 @@ class EnvCore:
         self.horizon = int(horizon or sc.sim.slots)
         world = build_world(sc)
         self.n_devices, self.n_uavs = world.n_devices, world.n_uavs
+        self.device_cell = world.device_cell  # the layout of sim.fixed_world (per-device networks read it)
         self.sim: Simulation | None = None
         self.obs = None
         self._shared_key = None

@@ -59,6 +59,11 @@ def with_turn(shared: np.ndarray, d: int, u: int, turn: int | None, taken) -> np
     return out
 
 
+def cell_fraction(cell, cells: int) -> np.ndarray:
+    """Grid indices as the state scales them: index / (cells - 1), in [0, 1] (array form)."""
+    return np.asarray(cell, dtype=float) / max(cells - 1, 1)
+
+
 def encode_shared(obs, a_max: int, cells: int, battery_quanta: int) -> np.ndarray:
     """The state without the per-decision blocks (deciding UAV, taken), computed once per slot.
 
@@ -69,7 +74,7 @@ def encode_shared(obs, a_max: int, cells: int, battery_quanta: int) -> np.ndarra
     aoi = obs.tolist("aoi")
     uav_cells = obs.tolist("uav_cell")
     d, u = len(aoi), len(uav_cells)
-    span = max(cells - 1, 1)
+    span = max(cells - 1, 1)  # cell_fraction, in list form
     vals = [a / a_max for a in aoi]
     vals += [0.0 if p < 0.0 else 1.0 if p > 1.0 else p for p in obs.tolist("prob")]
     for x, y in uav_cells:

@@ -8,11 +8,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from desim_uav.envs.features import action_mask, decode, encode_shared, with_turn
+from desim_uav.envs.features import action_mask, cell_fraction, decode, encode_shared, with_turn
 from desim_uav.errors import DesimError
 from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy
 from policies.dqn import checkpoint
+from policies.dqn.config import DqnConfig
 from policies.dqn.network import build_q_network, masked_argmax, numpy_forward
 
 
@@ -46,9 +47,8 @@ class DqnPolicy(Policy):
         run_dir = Path(run_dir)
         name = checkpoint.POLICY_FILENAME if (run_dir / checkpoint.POLICY_FILENAME).exists() else checkpoint.FILENAME
         ck = checkpoint.load(run_dir, name)
-        cfg = ck["config"]
-        q = build_q_network(cfg.get("network", "mlp"), ck["n_inputs"], ck["n_actions"], tuple(cfg["hidden"]),
-                            cfg.get("device_width", 64))
+        cfg = DqnConfig.from_dict(ck["config"])  # fields a run predates take their defaults
+        q = build_q_network(cfg.network, ck["n_inputs"], ck["n_actions"], cfg.hidden, cfg.device_width)
         q.load_state_dict(ck["q"])
         return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir))
 
@@ -62,7 +62,7 @@ class DqnPolicy(Policy):
             )
         cells = getattr(self.q, "device_cells", None)  # the per-device network holds the layout it was trained on
         if cells is not None:
-            here = np.asarray(context.device_cell, dtype=np.float32) / max(context.cells - 1, 1)
+            here = cell_fraction(context.device_cell, context.cells).astype(np.float32)
             if cells.shape != here.shape or not np.allclose(cells.numpy(), here, atol=1e-6):
                 raise DesimError(
                     f"{self.name} is a per-device network trained for other device positions than this "

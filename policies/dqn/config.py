@@ -140,15 +140,16 @@ class DqnConfig:
         """A hash of the settings; fields added after a run format was fixed count only when not at
         their defaults, so runs written before they existed still resume and load."""
         d = self.to_dict()
-        for key, default in _ADDED_LATER.items():
-            if d.get(key) == default:
+        defaults = {f.name: f.default for f in fields(self)}
+        for key in _ADDED_LATER:
+            if d.get(key) == defaults[key]:
                 del d[key]
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-#: fields added after session 1, with their defaults (see :meth:`DqnConfig.digest`)
-_ADDED_LATER = {"epsilon_schedule": "episode", "exploration_fraction": 0.5, "double_q": False, "credit": "step",
-                "network": "mlp", "device_width": 64, "n_step": 1, "shaping": 0.0}
+#: fields added after session 1 (see :meth:`DqnConfig.digest`: they count only when not at their defaults)
+_ADDED_LATER = ("epsilon_schedule", "exploration_fraction", "double_q", "credit", "network", "device_width", "n_step",
+                "shaping")
 
 
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.

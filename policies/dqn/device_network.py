@@ -36,6 +36,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from policies.dqn.network import linear_views
+
 N_FEATURES = 12
 _OTHER_FAR = 4.0  # added to the deciding UAV's own distance so that the min skips it
 _OTHER_CAP = 2.0
@@ -83,10 +85,6 @@ class DeviceQNetwork(nn.Module):
         return torch.cat([q_none, q_dev], 1).reshape(s.shape[0], 5 * (self.n_devices + 1))
 
 
-def _views(seq: nn.Sequential) -> list[tuple[np.ndarray, np.ndarray]]:
-    return [(m.weight.detach().numpy().T, m.bias.detach().numpy()) for m in seq if isinstance(m, nn.Linear)]
-
-
 def device_numpy_forward(net: DeviceQNetwork):
     """A function x -> Q(x, .) for one float32 state, on numpy *views* of ``net``'s parameters
     (so it follows the optimiser's in-place updates, like :func:`policies.dqn.network.numpy_layers`).
@@ -99,11 +97,11 @@ def device_numpy_forward(net: DeviceQNetwork):
     d, u = net.n_devices, net.n_uavs
     dev = net.device_cells.numpy()
     dev_b = np.ascontiguousarray(dev[None])  # (1, D, 2)
-    (c1, cb1), (c2, cb2) = _views(net.ctx)
+    (c1, cb1), (c2, cb2) = linear_views(net.ctx)
     we, be = net.enc.weight.detach().numpy().T, net.enc.bias.detach().numpy()
     w_var, w_delta, w_away, w_cells = we[:8], we[8], we[9], we[10:12]
-    (h1, hb1), (h2, hb2), (h3, hb3) = _views(net.head)
-    (n1, nb1), (n2, nb2) = _views(net.none)
+    (h1, hb1), (h2, hb2), (h3, hb3) = linear_views(net.head)
+    (n1, nb1), (n2, nb2) = linear_views(net.none)
     relu = np.maximum
     o_pos, o_delta, o_away, o_turn, o_taken = 2 * d, 2 * d + 2 * u, 2 * d + 3 * u, 2 * d + 4 * u, 2 * d + 5 * u
     phi = np.empty((8, d), dtype=np.float32)  # rows: the first 8 features of the module docstring

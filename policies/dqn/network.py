@@ -37,7 +37,12 @@ def numpy_layers(q: QNetwork) -> list[tuple]:
     views always hold the current weights; :func:`forward_numpy` on them is
     the network's forward pass without torch's per-call dispatch.
     """
-    return [(m.weight.detach().numpy().T, m.bias.detach().numpy()) for m in q.net if isinstance(m, nn.Linear)]
+    return linear_views(q.net)
+
+
+def linear_views(seq: nn.Sequential) -> list[tuple]:
+    """(W^T, b) numpy views of every linear layer of ``seq``, in order (see :func:`numpy_layers`)."""
+    return [(m.weight.detach().numpy().T, m.bias.detach().numpy()) for m in seq if isinstance(m, nn.Linear)]
 
 
 def forward_numpy(layers: list[tuple], x):

@@ -87,7 +87,7 @@ def train(
     n_in = int(env.observation_space.shape[0])
     n_act = int(env.action_space.n)
     torch.manual_seed(cfg.seed)
-    cells = _device_cells(sc) if cfg.network == "device" else None
+    cells = _device_cells(sc, env) if cfg.network == "device" else None
     q = build_q_network(cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells)  # estimate network, theta_1
     target = build_q_network(cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells)  # target network, theta_2
     target.load_state_dict(q.state_dict())
@@ -206,7 +206,7 @@ def train(
                 n_slots += 1
             # lines 14-15: sample a mini-batch and take a gradient step on the TD error
             if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
-                # (y = r + gamma max_a' Q(s', a' | theta_2); the gradient by hand, see update.py)
+                # (y = r + gamma max_a' Q(s', a' | theta_2); gradient_step above: by hand or autograd)
                 batch = memory.sample(cfg.batch_size, rng)
                 loss_value = gradient_step(batch)
                 if not np.isfinite(loss_value):
@@ -246,14 +246,14 @@ def train(
     return TrainResult(run_dir, step, episode, resumed_from)
 
 
-def _device_cells(sc) -> np.ndarray:
-    """The devices' grid cells / (cells - 1), the constants of the per-device network."""
-    from desim_uav.world import build_world
+def _device_cells(sc, env) -> np.ndarray:
+    """The devices' grid cells as the state scales them, the constants of the per-device network."""
+    from desim_uav.envs.features import cell_fraction
 
     if not sc.sim.fixed_world:
         raise DesimError("network=device needs sim.fixed_world = true: the device positions are part of the "
                          "network; set it in the scenario or use --set network=mlp")
-    return np.asarray(build_world(sc).device_cell, dtype=float) / max(sc.grid.cells - 1, 1)
+    return cell_fraction(env.core.device_cell, sc.grid.cells)
 
 
 def _board_writer(folder: str | Path | None):
