@@ -9,7 +9,6 @@ Row t of every array is the state after slot t's actions (DESIGN section 4).
 
 from __future__ import annotations
 
-import os
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,6 +23,7 @@ import numpy as np  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
+from desim_uav.atomic import atomic_path  # noqa: E402
 from desim_uav.errors import DesimError  # noqa: E402
 from desim_uav.model.grid import cell_to_xy, depot_cells  # noqa: E402
 from desim_uav.scenario import load_scenario  # noqa: E402
@@ -213,19 +213,14 @@ def write_gif(
     slots = frame_slots(frames.slots, every)
     path = Path(path)
     fig, draw = animation_figure(frames, trail)
-    tmp = path.with_name(f".{path.stem}.tmp.gif")
     writer = PillowWriter(fps=fps)
     try:
-        with writer.saving(fig, str(tmp), dpi):
+        with atomic_path(path, suffix=".tmp.gif") as tmp, writer.saving(fig, str(tmp), dpi):
             for i, t in enumerate(slots):
                 draw(t)
                 writer.grab_frame()
                 if progress is not None:
                     progress(i + 1, len(slots))
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     finally:
         plt.close(fig)
     return path

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from desim_uav.atomic import atomic_path  # noqa: E402
 
 BAR_METRICS = (
     ("ergodic_age", "ergodic age $A_e$ (slots)", 1.0),
@@ -26,9 +27,8 @@ def save_figure(fig, path: str | Path, formats=("png",)) -> list[Path]:
     written = []
     for fmt in formats:
         target = path.with_suffix("." + fmt)
-        tmp = target.with_name(f".{target.name}.tmp")
-        fig.savefig(tmp, format=fmt, dpi=130, bbox_inches="tight")
-        os.replace(tmp, target)
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=130, bbox_inches="tight")
         written.append(target)
     plt.close(fig)
     return written

@@ -21,7 +21,6 @@ import hashlib
 import io
 import json
 import math
-import os
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -30,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from desim_uav.atomic import atomic_write_text
 from desim_uav.errors import DesimError
 from desim_uav.recorder import atomic_savez
 from desim_uav.scenario import dump_toml, load_scenario
@@ -154,15 +154,6 @@ def evaluate(out_dir: Path, scenario, policy: str, slots: int, seed: int, replic
 
 # -- atomic writers ------------------------------------------------------------------------------
 
-def _atomic_text(path: Path, text: str) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-    return path
-
-
 def _plain(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {str(k): _plain(v) for k, v in obj.items() if not str(k).startswith("_")}
@@ -178,7 +169,7 @@ def _plain(obj: Any) -> Any:
 
 
 def write_json(path: Path, obj: Any) -> Path:
-    return _atomic_text(path, json.dumps(_plain(obj), indent=2, sort_keys=True) + "\n")
+    return atomic_write_text(path, json.dumps(_plain(obj), indent=2, sort_keys=True) + "\n")
 
 
 def write_csv(path: Path, columns: dict[str, Any]) -> Path:
@@ -194,7 +185,7 @@ def write_rows(path: Path, header: list[str], rows: list[list[Any]]) -> Path:
     w.writerow(header)
     for row in rows:
         w.writerow([f"{v:.8g}" if isinstance(v, (float, np.floating)) else v for v in row])
-    return _atomic_text(path, buf.getvalue())
+    return atomic_write_text(path, buf.getvalue())
 
 
 def write_markdown(path: Path, header: list[str], rows: list[list[Any]], note: str = "") -> Path:
@@ -203,7 +194,7 @@ def write_markdown(path: Path, header: list[str], rows: list[list[Any]], note: s
     text = "\n".join(lines) + "\n"
     if note:
         text += "\n" + note.strip() + "\n"
-    return _atomic_text(path, text)
+    return atomic_write_text(path, text)
 
 
 def caption(profile: Profile, replications: int | None = None, slots: int | None = None, extra: str = "",

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
+
+from desim_uav.atomic import atomic_path
 
 IMAGES = ("fig4a", "fig4b", "fig8a", "fig8b", "fig8c", "fig9a", "fig9b", "table3")
 
@@ -75,10 +76,8 @@ def copy_images(out: Path, dst: Path) -> list[Path]:
         if not src.exists():
             continue
         target = dst / f"{name}.png"
-        tmp = target.with_name(f".{target.name}.tmp")
-        with Image.open(src) as img:
+        with atomic_path(target) as tmp, Image.open(src) as img:
             img.convert("RGB").quantize(256).save(tmp, format="PNG", optimize=True)
-        os.replace(tmp, target)
         written.append(target)
     return written
 

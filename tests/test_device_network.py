@@ -32,14 +32,15 @@ def _state(rng, d=D, u=U, turn=0, taken=()):
     return x
 
 
-def _net(seed=0):
+def _net(seed=0, move_features=False):
     torch.manual_seed(seed)
     cells = np.random.default_rng(seed).integers(0, 11, size=(D, 2)) / 10.0
-    return DeviceQNetwork(D, U, 32, cells)
+    return DeviceQNetwork(D, U, 32, cells, move_features=move_features, grid_cells=11)
 
 
-def test_numpy_forward_equals_the_torch_module():
-    net, rng = _net(), np.random.default_rng(1)
+@pytest.mark.parametrize("move_features", [False, True])
+def test_numpy_forward_equals_the_torch_module(move_features):
+    net, rng = _net(move_features=move_features), np.random.default_rng(1)
     f = device_numpy_forward(net)
     for turn, taken in [(0, ()), (1, (2,)), (None, ())]:
         x = _state(rng, turn=turn, taken=taken)
@@ -47,6 +48,34 @@ def test_numpy_forward_equals_the_torch_module():
         got = f(x)
         assert got.shape == (5 * (D + 1),)
         np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5)
+
+
+def test_move_distances_by_hand():
+    """UAV 1 at cell (3, 4) decides; device 0 at (5, 4): after 'east' (+1, 0) it is 1 cell away."""
+    net = DeviceQNetwork(2, 2, 8, np.array([[0.5, 0.4], [0.3, 0.0]]), move_features=True, grid_cells=11)
+    x = np.zeros(3 * 2 + 5 * 2, dtype=np.float32)
+    x[4:8] = [0.9, 0.9, 0.3, 0.4]  # UAV 0 at (9, 9), UAV 1 at (3, 4)
+    x[4 + 4 * 2 + 1] = 1.0  # UAV 1's turn
+    g = net.move_distances(torch.from_numpy(x)[None])[0].numpy() * np.array([10.0, 100.0])
+    # moves: hover, north (0, +1), south (0, -1), east (+1, 0), west (-1, 0)
+    np.testing.assert_allclose(g[0, :, 0], [2, 3, 3, 1, 3], atol=1e-4)  # Manhattan, in cells
+    np.testing.assert_allclose(g[0, :, 1], [4, 5, 5, 1, 9], atol=1e-4)  # squared Euclidean, in cells^2
+    np.testing.assert_allclose(g[1, :, 0], [4, 5, 3, 5, 5], atol=1e-4)  # device 1 at (3, 0)
+    np.testing.assert_allclose(g[1, :, 1], [16, 25, 9, 17, 17], atol=1e-4)
+
+
+def test_move_term_changes_only_the_device_rows_and_each_by_its_pair():
+    net, rng = _net(4, move_features=True), np.random.default_rng(4)
+    x = _state(rng)
+    xt = torch.from_numpy(x)[None]
+    with torch.no_grad():
+        before = net(xt)[0].reshape(D + 1, 5).clone()
+        net.move_coef.bias.add_(torch.tensor([0.0, 1.0]))  # + 1 x the squared distance of each pair
+        after = net(xt)[0].reshape(D + 1, 5)
+        g = net.move_distances(xt)[0]
+    torch.testing.assert_close(after[0], before[0])  # 'nobody' has no device, so no pair term
+    torch.testing.assert_close(after[1:] - before[1:], g[..., 1], atol=1e-5, rtol=1e-5)
+    assert g[..., 1].std() > 0.01  # the pairs differ, so the check has teeth
 
 
 def test_numpy_forward_follows_in_place_updates():
@@ -87,13 +116,16 @@ def test_relabelling_devices_permutes_their_q_rows():
 TINY = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=3, network="device", device_width=16)
 
 
-def test_device_run_saves_loads_and_resumes_bit_identically(tmp_path):
-    train("scenarios/tiny.toml", "genie", DqnConfig(**TINY), tmp_path / "a")
-    train("scenarios/tiny.toml", "genie", DqnConfig(**TINY), tmp_path / "b", stop_after=470)
+@pytest.mark.parametrize("move_features", [False, True])
+def test_device_run_saves_loads_and_resumes_bit_identically(tmp_path, move_features):
+    cfg = DqnConfig(**TINY, move_features=move_features)
+    train("scenarios/tiny.toml", "genie", cfg, tmp_path / "a")
+    train("scenarios/tiny.toml", "genie", cfg, tmp_path / "b", stop_after=470)
     assert checkpoint.load(tmp_path / "b")["step"] == 360  # the last episode end past a tenth of the run
-    assert train("scenarios/tiny.toml", "genie", DqnConfig(**TINY), tmp_path / "b").resumed_from == 360
+    assert train("scenarios/tiny.toml", "genie", cfg, tmp_path / "b").resumed_from == 360
     wa, wb = checkpoint.load(tmp_path / "a")["q"], checkpoint.load(tmp_path / "b")["q"]
     assert "device_cells" in wa
+    assert ("move_steps" in wa) == move_features
     for k in wa:
         assert torch.equal(wa[k], wb[k]), k
     policy = DqnPolicy.load(tmp_path / "a")
@@ -111,6 +143,8 @@ def test_device_network_needs_a_fixed_layout(tmp_path):
         train(sc, "genie", DqnConfig(**TINY), tmp_path / "c")
     with pytest.raises(DesimError, match="network"):
         DqnConfig(network="cnn")
+    with pytest.raises(DesimError, match="move_features"):
+        DqnConfig(move_features=True)  # the MLP has no device rows
 
 
 def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):

@@ -20,10 +20,8 @@ import csv
 import io
 import json
 import math
-import os
 import platform
 import shutil
-import tempfile
 import time
 from dataclasses import dataclass
 from importlib import metadata
@@ -35,6 +33,7 @@ import numpy as np
 from analysis.metrics import SUMMARY_METRICS
 from analysis.sweep.spec import RunSpec, SweepSpec
 from desim_uav import __version__
+from desim_uav.atomic import atomic_write_text
 from desim_uav.errors import DesimError
 from desim_uav.recorder import atomic_savez
 
@@ -45,15 +44,6 @@ LIBRARIES = ("numpy", "scipy", "simpy", "torch", "networkx", "matplotlib", "rich
 LABEL_COLUMNS = ("run_id", "policy", "predictor", "seed", "slots")
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _json(obj: Any) -> str:

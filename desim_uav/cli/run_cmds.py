@@ -5,9 +5,9 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 from pathlib import Path
 
+from desim_uav.atomic import atomic_write_text
 from desim_uav.cli.args import nonneg_int, policy_list, positive_int
 from desim_uav.cli.output import print_comparison, print_json, print_summary
 from desim_uav.cli.progress import slot_progress
@@ -122,12 +122,6 @@ def cmd_trace(args) -> int:
     return 0
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def cmd_compare(args) -> int:
     from analysis.experiment import run_replications
     from analysis.plots import compare_figure, save_figure
@@ -173,8 +167,8 @@ def cmd_compare(args) -> int:
             + [r.get("ci95", {}).get(k, {}).get("half_width", 0.0) for k in keys[1:]]
             + [pd.get(k, {}).get(s, "") for k in paired_keys for s in ("mean", "low", "high")]
         )
-    _atomic_write_text(out / "compare.csv", buf.getvalue())
-    _atomic_write_text(out / "compare.json", json.dumps(_clean(results), indent=2, sort_keys=True) + "\n")
+    atomic_write_text(out / "compare.csv", buf.getvalue())
+    atomic_write_text(out / "compare.json", json.dumps(_clean(results), indent=2, sort_keys=True) + "\n")
     if args.json:
         print_json(results)
     else:

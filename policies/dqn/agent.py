@@ -48,7 +48,8 @@ class DqnPolicy(Policy):
         name = checkpoint.POLICY_FILENAME if (run_dir / checkpoint.POLICY_FILENAME).exists() else checkpoint.FILENAME
         ck = checkpoint.load(run_dir, name)
         cfg = DqnConfig.from_dict(ck["config"])  # fields a run predates take their defaults
-        q = build_q_network(cfg.network, ck["n_inputs"], ck["n_actions"], cfg.hidden, cfg.device_width)
+        q = build_q_network(cfg.network, ck["n_inputs"], ck["n_actions"], cfg.hidden, cfg.device_width,
+                            move_features=cfg.move_features)  # the buffers (device cells, move steps) load below
         q.load_state_dict(ck["q"])
         return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir))
 

@@ -8,13 +8,12 @@ either the previous checkpoint or the new one, never a truncated file.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from desim_uav.atomic import atomic_path
 from desim_uav.errors import DesimError
 
 FORMAT = "desim-uav-dqn"
@@ -27,16 +26,8 @@ POLICY_FILENAME = "policy.pt"
 def save(run_dir: Path, payload: dict[str, Any], filename: str = FILENAME) -> Path:
     run_dir.mkdir(parents=True, exist_ok=True)
     target = run_dir / filename
-    fd, tmp = tempfile.mkstemp(dir=run_dir, prefix=f".{Path(filename).stem}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            torch.save({"format": FORMAT, "version": VERSION, **payload}, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(target, fsync=True) as tmp, open(tmp, "wb") as fh:
+        torch.save({"format": FORMAT, "version": VERSION, **payload}, fh)
     return target
 
 

@@ -27,6 +27,9 @@ class DqnConfig:
     (policies/dqn/device_network.py; not in the paper; needs sim.fixed_world = true)"""
     device_width: int = 64
     """width of every layer of the 'device' network (unused by 'mlp')"""
+    move_features: bool = False
+    """'device' network only: add a term in each (device, move) pair's post-move distances
+    (policies/dqn/device_network.py, docs/MODEL.md L18; not in the paper)"""
     buffer_size: int = 100_000
     """replay memory (Table I)"""
     batch_size: int = 64
@@ -100,6 +103,10 @@ class DqnConfig:
             errors.append("shaping: reward shaping needs credit = 'step'; set shaping = 0 or credit = 'step'")
         if self.credit == "slot" and self.n_step != 1:
             errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
+        if not isinstance(self.move_features, bool):
+            errors.append(f"move_features: expected true or false, got {self.move_features!r}")
+        elif self.move_features and self.network != "device":
+            errors.append("move_features: needs network = 'device'; set network = 'device' or move_features = false")
         if not isinstance(self.double_q, bool):
             errors.append(f"double_q: expected true or false, got {self.double_q!r}")
         if not 0 < self.e_decay <= 1:
@@ -149,7 +156,7 @@ class DqnConfig:
 
 #: fields added after session 1 (see :meth:`DqnConfig.digest`: they count only when not at their defaults)
 _ADDED_LATER = ("epsilon_schedule", "exploration_fraction", "double_q", "credit", "network", "device_width", "n_step",
-                "shaping")
+                "shaping", "move_features")
 
 
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.

@@ -10,6 +10,19 @@ device's own features and a summary of the whole state:
     Q(s, (d, m)) = head(e_d)[m]                        (m: the 5 moves)
     Q(s, (nobody, m)) = none(c)[m]
 
+With ``move_features`` (``DqnConfig.move_features``) the device rows also get a
+term linear in two features of the (device, move) pair, with weights that the
+device's embedding sets:
+
+    Q(s, (d, m)) += k(e_d) . [L1_dm, L2_dm]
+
+where L1_dm and L2_dm are the Manhattan and the squared Euclidean distance from
+the device's cell to the UAV's cell *after* move m, / (cells - 1) and
+/ (cells - 1)^2. A served device's power grows with the squared horizontal
+distance from the UAV's post-move cell (Sec. II-C.3: P_d ~ L_du^2 + h^2), so
+this puts the move-dependent part of the immediate cost within one linear
+layer instead of asking the head to learn |dx - m_x| from dx.
+
 It reads the same state vector and gives the same 5 (D + 1) outputs in the
 same order (``a = 5 (d + 1) + m``) as :class:`policies.dqn.network.QNetwork`,
 so replay, masking, targets, checkpoints and :class:`~policies.dqn.agent.DqnPolicy`
@@ -36,6 +49,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from desim_uav.model.grid import MOVES
 from policies.dqn.network import linear_views
 
 N_FEATURES = 12
@@ -44,17 +58,24 @@ _OTHER_CAP = 2.0
 
 
 class DeviceQNetwork(nn.Module):
-    def __init__(self, n_devices: int, n_uavs: int, width: int = 64, device_cells: np.ndarray | None = None):
+    def __init__(self, n_devices: int, n_uavs: int, width: int = 64, device_cells: np.ndarray | None = None,
+                 move_features: bool = False, grid_cells: int = 11):
         super().__init__()
         self.n_devices, self.n_uavs = int(n_devices), int(n_uavs)
         cells = np.zeros((n_devices, 2)) if device_cells is None else np.asarray(device_cells, dtype=float)
         self.register_buffer("device_cells", torch.as_tensor(cells, dtype=torch.float32).reshape(n_devices, 2))
+        self.move_features = bool(move_features)
+        if self.move_features:  # the 5 moves in the state's units (a buffer: a loaded run brings its grid's)
+            steps = MOVES / max(int(grid_cells) - 1, 1)
+            self.register_buffer("move_steps", torch.as_tensor(steps, dtype=torch.float32))
         h = int(width)
         n_in = 3 * n_devices + 5 * n_uavs
         self.ctx = nn.Sequential(nn.Linear(n_in, h), nn.ReLU(), nn.Linear(h, h))
         self.enc = nn.Linear(N_FEATURES, h)
         self.head = nn.Sequential(nn.Linear(h, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 5))
         self.none = nn.Sequential(nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 5))
+        if self.move_features:
+            self.move_coef = nn.Linear(h, 2)
 
     def features(self, s: torch.Tensor) -> torch.Tensor:
         """phi_d(s) of the module docstring, (B, D, N_FEATURES)."""
@@ -75,12 +96,24 @@ class DeviceQNetwork(nn.Module):
                 dev[None, :, 0].expand(b, d), dev[None, :, 1].expand(b, d)]
         return torch.stack(cols, -1)
 
+    def move_distances(self, s: torch.Tensor) -> torch.Tensor:
+        """(B, D, 5, 2): [L1_dm, L2_dm] of the module docstring (``move_features`` only)."""
+        d, u = self.n_devices, self.n_uavs
+        pos = s[:, 2 * d : 2 * d + 2 * u].reshape(s.shape[0], u, 2)
+        turn = s[:, 2 * d + 4 * u : 2 * d + 5 * u]
+        me = (turn[:, :, None] * pos).sum(1)
+        after = me[:, None, :] + self.move_steps[None]  # (B, 5, 2)
+        off = self.device_cells[None, :, None, :] - after[:, None]  # (B, D, 5, 2)
+        return torch.stack([off.abs().sum(-1), (off * off).sum(-1)], -1)
+
     def forward(self, s: torch.Tensor) -> torch.Tensor:
         if s.dim() == 1:  # one state, as QNetwork accepts
             return self.forward(s[None])[0]
         c = self.ctx(s)
         e = torch.relu(self.enc(self.features(s)) + c[:, None, :])
         q_dev = self.head(e)
+        if self.move_features:
+            q_dev = q_dev + (self.move_coef(e)[:, :, None, :] * self.move_distances(s)).sum(-1)
         q_none = self.none(c)[:, None, :]
         return torch.cat([q_none, q_dev], 1).reshape(s.shape[0], 5 * (self.n_devices + 1))
 
@@ -105,6 +138,11 @@ def device_numpy_forward(net: DeviceQNetwork):
     relu = np.maximum
     o_pos, o_delta, o_away, o_turn, o_taken = 2 * d, 2 * d + 2 * u, 2 * d + 3 * u, 2 * d + 4 * u, 2 * d + 5 * u
     phi = np.empty((8, d), dtype=np.float32)  # rows: the first 8 features of the module docstring
+    moves = net.move_features
+    if moves:
+        mk, mkb = net.move_coef.weight.detach().numpy().T, net.move_coef.bias.detach().numpy()
+        steps = net.move_steps.numpy()
+        dev_m = np.ascontiguousarray(dev[:, None, :] - steps[None])  # (D, 5, 2): device minus move, per pair
 
     def forward(x: np.ndarray) -> np.ndarray:
         pos = x[o_pos:o_delta].reshape(u, 2)
@@ -123,6 +161,10 @@ def device_numpy_forward(net: DeviceQNetwork):
         shared = c + be + (turn @ x[o_delta:o_away]) * w_delta + (turn @ x[o_away:o_turn]) * w_away
         e = relu(phi.T @ w_var + dev @ w_cells + shared, 0.0)
         q_dev = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3
+        if moves:
+            off = dev_m - turn @ pos  # (D, 5, 2)
+            k = e @ mk + mkb  # (D, 2)
+            q_dev += np.abs(off).sum(-1) * k[:, :1] + (off * off).sum(-1) * k[:, 1:]
         q_none = relu(relu(c, 0.0) @ n1 + nb1, 0.0) @ n2 + nb2
         return np.concatenate([q_none, q_dev.ravel()])
 

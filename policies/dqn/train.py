@@ -88,8 +88,9 @@ def train(
     n_act = int(env.action_space.n)
     torch.manual_seed(cfg.seed)
     cells = _device_cells(sc, env) if cfg.network == "device" else None
-    q = build_q_network(cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells)  # estimate network, theta_1
-    target = build_q_network(cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells)  # target network, theta_2
+    net = (cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells, cfg.move_features, sc.grid.cells)
+    q = build_q_network(*net)  # estimate network, theta_1
+    target = build_q_network(*net)  # target network, theta_2
     target.load_state_dict(q.state_dict())
     optimizer = FlatAdam(q, cfg.learning_rate)  # Adam (Table I), over one flat buffer: optim.py
     memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act)

@@ -30,6 +30,7 @@ import torch
 from torch import nn
 
 from analysis.metrics import summarize
+from desim_uav.atomic import atomic_write_text
 from desim_uav.errors import DesimError
 from desim_uav.model.reward import power_in_reward_unit
 from desim_uav.scenario import load_scenario
@@ -166,8 +167,5 @@ def tune(
         outer_q = (q(state)[0] * scale).tolist()
     outer_choice = grid[int(np.argmax(outer_q))]
     res = TuneResult(grid, grid_scores, grid_choice, outer_q, outer_choice, pulls, metrics)
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = out / ".tune.json.tmp"
-    tmp.write_text(json.dumps(res.as_dict(), indent=2) + "\n")
-    tmp.replace(out / "tune.json")
+    atomic_write_text(out / "tune.json", json.dumps(res.as_dict(), indent=2) + "\n")
     return res
