@@ -1,4 +1,5 @@
-"""Learner options: n-step returns (DqnConfig.n_step) and potential-based shaping (DqnConfig.shaping)."""
+"""Learner options: n-step returns (DqnConfig.n_step), potential-based shaping (DqnConfig.shaping) and guided
+exploration (DqnConfig.guide)."""
 
 from __future__ import annotations
 
@@ -115,3 +116,67 @@ def test_shaping_changes_the_learner_rewards_only(tmp_path):
     want = [sh(float(r), s.numpy(), s2.numpy()) for r, s, s2 in zip(a["rewards"], a["obs"], a["next_obs"], strict=True)]
     np.testing.assert_allclose(b["rewards"].numpy(), want, rtol=1e-4, atol=1e-3)
     assert not torch.allclose(a["rewards"], b["rewards"])
+
+
+# -- guided exploration (DqnConfig.guide, policies/dqn/guide.py) ---------------------------------
+
+def test_guide_steps_reproduce_greedys_run_through_the_adapter():
+    """Every step taken from the guide (unmasked) gives exactly simulate()'s greedy record (paper, U = 2)."""
+    pytest.importorskip("gymnasium")
+    from desim_uav.envs import UavAoIEnv
+    from desim_uav.simulation import simulate
+    from policies.dqn.guide import Guide
+    from policies.registry import make_policy
+
+    env = UavAoIEnv(scenario="paper", predictor="genie", horizon=300)
+    obs, info = env.reset(seed=4)
+    guide, masked, done = Guide("greedy", env.core), 0, False
+    while not done:
+        a = guide.action(info["uav"], info["action_mask"])
+        if a is None:  # never for greedy's own plan: it schedules distinct devices and hovers when away
+            masked += 1
+            a = int(np.flatnonzero(info["action_mask"])[0])
+        obs, r, term, done, info = env.step(a)
+    assert masked == 0
+    ref = simulate("paper", make_policy("greedy"), slots=300, seed=env.core.sim.world.seed, predictor="genie")
+    for key in ("served", "uav_cell", "aoi_sum", "power_sum_w"):
+        assert np.array_equal(env.core.sim.record.arrays[key], ref.arrays[key]), key
+    assert ref.arrays["served"].max() >= 0  # greedy-genie served someone: the comparison has teeth
+
+
+def test_guide_returns_none_for_a_masked_action():
+    pytest.importorskip("gymnasium")
+    from desim_uav.envs import UavAoIEnv
+    from policies.dqn.guide import Guide
+
+    env = UavAoIEnv(scenario="paper", predictor="genie", horizon=50)
+    _, info = env.reset(seed=1)
+    guide = Guide("greedy", env.core)
+    a = guide.action(0, info["action_mask"])
+    assert a is not None
+    assert guide.action(0, np.zeros_like(info["action_mask"])) is None
+
+
+def test_guided_runs_resume_bit_identically_and_differ_from_unguided(tmp_path):
+    from policies.dqn import checkpoint
+    from policies.dqn.train import train
+
+    kw = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=2, guide="greedy")
+    train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / "a")
+    train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / "b", stop_after=470)
+    assert train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / "b").resumed_from > 0
+    wa, wb = checkpoint.load(tmp_path / "a"), checkpoint.load(tmp_path / "b")
+    for k in wa["q"]:
+        assert torch.equal(wa["q"][k], wb["q"][k]), k
+    train("scenarios/tiny.toml", "genie", DqnConfig(**{**kw, "guide": "none"}), tmp_path / "c")
+    wc = checkpoint.load(tmp_path / "c")
+    acts_a, acts_c = (w["replay"]["actions"].numpy() for w in (wa, wc))
+    assert acts_a.shape == acts_c.shape
+    assert (acts_a != acts_c).mean() > 0.2  # the guide changed the explored actions
+
+
+def test_guide_settings_are_checked():
+    with pytest.raises(DesimError, match="guide"):
+        DqnConfig(guide="tdma")
+    with pytest.raises(DesimError, match="guide_fraction"):
+        DqnConfig(guide="greedy", guide_fraction=1.5)

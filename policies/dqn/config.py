@@ -61,6 +61,12 @@ class DqnConfig:
     shaping: float = 0.0
     """c of the potential Phi(s) = -c mean_d A_d added as gamma Phi(s') - Phi(s) to the learner's
     rewards (policies/dqn/shaping.py; policy-invariant; not in the paper; 0: off; needs credit = 'step')"""
+    guide: str = "none"
+    """'greedy': a share guide_fraction of the exploring steps take the greedy-AoI policy's action
+    (fed by the trainer's predictor) instead of a uniform one (policies/dqn/guide.py, docs/MODEL.md L19;
+    not in the paper); 'none': Algorithm 1's uniform exploration"""
+    guide_fraction: float = 0.5
+    """share of the exploring steps that the guide decides (unused with guide = 'none')"""
     double_q: bool = False
     """Double DQN targets: the estimate network picks argmax a', the target network values it
     (not in the paper; off by default)"""
@@ -103,6 +109,10 @@ class DqnConfig:
             errors.append("shaping: reward shaping needs credit = 'step'; set shaping = 0 or credit = 'step'")
         if self.credit == "slot" and self.n_step != 1:
             errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
+        if self.guide not in ("none", "greedy"):
+            errors.append(f"guide: expected 'none' or 'greedy', got {self.guide!r}")
+        if not 0 <= self.guide_fraction <= 1:
+            errors.append(f"guide_fraction: expected a value in [0, 1], got {self.guide_fraction!r}")
         if not isinstance(self.move_features, bool):
             errors.append(f"move_features: expected true or false, got {self.move_features!r}")
         elif self.move_features and self.network != "device":
@@ -156,7 +166,7 @@ class DqnConfig:
 
 #: fields added after session 1 (see :meth:`DqnConfig.digest`: they count only when not at their defaults)
 _ADDED_LATER = ("epsilon_schedule", "exploration_fraction", "double_q", "credit", "network", "device_width", "n_step",
-                "shaping", "move_features")
+                "shaping", "move_features", "guide", "guide_fraction")
 
 
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.

@@ -31,6 +31,7 @@ from desim_uav.scenario import dump_toml, load_scenario
 from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
 from policies.dqn.credit import SlotCredit
+from policies.dqn.guide import Guide
 from policies.dqn.network import QNetwork, build_q_network, numpy_forward
 from policies.dqn.nstep import NStep
 from policies.dqn.optim import FlatAdam
@@ -143,6 +144,7 @@ def train(
     credit = SlotCredit(memory, env.core.n_devices, env.core.n_uavs, cfg.reward_scale) if cfg.credit == "slot" else None
     nstep = NStep(memory, cfg.n_step, cfg.gamma) if cfg.n_step > 1 else None
     shape = Shaping(cfg.shaping, cfg.gamma, env.core.n_devices, sc.aoi.a_max) if cfg.shaping else None
+    guide = Guide(cfg.guide, env.core) if cfg.guide != "none" else None  # guide.py (option)
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
     loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
@@ -176,8 +178,12 @@ def train(
                 epsilon = max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * step / linear_e)
             mask = info["action_mask"]
             if rng.random() < epsilon:
-                valid = np.flatnonzero(mask)
-                action = int(valid[rng.integers(len(valid))])  # the same draw as rng.choice(valid), cheaper
+                action = None  # (guide.py, option: some exploring steps take the guide's action)
+                if guide is not None and rng.random() < cfg.guide_fraction:
+                    action = guide.action(info["uav"], mask)
+                if action is None:
+                    valid = np.flatnonzero(mask)
+                    action = int(valid[rng.integers(len(valid))])  # the same draw as rng.choice(valid), cheaper
             else:  # the estimate network's current weights, read through numpy views
                 q_obs = q_forward(obs)
                 q_obs[mask == 0] = -np.inf
