@@ -99,7 +99,7 @@ def run_replications(
             progress(base + n)
     out: dict[str, Any] = {
         "scenario": sc.name,
-        "policy": policy,
+        "policy": policy if isinstance(policy, str) else getattr(policy, "name", type(policy).__name__),
         "predictor": used_predictor,
         "slots": n,
         "seed": seed,

@@ -183,6 +183,8 @@ def test_train_evaluate_tune_end_to_end(tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["predictor"] == "genie" and len(out["replications"]) == 2 and "ergodic_age" in out
+    r = cli("evaluate", str(run), "--episodes", "1", "--weights", "best")  # trained without eval_every
+    assert r.returncode == 2 and "eval_every" in r.stderr and "Traceback" not in r.stderr
     r = cli("tune", "-s", tiny, "--predictor", "genie", "--grid", "0x0,500", "-n", "300", "-e", "3",
             "--eval-slots", "60", "--out", str(tmp_path / "tune"), "--json", "--no-progress")
     assert r.returncode == 0, r.stderr

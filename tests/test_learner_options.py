@@ -180,3 +180,67 @@ def test_guide_settings_are_checked():
         DqnConfig(guide="tdma")
     with pytest.raises(DesimError, match="guide_fraction"):
         DqnConfig(guide="greedy", guide_fraction=1.5)
+
+
+# -- held-out evaluation and best weights (DqnConfig.eval_every, policies/dqn/selection.py) -----------
+
+EVAL = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=5, eval_every=300,
+            eval_episodes=1, eval_slots=100)
+
+
+def test_eval_runs_keep_the_best_weights_and_act_with_them(tmp_path):
+    import csv
+
+    from analysis.metrics import summarize
+    from desim_uav.simulation import simulate
+    from policies.dqn import checkpoint
+    from policies.dqn.agent import DqnPolicy
+    from policies.dqn.selection import EVAL_SEED
+    from policies.dqn.train import train
+
+    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "a")
+    rows = list(csv.DictReader((tmp_path / "a" / "eval.csv").open()))
+    steps = [int(r["step"]) for r in rows]
+    assert steps == [320, 600, 920, 1200]  # the first episode end (40 steps each) past each 300, and the end
+    scores = [float(r["score"]) for r in rows]
+    best = max(range(len(rows)), key=scores.__getitem__)
+    assert [r["best"] for r in rows].count("1") == 1 and rows[best]["best"] == "1"
+    ck = checkpoint.load(tmp_path / "a", "best.pt")
+    assert ck["best_step"] == steps[best] and ck["best_score"] == scores[best]
+    # the run acts with best.pt, and re-simulating its held-out seed reproduces the recorded score
+    policy = DqnPolicy.load(tmp_path / "a")
+    rec = simulate("scenarios/tiny.toml", policy, 100, seed=EVAL_SEED, predictor="genie")
+    assert summarize(rec)["mean_reward"] == pytest.approx(scores[best], rel=1e-12)
+    last = DqnPolicy.load(tmp_path / "a", weights="last")
+    pairs = zip(policy.q.state_dict().values(), last.q.state_dict().values(), strict=True)
+    differs = any(not torch.equal(a, b) for a, b in pairs)
+    assert differs == (steps[best] != 1200)
+
+
+def test_eval_runs_resume_bit_identically(tmp_path):
+    from policies.dqn import checkpoint
+    from policies.dqn.train import train
+
+    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "a")
+    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "b", stop_after=700)
+    assert train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "b").resumed_from > 0
+    for name in ("checkpoint.pt", "best.pt"):
+        wa, wb = checkpoint.load(tmp_path / "a", name)["q"], checkpoint.load(tmp_path / "b", name)["q"]
+        for k in wa:
+            assert torch.equal(wa[k], wb[k]), (name, k)
+    assert (tmp_path / "a" / "eval.csv").read_text() == (tmp_path / "b" / "eval.csv").read_text()
+
+
+def test_best_weights_are_asked_for_clearly(tmp_path):
+    from policies.dqn.agent import DqnPolicy
+    from policies.dqn.train import train
+
+    train("scenarios/tiny.toml", "genie", DqnConfig(**{**EVAL, "eval_every": 0, "total_timesteps": 300}), tmp_path / "p")
+    assert not (tmp_path / "p" / "best.pt").exists()
+    DqnPolicy.load(tmp_path / "p")  # no held-out evaluations: the last weights
+    with pytest.raises(DesimError, match="eval_every"):
+        DqnPolicy.load(tmp_path / "p", weights="best")
+    with pytest.raises(DesimError, match="weights"):
+        DqnPolicy.load(tmp_path / "p", weights="newest")
+    with pytest.raises(DesimError, match="eval_every"):
+        DqnConfig(eval_every=-1)

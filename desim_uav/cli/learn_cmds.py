@@ -71,6 +71,9 @@ def add_parsers(sub) -> None:
     e.add_argument("--episodes", "-e", type=positive_int, default=5, help="episodes (default 5)")
     e.add_argument("--slots", type=positive_int, default=None, help="slots per episode (default: training horizon)")
     e.add_argument("--seed", type=nonneg_int, default=1000, help="first evaluation seed (default 1000)")
+    e.add_argument("--weights", choices=("auto", "best", "last"), default="auto",
+                   help="which weights act: 'best' (best.pt, from training with --set eval_every=N), 'last', "
+                   "or 'auto' (best.pt where the run has one, else the last; the same rule as --policy RUN_DIR)")
     e.add_argument("--json", action="store_true", help="print JSON")
     e.set_defaults(func=cmd_evaluate)
 
@@ -115,13 +118,14 @@ def cmd_evaluate(args) -> int:
 
     from analysis.experiment import run_replications
     from desim_uav.cli.output import print_json, print_summary
-    from policies.dqn.agent import is_run_dir, run_config
+    from policies.dqn.agent import DqnPolicy, is_run_dir, run_config
 
     if not is_run_dir(args.run_dir):
         raise DesimError(f"{args.run_dir}: not a trained run folder (no checkpoint.pt); train one with `desim-uav train`")
     scenario = args.scenario or str(Path(args.run_dir) / "scenario.toml")
     slots = args.slots or run_config(args.run_dir)["horizon"]
-    res = run_replications(scenario, args.run_dir, slots, args.seed, args.episodes)
+    policy = DqnPolicy.load(args.run_dir, weights=args.weights)
+    res = run_replications(scenario, policy, slots, args.seed, args.episodes)
     if args.json:
         print_json(res)
     else:

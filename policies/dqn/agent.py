@@ -42,10 +42,27 @@ class DqnPolicy(Policy):
         return self._forward(x)
 
     @classmethod
-    def load(cls, run_dir: str | Path) -> DqnPolicy:
-        """The network of ``run_dir``: its ``policy.pt`` (weights only), else the full checkpoint."""
+    def load(cls, run_dir: str | Path, weights: str = "auto") -> DqnPolicy:
+        """The network of ``run_dir``: its ``policy.pt`` (weights only), else the full checkpoint.
+
+        A run trained with held-out evaluations (``eval_every > 0``, policies/dqn/selection.py)
+        acts with its best-scoring weights, ``best.pt``; ``weights="last"`` takes the last
+        weights of any run, ``weights="best"`` insists on ``best.pt``.
+        """
+        from policies.dqn.selection import BEST_FILENAME
+
         run_dir = Path(run_dir)
-        name = checkpoint.POLICY_FILENAME if (run_dir / checkpoint.POLICY_FILENAME).exists() else checkpoint.FILENAME
+        if weights not in ("auto", "best", "last"):
+            raise DesimError(f"weights: expected 'auto', 'best' or 'last', got {weights!r}")
+        best = run_dir / BEST_FILENAME
+        if weights == "best" and not best.exists():
+            raise DesimError(f"{run_dir}: no {BEST_FILENAME}; train with --set eval_every=N to keep the best weights")
+        if weights == "best" or (weights == "auto" and best.exists()):  # best.pt: only eval_every > 0 writes it
+            name = BEST_FILENAME
+        elif (run_dir / checkpoint.POLICY_FILENAME).exists():
+            name = checkpoint.POLICY_FILENAME
+        else:
+            name = checkpoint.FILENAME
         ck = checkpoint.load(run_dir, name)
         cfg = DqnConfig.from_dict(ck["config"])  # fields a run predates take their defaults
         q = build_q_network(cfg.network, ck["n_inputs"], ck["n_actions"], cfg.hidden, cfg.device_width,

@@ -80,10 +80,18 @@ class DqnConfig:
     """seed of the network, the replay sampling, exploration and the environment"""
     checkpoints: int = 10
     """checkpoints per run (at the first episode end after each 1/checkpoints of the steps) and at the end"""
+    eval_every: int = 0
+    """steps between held-out evaluations of the greedy policy; the best weights go to best.pt and the
+    run acts with them (policies/dqn/selection.py, docs/MODEL.md L20; not in the paper); 0: off"""
+    eval_episodes: int = 2
+    """simulations per held-out evaluation"""
+    eval_slots: int = 2000
+    """slots per held-out simulation"""
 
     def __post_init__(self) -> None:
         errors = []
-        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints", "device_width", "n_step"):
+        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints", "device_width", "n_step",
+                  "eval_episodes", "eval_slots"):
             v = getattr(self, f)
             if not isinstance(v, int) or v < 1:
                 errors.append(f"{f}: expected a whole number >= 1, got {v!r}")
@@ -109,6 +117,8 @@ class DqnConfig:
             errors.append("shaping: reward shaping needs credit = 'step'; set shaping = 0 or credit = 'step'")
         if self.credit == "slot" and self.n_step != 1:
             errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
+        if not (isinstance(self.eval_every, int) and self.eval_every >= 0):
+            errors.append(f"eval_every: expected a whole number >= 0 (0: off), got {self.eval_every!r}")
         if self.guide not in ("none", "greedy"):
             errors.append(f"guide: expected 'none' or 'greedy', got {self.guide!r}")
         if not 0 <= self.guide_fraction <= 1:
@@ -166,7 +176,7 @@ class DqnConfig:
 
 #: fields added after session 1 (see :meth:`DqnConfig.digest`: they count only when not at their defaults)
 _ADDED_LATER = ("epsilon_schedule", "exploration_fraction", "double_q", "credit", "network", "device_width", "n_step",
-                "shaping", "move_features", "guide", "guide_fraction")
+                "shaping", "move_features", "guide", "guide_fraction", "eval_every", "eval_episodes", "eval_slots")
 
 
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.

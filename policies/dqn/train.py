@@ -36,6 +36,7 @@ from policies.dqn.network import QNetwork, build_q_network, numpy_forward
 from policies.dqn.nstep import NStep
 from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
+from policies.dqn.selection import BestSelector
 from policies.dqn.shaping import Shaping
 from policies.dqn.update import linear_layers, td_loss_autograd, td_update
 
@@ -99,6 +100,8 @@ def train(
     step, episode, epsilon, log_rows = 0, 0, cfg.start_e, 0
     scenario_toml = dump_toml(sc, with_docs=False)
 
+    selector = (BestSelector(sc, predictor, cfg.eval_every, cfg.eval_episodes, cfg.eval_slots, run_dir, n_in)
+                if cfg.eval_every else None)  # held-out evaluations and best.pt (selection.py, option)
     resumed_from = 0
     if (run_dir / checkpoint.FILENAME).exists():
         ck = checkpoint.load(run_dir)
@@ -110,6 +113,8 @@ def train(
         rng.bit_generator.state = ck["rng"]["numpy"]
         torch.set_rng_state(ck["rng"]["torch"])
         step, episode, epsilon, log_rows = ck["step"], ck["episode"], ck["epsilon"], ck["log_rows"]
+        if selector is not None:
+            selector.load_state_dict(ck["selection"])
         resumed_from = step
         if ck.get("finished"):
             return TrainResult(run_dir, step, episode, resumed_from)
@@ -151,14 +156,18 @@ def train(
     t_start, s_start = time.perf_counter(), step
     ran = 0
 
-    def snapshot(finished: bool) -> None:
-        meta = {
+    def run_meta(finished: bool) -> dict:
+        return {
             "config": cfg.to_dict(), "config_digest": cfg.digest(), "scenario_toml": scenario_toml,
             "predictor": predictor, "n_inputs": n_in, "n_actions": n_act,
             "step": step, "episode": episode, "epsilon": epsilon, "log_rows": log_rows, "finished": finished,
         }
+
+    def snapshot(finished: bool) -> None:
+        meta = run_meta(finished)
+        extra = {} if selector is None else {"selection": selector.state_dict()}
         checkpoint.save(run_dir, {
-            **meta, "q": q.state_dict(), "target": target.state_dict(), "optimizer": optimizer.state_dict(),
+            **meta, **extra, "q": q.state_dict(), "target": target.state_dict(), "optimizer": optimizer.state_dict(),
             "replay": memory.state_dict(),
             "rng": {"numpy": rng.bit_generator.state, "torch": torch.get_rng_state(),
                     "env": env.np_random.bit_generator.state},
@@ -239,12 +248,16 @@ def train(
                 fh.flush()
                 log_rows += 1
                 episode_reward, episode_aoi, n_slots = 0.0, 0.0, 0
+                if selector is not None and selector.due(step) and step < cfg.total_timesteps:
+                    selector.evaluate(q, step, run_meta(False))  # held-out score; best.pt (selection.py)
                 if step >= next_checkpoint and step < cfg.total_timesteps:
                     snapshot(finished=False)
                     next_checkpoint = (step // every + 1) * every
                 obs, info = env.reset()
             if stop_after is not None and ran >= stop_after:
                 return TrainResult(run_dir, step, episode, resumed_from)
+    if selector is not None and selector.due(step, final=True):
+        selector.evaluate(q, step, run_meta(True))
     snapshot(finished=True)
     if board is not None:
         board.close()

@@ -1,0 +1,88 @@
+"""Held-out evaluation during training, and the run's best weights (``DqnConfig.eval_every``; not in the paper).
+
+As Stable-Baselines3's ``EvalCallback`` does: at the first episode end after
+every ``eval_every`` steps, and once more at the end of the run, the greedy
+policy of the current weights is simulated for ``eval_episodes`` runs of
+``eval_slots`` slots on held-out seeds ``EVAL_SEED + i``. Its mean reward r(t)
+of eq. (reward_function), the quantity the DQN maximises, is the score.
+
+* ``eval.csv`` in the run folder lists every evaluation (step, score, ergodic AoI, regret).
+* ``best.pt`` holds the weights with the best score so far (written atomically).
+* A run trained this way acts with its best weights: :meth:`policies.dqn.agent.DqnPolicy.load`
+  picks ``best.pt`` when the run's config has ``eval_every > 0``, ``policy.pt`` otherwise
+  (``weights="last"`` asks for the last weights explicitly).
+
+The held-out seeds are fixed, so the selection is reproducible; they are not the
+seeds the documentation evaluates on (100-109, 1000-1009), so selecting on them
+does not look at the test data. Training episodes draw their seeds from the
+trainer's own generator and do not meet them except by a 1-in-10^8 chance.
+The evaluations use their own random streams: the training run's generators,
+and so its bit-identical resume, are untouched (tested).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from desim_uav.atomic import atomic_write_text
+from policies.dqn import checkpoint
+
+#: the first held-out seed; evaluation i of a set uses EVAL_SEED + i
+EVAL_SEED = 7_000_000
+BEST_FILENAME = "best.pt"
+EVAL_LOG = "eval.csv"
+
+
+class BestSelector:
+    """Periodic held-out evaluations of a training run and its best weights."""
+
+    def __init__(self, scenario: Any, predictor: str, every: int, episodes: int, slots: int, run_dir: Path, n_inputs: int):
+        self.scenario, self.predictor = scenario, predictor
+        self.every, self.episodes, self.slots = int(every), int(episodes), int(slots)
+        self.run_dir, self.n_inputs = Path(run_dir), int(n_inputs)
+        self.history: list[list[float]] = []  # [step, score, ergodic AoI, regret]
+        self.best_score = -math.inf
+        self.best_step = -1
+
+    def due(self, step: int, final: bool = False) -> bool:
+        last = int(self.history[-1][0]) if self.history else 0
+        if final:
+            return last != step
+        return step >= (last // self.every + 1) * self.every
+
+    def evaluate(self, q, step: int, meta: dict) -> float:
+        """Score the current weights of ``q``; keep them in ``best.pt`` if they are the best so far."""
+        from analysis.metrics import summarize
+        from desim_uav.simulation import simulate
+        from policies.dqn.agent import DqnPolicy
+
+        policy = DqnPolicy(q, self.n_inputs, self.predictor, str(self.run_dir))
+        runs = [summarize(simulate(self.scenario, policy, self.slots, seed=EVAL_SEED + i, predictor=self.predictor))
+                for i in range(self.episodes)]
+        q.train()  # DqnPolicy put the module in eval mode (no layer here depends on it)
+        score = sum(r["mean_reward"] for r in runs) / len(runs)
+        aoi = sum(r["ergodic_age"] for r in runs) / len(runs)
+        regret = sum(r["accumulative_regret"] for r in runs) / len(runs)
+        self.history.append([step, score, aoi, regret])
+        if score > self.best_score:
+            self.best_score, self.best_step = score, step
+            checkpoint.save(self.run_dir, {**meta, "q": q.state_dict(), "best_score": score, "best_step": step},
+                            BEST_FILENAME)
+        self._write_log()
+        return score
+
+    def _write_log(self) -> None:
+        lines = ["step,score,ergodic_age,accumulative_regret,best"]
+        lines += [f"{int(s)},{sc!r},{a!r},{r!r},{int(int(s) == self.best_step)}" for s, sc, a, r in self.history]
+        atomic_write_text(self.run_dir / EVAL_LOG, "\n".join(lines) + "\n")
+
+    def state_dict(self) -> dict:
+        return {"history": [list(map(float, h)) for h in self.history], "best_score": float(self.best_score),
+                "best_step": int(self.best_step)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.history = [list(h) for h in state["history"]]
+        self.best_score, self.best_step = float(state["best_score"]), int(state["best_step"])
+        self._write_log()  # drops rows a killed run wrote after its last checkpoint
