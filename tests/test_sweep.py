@@ -272,8 +272,12 @@ def test_killed_or_interrupted_sweep_resumes_to_the_same_results(tmp_path):
         _, err = proc.communicate(timeout=60)
         done = len(SweepStore(out).status().done)
         assert 1 <= done < 5, f"the sweep should have been stopped mid-way ({done} done)"
-        assert not [f for f in (out / "runs").iterdir() if not f.name.endswith(".npz")]
+        leftover = [f.name for f in (out / "runs").iterdir() if not f.name.endswith(".npz")]
+        # only whole .npz files count as runs; SIGKILL mid-write may leave a hidden temporary of the
+        # atomic writer (desim_uav/atomic.py), which the resumed sweep ignores; SIGINT cleans up
+        assert all(n.startswith(".") and n.endswith(".tmp") for n in leftover), leftover
         if sig == signal.SIGINT:
+            assert not leftover, leftover
             assert proc.returncode == 130 and "rerun the same command to resume" in err, err
             with open(out / "results.csv", newline="") as fh:  # written on the way out
                 assert len(list(csv.DictReader(fh))) == done
