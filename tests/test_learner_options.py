@@ -244,3 +244,36 @@ def test_best_weights_are_asked_for_clearly(tmp_path):
         DqnPolicy.load(tmp_path / "p", weights="newest")
     with pytest.raises(DesimError, match="eval_every"):
         DqnConfig(eval_every=-1)
+
+
+# -- the position potential (DqnConfig.shaping_position) ------------------------------------------
+
+def test_position_potential_by_hand():
+    """D = 2, U = 2 on an 11-cell grid: UAV 0 in service at (0, 0), UAV 1 away; devices at (3, 4) and (10, 0)."""
+    from policies.dqn.shaping import Shaping
+
+    sh = Shaping(0.0, 0.9, 2, 10, position=2.0, n_uavs=2, device_cells=np.array([[0.3, 0.4], [1.0, 0.0]]), cells=11)
+    x = np.zeros(3 * 2 + 5 * 2, np.float32)
+    x[0:2] = [0.5, 0.2]  # A / A_max
+    x[2:4] = [1.0, 0.5]  # predicted activity: weights w = A p = 0.5, 0.1
+    x[4:8] = [0.0, 0.0, 0.7, 0.7]  # UAV cells (0, 0) and (7, 7)
+    x[2 * 2 + 3 * 2 + 1] = 1.0  # UAV 1 away (after AoI, activity, cells, Delta): not counted
+    # distances from (0, 0): 7 and 10 cells; weighted mean (0.5 * 7 + 0.1 * 10) / 0.6 = 7.5
+    assert sh.spread(x) == pytest.approx(7.5, rel=1e-6)
+    assert sh.potential(x) == pytest.approx(-15.0, rel=1e-6)
+    y = x.copy()
+    y[4] = 0.1  # UAV 0 one cell east: distances 6 and 9 -> (3.0 + 0.9) / 0.6 = 6.5
+    assert sh(1.0, x, y) == pytest.approx(1.0 + 0.9 * -13.0 + 15.0, rel=1e-6)
+    x[0:2] = 0.0  # nobody worth serving: no pull
+    assert sh.spread(x) == 0.0
+
+
+def test_position_potential_needs_a_fixed_layout(tmp_path):
+    from desim_uav.scenario import load_scenario
+    from policies.dqn.train import train
+
+    sc = load_scenario("scenarios/tiny.toml").override({"sim.fixed_world": False})
+    with pytest.raises(DesimError, match="fixed_world"):
+        train(sc, "genie", DqnConfig(total_timesteps=100, shaping_position=1.0), tmp_path / "x")
+    with pytest.raises(DesimError, match="shaping"):
+        DqnConfig(shaping_position=1.0, credit="slot")

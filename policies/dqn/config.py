@@ -67,6 +67,10 @@ class DqnConfig:
     not in the paper); 'none': Algorithm 1's uniform exploration"""
     guide_fraction: float = 0.5
     """share of the exploring steps that the guide decides (unused with guide = 'none')"""
+    shaping_position: float = 0.0
+    """c2 of a second potential, -c2 x the (A_d p_d)-weighted Manhattan distance in cells from each UAV in
+    service to the devices (policies/dqn/shaping.py, docs/MODEL.md L21; not in the paper; 0: off; needs
+    credit = 'step' and sim.fixed_world = true)"""
     double_q: bool = False
     """Double DQN targets: the estimate network picks argmax a', the target network values it
     (not in the paper; off by default)"""
@@ -113,7 +117,9 @@ class DqnConfig:
             errors.append(f"credit: expected 'step' or 'slot', got {self.credit!r}")
         if not (0 <= self.shaping < float("inf")):
             errors.append(f"shaping: expected a finite value >= 0, got {self.shaping!r}")
-        if self.credit == "slot" and self.shaping:
+        if not (0 <= self.shaping_position < float("inf")):
+            errors.append(f"shaping_position: expected a finite value >= 0, got {self.shaping_position!r}")
+        if self.credit == "slot" and (self.shaping or self.shaping_position):
             errors.append("shaping: reward shaping needs credit = 'step'; set shaping = 0 or credit = 'step'")
         if self.credit == "slot" and self.n_step != 1:
             errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
@@ -176,7 +182,7 @@ class DqnConfig:
 
 #: fields added after session 1 (see :meth:`DqnConfig.digest`: they count only when not at their defaults)
 _ADDED_LATER = ("epsilon_schedule", "exploration_fraction", "double_q", "credit", "network", "device_width", "n_step",
-                "shaping", "move_features", "guide", "guide_fraction", "eval_every", "eval_episodes", "eval_slots")
+                "shaping", "move_features", "guide", "guide_fraction", "eval_every", "eval_episodes", "eval_slots", "shaping_position")
 
 
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.

@@ -148,7 +148,11 @@ def train(
     linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
     credit = SlotCredit(memory, env.core.n_devices, env.core.n_uavs, cfg.reward_scale) if cfg.credit == "slot" else None
     nstep = NStep(memory, cfg.n_step, cfg.gamma) if cfg.n_step > 1 else None
-    shape = Shaping(cfg.shaping, cfg.gamma, env.core.n_devices, sc.aoi.a_max) if cfg.shaping else None
+    shape = None
+    if cfg.shaping or cfg.shaping_position:
+        cells = _device_cells(sc, env, "shaping_position") if cfg.shaping_position else None
+        shape = Shaping(cfg.shaping, cfg.gamma, env.core.n_devices, sc.aoi.a_max, cfg.shaping_position,
+                        env.core.n_uavs, cells, sc.grid.cells)
     guide = Guide(cfg.guide, env.core) if cfg.guide != "none" else None  # guide.py (option)
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
@@ -266,13 +270,15 @@ def train(
     return TrainResult(run_dir, step, episode, resumed_from)
 
 
-def _device_cells(sc, env) -> np.ndarray:
-    """The devices' grid cells as the state scales them, the constants of the per-device network."""
+def _device_cells(sc, env, what: str = "network") -> np.ndarray:
+    """The devices' grid cells as the state scales them, the constants of the per-device network
+    (and of the position potential)."""
     from desim_uav.envs.features import cell_fraction
 
     if not sc.sim.fixed_world:
-        raise DesimError("network=device needs sim.fixed_world = true: the device positions are part of the "
-                         "network; set it in the scenario or use --set network=mlp")
+        fix = "--set network=mlp" if what == "network" else "--set shaping_position=0"
+        raise DesimError(f"{what}={'device' if what == 'network' else '...'} needs sim.fixed_world = true: the device "
+                         f"positions are part of it; set it in the scenario or use {fix}")
     return cell_fraction(env.core.device_cell, sc.grid.cells)
 
 
