@@ -268,6 +268,25 @@ def test_position_potential_by_hand():
     assert sh.spread(x) == 0.0
 
 
+def test_position_potential_top_target_by_hand():
+    """'top': each UAV in service is matched to one of the devices with the largest A p (least total distance)."""
+    from policies.dqn.shaping import Shaping
+
+    sh = Shaping(0.0, 0.9, 2, 10, position=1.0, n_uavs=2, device_cells=np.array([[0.3, 0.4], [1.0, 0.0]]), cells=11,
+                 target="top")
+    x = np.zeros(3 * 2 + 5 * 2, np.float32)
+    x[0:2], x[2:4] = [0.5, 0.2], [1.0, 0.5]
+    x[4:8] = [0.0, 0.0, 1.0, 0.1]  # UAV 0 at (0, 0), UAV 1 at (10, 1), both in service
+    # U0 -> device 0: 7, U0 -> device 1: 10, U1 -> device 0: 10, U1 -> device 1: 1; best matching 7 + 1
+    assert sh.spread(x) == pytest.approx(8.0, rel=1e-6)
+    x[2 * 2 + 3 * 2 + 1] = 1.0  # UAV 1 away: UAV 0 goes to the top device alone (device 0, w = 0.5)
+    assert sh.spread(x) == pytest.approx(7.0, rel=1e-6)
+    x[2:4] = [0.0, 1.0]  # only device 1 worth serving
+    assert sh.spread(x) == pytest.approx(10.0, rel=1e-6)
+    with pytest.raises(DesimError, match="shaping_target"):
+        DqnConfig(shaping_target="nearest")
+
+
 def test_position_potential_needs_a_fixed_layout(tmp_path):
     from desim_uav.scenario import load_scenario
     from policies.dqn.train import train

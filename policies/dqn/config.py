@@ -71,6 +71,9 @@ class DqnConfig:
     """c2 of a second potential, -c2 x the (A_d p_d)-weighted Manhattan distance in cells from each UAV in
     service to the devices (policies/dqn/shaping.py, docs/MODEL.md L21; not in the paper; 0: off; needs
     credit = 'step' and sim.fixed_world = true)"""
+    shaping_target: str = "mean"
+    """what shaping_position pulls the UAVs toward: 'mean' (the weighted mean distance to all devices) or
+    'top' (one device per UAV: the largest A_d p_d, matched by least total distance)"""
     double_q: bool = False
     """Double DQN targets: the estimate network picks argmax a', the target network values it
     (not in the paper; off by default)"""
@@ -119,6 +122,8 @@ class DqnConfig:
             errors.append(f"shaping: expected a finite value >= 0, got {self.shaping!r}")
         if not (0 <= self.shaping_position < float("inf")):
             errors.append(f"shaping_position: expected a finite value >= 0, got {self.shaping_position!r}")
+        if self.shaping_target not in ("mean", "top"):
+            errors.append(f"shaping_target: expected 'mean' or 'top', got {self.shaping_target!r}")
         if self.credit == "slot" and (self.shaping or self.shaping_position):
             errors.append("shaping: reward shaping needs credit = 'step'; set shaping = 0 or credit = 'step'")
         if self.credit == "slot" and self.n_step != 1:
@@ -182,7 +187,7 @@ class DqnConfig:
 
 #: fields added after session 1 (see :meth:`DqnConfig.digest`: they count only when not at their defaults)
 _ADDED_LATER = ("epsilon_schedule", "exploration_fraction", "double_q", "credit", "network", "device_width", "n_step",
-                "shaping", "move_features", "guide", "guide_fraction", "eval_every", "eval_episodes", "eval_slots", "shaping_position")
+                "shaping", "move_features", "guide", "guide_fraction", "eval_every", "eval_episodes", "eval_slots", "shaping_position", "shaping_target")
 
 
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.

@@ -18,20 +18,27 @@ the Manhattan distance in cells from each UAV in service to the devices, weighte
 age a service would remove (AoI times predicted activity, both from the state). Moving one cell
 toward the devices that are worth serving is paid about c2 at once; the optimal policy is again
 unchanged (the potential is a function of the state alone).
+
+``shaping_target = "top"`` pulls each UAV toward *one* device instead: the U devices with the
+largest A_d p_d, matched to the UAVs in service by the assignment of least total distance
+(greedy-AoI's choice), Phi_pos = -c2 x that total distance in cells.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from policies.greedy import assign
+
 
 class Shaping:
     def __init__(self, coef: float, gamma: float, n_devices: int, a_max: int, position: float = 0.0,
-                 n_uavs: int = 1, device_cells: np.ndarray | None = None, cells: int = 11):
+                 n_uavs: int = 1, device_cells: np.ndarray | None = None, cells: int = 11, target: str = "mean"):
         self.gamma = float(gamma)
         self.scale = -float(coef) * float(a_max) / float(n_devices)  # the state holds A_d / A_max
         self.d, self.u = int(n_devices), int(n_uavs)
         self.position = float(position)
+        self.target = target
         if self.position:
             # device cells and UAV positions are both index / (cells - 1) in the state: distances back in cells
             self.dev = np.asarray(device_cells, dtype=np.float64).reshape(self.d, 2)
@@ -44,7 +51,7 @@ class Shaping:
         return phi
 
     def spread(self, obs: np.ndarray) -> float:
-        """sum over UAVs in service of the (A_d p_d)-weighted mean Manhattan distance to the devices, in cells."""
+        """The distance term of Phi_pos, in cells: ``target`` 'mean' (the module docstring) or 'top'."""
         d, u = self.d, self.u
         w = obs[:d].astype(np.float64) * obs[d : 2 * d]
         total = w.sum()
@@ -52,8 +59,19 @@ class Shaping:
             return 0.0
         pos = obs[2 * d : 2 * d + 2 * u].astype(np.float64).reshape(u, 2)
         away = obs[2 * d + 3 * u : 2 * d + 4 * u] > 0.5
-        dist = np.abs(self.dev[None] - pos[:, None]).sum(-1) * self.span  # (U, D) cells
-        return float((dist[~away] @ w).sum() / total)
+        dist = np.abs(self.dev[None] - pos[:, None]).sum(-1)[~away] * self.span  # (UAVs in service, D) cells
+        if self.target == "mean":
+            return float((dist @ w).sum() / total)
+        # 'top': the devices with the largest A_d p_d, one per UAV in service, matched to the UAVs by the
+        # assignment of least total distance (greedy-AoI's choice, with Manhattan for squared distance)
+        k = min(len(dist), int((w > 0).sum()))
+        if k == 0:
+            return 0.0
+        top = np.argsort(-w, kind="stable")[:k]
+        cost = dist[:, top]  # (UAVs, k): rows <= columns for assign() after a transpose if needed
+        cost = cost if cost.shape[0] <= cost.shape[1] else cost.T
+        cols = assign(cost.tolist())
+        return float(sum(cost[i][j] for i, j in enumerate(cols)))
 
     def __call__(self, reward: float, obs: np.ndarray, next_obs: np.ndarray) -> float:
         """r + gamma Phi(s') - Phi(s)."""

@@ -152,7 +152,7 @@ def train(
     if cfg.shaping or cfg.shaping_position:
         cells = _device_cells(sc, env, "shaping_position") if cfg.shaping_position else None
         shape = Shaping(cfg.shaping, cfg.gamma, env.core.n_devices, sc.aoi.a_max, cfg.shaping_position,
-                        env.core.n_uavs, cells, sc.grid.cells)
+                        env.core.n_uavs, cells, sc.grid.cells, cfg.shaping_target)
     guide = Guide(cfg.guide, env.core) if cfg.guide != "none" else None  # guide.py (option)
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
