@@ -56,6 +56,16 @@ def test_two_writers_of_one_target_get_their_own_temporaries(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["compare.json"]
 
 
+def test_files_get_the_mode_a_plain_open_would_give(tmp_path):
+    import os
+
+    umask = os.umask(0)
+    os.umask(umask)
+    atomic_write_text(tmp_path / "a.csv", "x")
+    (tmp_path / "b.csv").write_text("x")
+    assert (tmp_path / "a.csv").stat().st_mode & 0o777 == (tmp_path / "b.csv").stat().st_mode & 0o777 == 0o666 & ~umask
+
+
 def test_suffix_is_kept_for_writers_that_pick_a_format_by_name(tmp_path):
     with atomic_path(tmp_path / "a.gif", suffix=".tmp.gif") as tmp:
         assert tmp.name.endswith(".tmp.gif") and tmp.parent == tmp_path

@@ -168,11 +168,19 @@ def test_guided_runs_resume_bit_identically_and_differ_from_unguided(tmp_path):
     wa, wb = checkpoint.load(tmp_path / "a"), checkpoint.load(tmp_path / "b")
     for k in wa["q"]:
         assert torch.equal(wa["q"][k], wb["q"][k]), k
-    train("scenarios/tiny.toml", "genie", DqnConfig(**{**kw, "guide": "none"}), tmp_path / "c")
+    # the same random draws with a guide that never acts: the difference is the guide's doing alone
+    import policies.dqn.guide as guide_mod
+
+    real = guide_mod.Guide.action
+    guide_mod.Guide.action = lambda self, turn, mask: None
+    try:
+        train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / "c")
+    finally:
+        guide_mod.Guide.action = real
     wc = checkpoint.load(tmp_path / "c")
     acts_a, acts_c = (w["replay"]["actions"].numpy() for w in (wa, wc))
     assert acts_a.shape == acts_c.shape
-    assert (acts_a != acts_c).mean() > 0.2  # the guide changed the explored actions
+    assert (acts_a != acts_c).any()  # guided steps changed the explored actions
 
 
 def test_guide_settings_are_checked():
@@ -180,6 +188,12 @@ def test_guide_settings_are_checked():
         DqnConfig(guide="tdma")
     with pytest.raises(DesimError, match="guide_fraction"):
         DqnConfig(guide="greedy", guide_fraction=1.5)
+    with pytest.raises(DesimError, match="guide_fraction: expected a number"):
+        DqnConfig(guide="greedy", guide_fraction="abc")  # as `--set guide_fraction=abc` gives it
+    with pytest.raises(DesimError, match="guide_fraction"):
+        DqnConfig(guide_fraction=0.9)  # unused without a guide
+    with pytest.raises(DesimError, match="shaping_target"):
+        DqnConfig(shaping_target="top")  # unused without shaping_position
 
 
 # -- held-out evaluation and best weights (DqnConfig.eval_every, policies/dqn/selection.py) -----------
@@ -217,12 +231,34 @@ def test_eval_runs_keep_the_best_weights_and_act_with_them(tmp_path):
     assert differs == (steps[best] != 1200)
 
 
+def test_evaluations_leave_training_untouched(tmp_path):
+    from policies.dqn import checkpoint
+    from policies.dqn.train import train
+
+    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "e")
+    plain = {k: v for k, v in EVAL.items() if not k.startswith("eval_")}
+    train("scenarios/tiny.toml", "genie", DqnConfig(**plain), tmp_path / "p")
+    we, wp = checkpoint.load(tmp_path / "e"), checkpoint.load(tmp_path / "p")
+    for k in we["q"]:
+        assert torch.equal(we["q"][k], wp["q"][k]), k
+    assert torch.equal(we["replay"]["actions"], wp["replay"]["actions"])
+
+
 def test_eval_runs_resume_bit_identically(tmp_path):
+    import csv
+
     from policies.dqn import checkpoint
     from policies.dqn.train import train
 
     train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "a")
-    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "b", stop_after=700)
+    # killed after an evaluation (920) that came after its last checkpoint (840)
+    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "b", stop_after=950)
+    assert checkpoint.load(tmp_path / "b")["step"] == 840
+    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "b", stop_after=1)  # resume, one step
+    rows = list(csv.DictReader((tmp_path / "b" / "eval.csv").open()))
+    assert max(int(r["step"]) for r in rows) <= 840  # back to what the checkpoint knew...
+    best_row = [int(r["step"]) for r in rows if r["best"] == "1"]
+    assert best_row == [checkpoint.load(tmp_path / "b", "best.pt")["best_step"]]  # ...and best.pt agrees
     assert train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "b").resumed_from > 0
     for name in ("checkpoint.pt", "best.pt"):
         wa, wb = checkpoint.load(tmp_path / "a", name)["q"], checkpoint.load(tmp_path / "b", name)["q"]
@@ -235,7 +271,8 @@ def test_best_weights_are_asked_for_clearly(tmp_path):
     from policies.dqn.agent import DqnPolicy
     from policies.dqn.train import train
 
-    train("scenarios/tiny.toml", "genie", DqnConfig(**{**EVAL, "eval_every": 0, "total_timesteps": 300}), tmp_path / "p")
+    plain = {k: v for k, v in EVAL.items() if not k.startswith("eval_")}
+    train("scenarios/tiny.toml", "genie", DqnConfig(**{**plain, "total_timesteps": 300}), tmp_path / "p")
     assert not (tmp_path / "p" / "best.pt").exists()
     DqnPolicy.load(tmp_path / "p")  # no held-out evaluations: the last weights
     with pytest.raises(DesimError, match="eval_every"):
@@ -244,6 +281,14 @@ def test_best_weights_are_asked_for_clearly(tmp_path):
         DqnPolicy.load(tmp_path / "p", weights="newest")
     with pytest.raises(DesimError, match="eval_every"):
         DqnConfig(eval_every=-1)
+    with pytest.raises(DesimError, match="eval_slots"):
+        DqnConfig(eval_slots=500)  # unused without eval_every
+    # a fresh run in a folder an abandoned run left a best.pt in: the stale weights are removed
+    (tmp_path / "q").mkdir()
+    (tmp_path / "q" / "best.pt").write_bytes(b"stale")
+    train("scenarios/tiny.toml", "genie", DqnConfig(**{**plain, "total_timesteps": 300}), tmp_path / "q")
+    assert not (tmp_path / "q" / "best.pt").exists()
+    DqnPolicy.load(tmp_path / "q")
 
 
 # -- the position potential (DqnConfig.shaping_position) ------------------------------------------

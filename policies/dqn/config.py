@@ -118,17 +118,28 @@ class DqnConfig:
             errors.append(f"network: expected 'mlp' or 'device', got {self.network!r}")
         if self.credit not in ("step", "slot"):
             errors.append(f"credit: expected 'step' or 'slot', got {self.credit!r}")
+        for f in ("shaping", "shaping_position", "guide_fraction"):
+            v = getattr(self, f)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                errors.append(f"{f}: expected a number, got {v!r}")
+                object.__setattr__(self, f, 0.0)  # so the range checks below do not raise on the type
         if not (0 <= self.shaping < float("inf")):
             errors.append(f"shaping: expected a finite value >= 0, got {self.shaping!r}")
         if not (0 <= self.shaping_position < float("inf")):
             errors.append(f"shaping_position: expected a finite value >= 0, got {self.shaping_position!r}")
         if self.shaping_target not in ("mean", "top"):
             errors.append(f"shaping_target: expected 'mean' or 'top', got {self.shaping_target!r}")
+        elif self.shaping_target != "mean" and not self.shaping_position:
+            errors.append("shaping_target: only used with shaping_position > 0; set shaping_position or drop shaping_target")
+        if self.guide == "none" and self.guide_fraction != 0.5:
+            errors.append("guide_fraction: only used with guide = 'greedy'; set guide or drop guide_fraction")
+        if not self.eval_every and (self.eval_episodes, self.eval_slots) != (2, 2000):
+            errors.append("eval_episodes, eval_slots: only used with eval_every > 0; set eval_every or drop them")
         if self.credit == "slot" and (self.shaping or self.shaping_position):
             errors.append("shaping: reward shaping needs credit = 'step'; set shaping = 0 or credit = 'step'")
         if self.credit == "slot" and self.n_step != 1:
             errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
-        if not (isinstance(self.eval_every, int) and self.eval_every >= 0):
+        if isinstance(self.eval_every, bool) or not (isinstance(self.eval_every, int) and self.eval_every >= 0):
             errors.append(f"eval_every: expected a whole number >= 0 (0: off), got {self.eval_every!r}")
         if self.guide not in ("none", "greedy"):
             errors.append(f"guide: expected 'none' or 'greedy', got {self.guide!r}")

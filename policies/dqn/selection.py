@@ -17,7 +17,9 @@ seeds the documentation evaluates on (100-109, 1000-1009), so selecting on them
 does not look at the test data. Training episodes draw their seeds from the
 trainer's own generator and do not meet them except by a 1-in-10^8 chance.
 The evaluations use their own random streams: the training run's generators,
-and so its bit-identical resume, are untouched (tested).
+and so its weights, are the same with and without evaluations (tested). The
+checkpoint also holds the best weights, so a resumed run puts ``best.pt`` and
+``eval.csv`` back to what its checkpoint knew.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ class BestSelector:
         self.history: list[list[float]] = []  # [step, score, ergodic AoI, regret]
         self.best_score = -math.inf
         self.best_step = -1
+        self.best_payload: dict | None = None  # what best.pt holds; kept in the checkpoint too
 
     def due(self, step: int, final: bool = False) -> bool:
         last = int(self.history[-1][0]) if self.history else 0
@@ -68,8 +71,9 @@ class BestSelector:
         self.history.append([step, score, aoi, regret])
         if score > self.best_score:
             self.best_score, self.best_step = score, step
-            checkpoint.save(self.run_dir, {**meta, "q": q.state_dict(), "best_score": score, "best_step": step},
-                            BEST_FILENAME)
+            weights = {k: v.detach().clone() for k, v in q.state_dict().items()}
+            self.best_payload = {**meta, "q": weights, "best_score": score, "best_step": step}
+            checkpoint.save(self.run_dir, self.best_payload, BEST_FILENAME)
         self._write_log()
         return score
 
@@ -80,9 +84,16 @@ class BestSelector:
 
     def state_dict(self) -> dict:
         return {"history": [list(map(float, h)) for h in self.history], "best_score": float(self.best_score),
-                "best_step": int(self.best_step)}
+                "best_step": int(self.best_step), "best": self.best_payload}
 
     def load_state_dict(self, state: dict) -> None:
+        """Back to a checkpoint: eval.csv and best.pt are rewritten to what it knew (a killed run may
+        have evaluated, and written both, after its last checkpoint; the resumed run redoes that)."""
         self.history = [list(h) for h in state["history"]]
         self.best_score, self.best_step = float(state["best_score"]), int(state["best_step"])
-        self._write_log()  # drops rows a killed run wrote after its last checkpoint
+        self.best_payload = state.get("best")
+        if self.best_payload is None:
+            (self.run_dir / BEST_FILENAME).unlink(missing_ok=True)
+        else:
+            checkpoint.save(self.run_dir, self.best_payload, BEST_FILENAME)
+        self._write_log()

@@ -19,9 +19,9 @@ age a service would remove (AoI times predicted activity, both from the state). 
 toward the devices that are worth serving is paid about c2 at once; the optimal policy is again
 unchanged (the potential is a function of the state alone).
 
-``shaping_target = "top"`` pulls each UAV toward *one* device instead: the U devices with the
-largest A_d p_d, matched to the UAVs in service by the assignment of least total distance
-(greedy-AoI's choice), Phi_pos = -c2 x that total distance in cells.
+``shaping_target = "top"`` pulls each UAV toward *one* device instead: as many devices with the
+largest A_d p_d as there are UAVs in service (greedy-AoI's choice when no UAV is away), matched
+to those UAVs by the assignment of least total distance; Phi_pos = -c2 x that total distance in cells.
 """
 
 from __future__ import annotations

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from desim_uav.atomic import atomic_write_text
 from desim_uav.errors import DesimError
 from desim_uav.scenario import dump_toml, load_scenario
 from policies.dqn import checkpoint
@@ -36,7 +37,7 @@ from policies.dqn.network import QNetwork, build_q_network, numpy_forward
 from policies.dqn.nstep import NStep
 from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
-from policies.dqn.selection import BestSelector
+from policies.dqn.selection import BEST_FILENAME, EVAL_LOG, BestSelector
 from policies.dqn.shaping import Shaping
 from policies.dqn.update import linear_layers, td_loss_autograd, td_update
 
@@ -90,6 +91,7 @@ def train(
     n_act = int(env.action_space.n)
     torch.manual_seed(cfg.seed)
     cells = _device_cells(sc, env) if cfg.network == "device" else None
+    shaping_cells = _device_cells(sc, env, "shaping_position") if cfg.shaping_position else None
     net = (cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells, cfg.move_features, sc.grid.cells)
     q = build_q_network(*net)  # estimate network, theta_1
     target = build_q_network(*net)  # target network, theta_2
@@ -123,8 +125,10 @@ def train(
         obs, info = env.reset()
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
-        (run_dir / "scenario.toml").write_text(scenario_toml, encoding="utf-8")
-        (run_dir / "config.json").write_text(json.dumps({"predictor": predictor, **cfg.to_dict()}, indent=2) + "\n")
+        atomic_write_text(run_dir / "scenario.toml", scenario_toml)
+        atomic_write_text(run_dir / "config.json", json.dumps({"predictor": predictor, **cfg.to_dict()}, indent=2) + "\n")
+        for stale in (BEST_FILENAME, EVAL_LOG):  # a fresh start: nothing of an abandoned run may act or show
+            (run_dir / stale).unlink(missing_ok=True)
         obs, info = env.reset(seed=cfg.seed)
     log_path = run_dir / "log.csv"
     _truncate_log(log_path, log_rows)
@@ -150,9 +154,8 @@ def train(
     nstep = NStep(memory, cfg.n_step, cfg.gamma) if cfg.n_step > 1 else None
     shape = None
     if cfg.shaping or cfg.shaping_position:
-        cells = _device_cells(sc, env, "shaping_position") if cfg.shaping_position else None
         shape = Shaping(cfg.shaping, cfg.gamma, env.core.n_devices, sc.aoi.a_max, cfg.shaping_position,
-                        env.core.n_uavs, cells, sc.grid.cells, cfg.shaping_target)
+                        env.core.n_uavs, shaping_cells, sc.grid.cells, cfg.shaping_target)
     guide = Guide(cfg.guide, env.core) if cfg.guide != "none" else None  # guide.py (option)
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
