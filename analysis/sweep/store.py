@@ -44,8 +44,6 @@ LIBRARIES = ("numpy", "scipy", "simpy", "torch", "networkx", "matplotlib", "rich
 LABEL_COLUMNS = ("run_id", "policy", "predictor", "seed", "slots")
 
 
-
-
 def _json(obj: Any) -> str:
     return json.dumps(_finite(obj), indent=1, sort_keys=True)
 

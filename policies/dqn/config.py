@@ -131,9 +131,10 @@ class DqnConfig:
             errors.append(f"shaping_target: expected 'mean' or 'top', got {self.shaping_target!r}")
         elif self.shaping_target != "mean" and not self.shaping_position:
             errors.append("shaping_target: only used with shaping_position > 0; set shaping_position or drop shaping_target")
-        if self.guide == "none" and self.guide_fraction != 0.5:
+        default = _default
+        if self.guide == "none" and self.guide_fraction != default("guide_fraction"):
             errors.append("guide_fraction: only used with guide = 'greedy'; set guide or drop guide_fraction")
-        if not self.eval_every and (self.eval_episodes, self.eval_slots) != (2, 2000):
+        if not self.eval_every and (self.eval_episodes, self.eval_slots) != (default("eval_episodes"), default("eval_slots")):
             errors.append("eval_episodes, eval_slots: only used with eval_every > 0; set eval_every or drop them")
         if self.credit == "slot" and (self.shaping or self.shaping_position):
             errors.append("shaping: reward shaping needs credit = 'step'; set shaping = 0 or credit = 'step'")
@@ -189,11 +190,15 @@ class DqnConfig:
         """A hash of the settings; fields added after a run format was fixed count only when not at
         their defaults, so runs written before they existed still resume and load."""
         d = self.to_dict()
-        defaults = {f.name: f.default for f in fields(self)}
         for key in _ADDED_LATER:
-            if d.get(key) == defaults[key]:
+            if d.get(key) == _default(key):
                 del d[key]
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _default(name: str) -> Any:
+    """The dataclass default of field ``name`` (one place for the defaults: the field list above)."""
+    return DqnConfig.__dataclass_fields__[name].default
 
 
 #: fields added after session 1 (see :meth:`DqnConfig.digest`: they count only when not at their defaults)

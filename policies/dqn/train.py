@@ -90,8 +90,11 @@ def train(
     n_in = int(env.observation_space.shape[0])
     n_act = int(env.action_space.n)
     torch.manual_seed(cfg.seed)
-    cells = _device_cells(sc, env) if cfg.network == "device" else None
-    shaping_cells = _device_cells(sc, env, "shaping_position") if cfg.shaping_position else None
+    cells = _device_cells(sc, env, "network=device", "--set network=mlp") if cfg.network == "device" else None
+    shaping_cells = None
+    if cfg.shaping_position:  # checked here, before anything is written
+        shaping_cells = cells if cells is not None else _device_cells(sc, env, "shaping_position > 0",
+                                                                      "--set shaping_position=0")
     net = (cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells, cfg.move_features, sc.grid.cells)
     q = build_q_network(*net)  # estimate network, theta_1
     target = build_q_network(*net)  # target network, theta_2
@@ -273,15 +276,14 @@ def train(
     return TrainResult(run_dir, step, episode, resumed_from)
 
 
-def _device_cells(sc, env, what: str = "network") -> np.ndarray:
-    """The devices' grid cells as the state scales them, the constants of the per-device network
-    (and of the position potential)."""
+def _device_cells(sc, env, setting: str, fix: str) -> np.ndarray:
+    """The devices' grid cells as the state scales them: constants of the per-device network and of
+    the position potential, so ``setting`` needs a fixed layout (``fix``: how to do without it)."""
     from desim_uav.envs.features import cell_fraction
 
     if not sc.sim.fixed_world:
-        fix = "--set network=mlp" if what == "network" else "--set shaping_position=0"
-        raise DesimError(f"{what}={'device' if what == 'network' else '...'} needs sim.fixed_world = true: the device "
-                         f"positions are part of it; set it in the scenario or use {fix}")
+        raise DesimError(f"{setting} needs sim.fixed_world = true: the device positions are part of it; "
+                         f"set it in the scenario or use {fix}")
     return cell_fraction(env.core.device_cell, sc.grid.cells)
 
 
