@@ -216,9 +216,11 @@ def test_numpy_inference_matches_torch(tmp_path):
     assert len(set(a.arrays["served"].ravel().tolist())) > 3
 
 
-@pytest.mark.parametrize("loss, double_q", [("mse", False), ("huber", False), ("mse", True)])
-def test_hand_written_td_gradient_equals_autograd(loss, double_q):
-    """td_update's back-propagation by hand gives autograd's gradient and the same Adam step."""
+@pytest.mark.parametrize("loss, double_q, demo", [("mse", False, None), ("huber", False, None), ("mse", True, None),
+                                                   ("huber", True, (0.8, 2.0))])
+def test_hand_written_td_gradient_equals_autograd(loss, double_q, demo):
+    """td_update's back-propagation by hand gives autograd's gradient and the same Adam step
+    (with demo: plus DQfD's large-margin loss on the rows that have an expert action)."""
     import torch
 
     from policies.dqn.network import QNetwork
@@ -239,10 +241,14 @@ def test_hand_written_td_gradient_equals_autograd(loss, double_q):
         torch.rand(b, n_act, generator=gen) < 0.6,
     )
     batch[5][:, 0] = True  # "nobody, hover" is always valid
-    ref = td_loss_autograd(q2, target, batch, 0.9, loss, double_q)
+    if demo is not None:  # experts on about half the rows, some equal to the taken action
+        expert = torch.where(torch.rand(b, generator=gen) < 0.5, torch.randint(0, n_act, (b,), generator=gen), -1)
+        expert[:4] = batch[1][:4]
+        batch = batch + (expert,)
+    ref = td_loss_autograd(q2, target, batch, 0.9, loss, double_q, demo)
     ref.backward()
     opt = torch.optim.SGD(q.parameters(), lr=0.0)  # no step: compare the raw gradients
-    value = td_update(linear_layers(q), linear_layers(target), opt, batch, 0.9, loss, double_q)
+    value = td_update(linear_layers(q), linear_layers(target), opt, batch, 0.9, loss, double_q, demo)
     assert value == pytest.approx(ref.item(), rel=1e-5)
     for p, p2 in zip(q.parameters(), q2.parameters(), strict=True):
         assert p.grad is not None and float(p2.grad.abs().max()) > 0

@@ -341,3 +341,121 @@ def test_position_potential_needs_a_fixed_layout(tmp_path):
         train(sc, "genie", DqnConfig(total_timesteps=100, shaping_position=1.0), tmp_path / "x")
     with pytest.raises(DesimError, match="shaping"):
         DqnConfig(shaping_position=1.0, credit="slot")
+
+
+# -- demonstrations (DqnConfig.demo, policies/dqn/demo.py) ---------------------------------------------
+
+def test_margin_loss_by_hand():
+    from policies.dqn.demo import add_margin_gradient, margin_loss
+
+    q = torch.tensor([[1.0, 2.0, 0.5], [3.0, 2.0, 0.5], [0.0, 9.0, 0.0]])
+    expert = torch.tensor([0, 0, -1])
+    # row 0: max(1, 2.8, 1.3) - 1 = 1.8; row 1: the expert leads by more than the margin, 0; row 2: no expert
+    assert float(margin_loss(q, expert, 0.8)) == pytest.approx(1.8 / 3)
+    g = torch.zeros_like(q)
+    assert add_margin_gradient(q, expert, 0.8, 2.0, g) == pytest.approx(2 * 1.8 / 3)
+    want = torch.zeros_like(q)
+    want[0, 1], want[0, 0] = 2 / 3, -2 / 3  # up on the offending action, down on the expert's
+    assert torch.equal(g, want)
+
+
+def test_replay_keeps_its_first_transitions_and_their_experts():
+    mem = ReplayBuffer(5, 1, 2, keep=2)
+    for i in range(9):
+        mem.add([i], i % 2, float(i), [i + 1], False, [True, True], expert=i if i < 2 else -1)
+    assert mem.obs[:, 0].tolist() == [0, 1, 8, 6, 7]  # 0 and 1 kept; 2..8 ring over positions 2..4
+    assert mem.experts.tolist() == [0, 1, -1, -1, -1]
+    batch = mem.sample(32, np.random.default_rng(0))
+    assert len(batch) == 7 and set(batch[6].tolist()) <= {-1, 0, 1}
+    copy = ReplayBuffer(5, 1, 2, keep=2)
+    copy.load_state_dict(mem.state_dict())
+    assert torch.equal(copy.experts, mem.experts) and torch.equal(copy.obs, mem.obs) and copy.pos == mem.pos
+    plain = ReplayBuffer(5, 1, 2)
+    plain.add([0], 0, 0.0, [1], False, [True, True])
+    assert len(plain.sample(4, np.random.default_rng(0))) == 6 and not hasattr(plain, "experts")  # no keep: as before
+    with pytest.raises(ValueError, match="keep"):
+        ReplayBuffer(5, 1, 2, keep=5)
+
+
+DEMO = dict(total_timesteps=1500, horizon=40, learning_starts=200, buffer_size=1000, seed=3, demo="greedy", demo_steps=400)
+
+
+def test_demonstrations_are_greedys_actions_and_stay_in_memory(tmp_path):
+    """The first demo_steps transitions are the demonstrator's (replayed through the adapter they give greedy's
+    own actions), they survive the ring's wrap-around, and nothing after them carries an expert action."""
+    pytest.importorskip("gymnasium")
+    from desim_uav.envs import UavAoIEnv
+    from policies.dqn import checkpoint
+    from policies.dqn.guide import Guide
+    from policies.dqn.train import train
+
+    train("scenarios/tiny.toml", "genie", DqnConfig(**DEMO), tmp_path / "d")
+    replay = checkpoint.load(tmp_path / "d")["replay"]
+    experts, actions = replay["experts"].numpy(), replay["actions"].numpy()
+    assert replay["size"] == 1000  # 1500 steps into 1000 places: the ring wrapped
+    assert (experts[:400] >= 0).mean() > 0.95 and (experts[400:] == -1).all()
+    has = experts[:400] >= 0
+    assert np.array_equal(actions[:400][has], experts[:400][has])
+    # the same environment seed, acted by the guide adapter alone: the same first 400 actions
+    env = UavAoIEnv(scenario="scenarios/tiny.toml", predictor="genie", horizon=40)
+    _, info = env.reset(seed=DEMO["seed"])
+    guide, acted = Guide("greedy", env.core), []
+    while len(acted) < 400:
+        a = guide.action(info["uav"], info["action_mask"])
+        a = int(np.flatnonzero(info["action_mask"])[0]) if a is None else a
+        acted.append(a)
+        _, _, _, done, info = env.step(a)
+        if done:
+            _, info = env.reset()
+    assert np.array_equal(np.array(acted)[has], experts[:400][has])
+
+
+def test_demonstration_runs_resume_bit_identically(tmp_path):
+    from policies.dqn import checkpoint
+    from policies.dqn.train import train
+
+    train("scenarios/tiny.toml", "genie", DqnConfig(**DEMO), tmp_path / "a")
+    train("scenarios/tiny.toml", "genie", DqnConfig(**DEMO), tmp_path / "b", stop_after=300)  # inside the demonstrations
+    assert train("scenarios/tiny.toml", "genie", DqnConfig(**DEMO), tmp_path / "b").resumed_from > 0
+    wa, wb = checkpoint.load(tmp_path / "a"), checkpoint.load(tmp_path / "b")
+    for k in wa["q"]:
+        assert torch.equal(wa["q"][k], wb["q"][k]), k
+    assert torch.equal(wa["replay"]["experts"], wb["replay"]["experts"])
+
+
+def test_the_margin_loss_makes_q_imitate_the_demonstrations(tmp_path):
+    """Trained mostly on demonstrations, Q's greedy action is the demonstrator's on most demonstrated states;
+    with demo_weight = 0 (TD alone on the same data) it is not. (Rewards scaled by 0.01 so the margin, in Q's
+    units, is not drowned by TD errors of tens: with reward_scale = 1 the agreement was 25 %.)"""
+    from policies.dqn import checkpoint
+    from policies.dqn.agent import DqnPolicy
+    from policies.dqn.train import train
+
+    agree = {}
+    for w in (0.0, 5.0):
+        kw = {**DEMO, "total_timesteps": 2500, "demo_steps": 2000, "buffer_size": 2500, "train_frequency": 1,
+              "demo_weight": w, "learning_rate": 1e-3, "reward_scale": 0.01}
+        train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / str(w))
+        replay = checkpoint.load(tmp_path / str(w))["replay"]
+        has = replay["experts"][:2000] >= 0
+        policy = DqnPolicy.load(tmp_path / str(w))
+        with torch.no_grad():
+            q = policy.q(replay["obs"][:2000][has])
+        agree[w] = float((q.argmax(1) == replay["experts"][:2000][has]).float().mean())
+    assert agree[5.0] > 0.8 and agree[5.0] > agree[0.0] + 0.2, agree
+
+
+def test_demo_settings_are_checked():
+    with pytest.raises(DesimError, match="demo: expected"):
+        DqnConfig(demo="tdma")
+    with pytest.raises(DesimError, match="demo_steps, demo_margin: only used with demo"):
+        DqnConfig(demo_steps=10, demo_margin=0.1)
+    with pytest.raises(DesimError, match="demo_steps"):
+        DqnConfig(demo="greedy", total_timesteps=1000, demo_steps=1000)
+    with pytest.raises(DesimError, match="demo_margin: expected a number"):
+        DqnConfig(demo="greedy", demo_margin="wide")
+    with pytest.raises(DesimError, match="demo_margin: expected a finite value > 0"):
+        DqnConfig(demo="greedy", demo_margin=0.0)
+    with pytest.raises(DesimError, match="n_step = 1"):
+        DqnConfig(demo="greedy", n_step=3)
+    assert DqnConfig().digest() == DqnConfig(demo="none").digest()  # old runs keep their digest

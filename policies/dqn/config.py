@@ -67,6 +67,16 @@ class DqnConfig:
     not in the paper); 'none': Algorithm 1's uniform exploration"""
     guide_fraction: float = 0.5
     """share of the exploring steps that the guide decides (unused with guide = 'none')"""
+    demo: str = "none"
+    """'greedy': the first demo_steps steps are acted by the greedy-AoI policy (fed by the trainer's
+    predictor), kept in the replay memory for the whole run, and a large-margin loss pulls Q's greedy
+    action toward theirs (DQfD; policies/dqn/demo.py, docs/MODEL.md L22; not in the paper); 'none': off"""
+    demo_steps: int = 20_000
+    """environment steps acted by the demonstrator at the start (unused with demo = 'none')"""
+    demo_margin: float = 0.8
+    """DQfD's margin l(a_E, a), in the units of Q (rewards x reward_scale)"""
+    demo_weight: float = 1.0
+    """weight of the large-margin loss beside the TD loss"""
     shaping_position: float = 0.0
     """c2 of a second potential, -c2 x the (A_d p_d)-weighted Manhattan distance in cells from each UAV in
     service to the devices (policies/dqn/shaping.py, docs/MODEL.md L21; not in the paper; 0: off; needs
@@ -118,11 +128,11 @@ class DqnConfig:
             errors.append(f"network: expected 'mlp' or 'device', got {self.network!r}")
         if self.credit not in ("step", "slot"):
             errors.append(f"credit: expected 'step' or 'slot', got {self.credit!r}")
-        for f in ("shaping", "shaping_position", "guide_fraction"):
+        for f in ("shaping", "shaping_position", "guide_fraction", "demo_margin", "demo_weight"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 errors.append(f"{f}: expected a number, got {v!r}")
-                object.__setattr__(self, f, 0.0)  # so the range checks below do not raise on the type
+                object.__setattr__(self, f, _default(f))  # so the checks below neither raise nor repeat it
         if not (0 <= self.shaping < float("inf")):
             errors.append(f"shaping: expected a finite value >= 0, got {self.shaping!r}")
         if not (0 <= self.shaping_position < float("inf")):
@@ -142,6 +152,22 @@ class DqnConfig:
             errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
         if isinstance(self.eval_every, bool) or not (isinstance(self.eval_every, int) and self.eval_every >= 0):
             errors.append(f"eval_every: expected a whole number >= 0 (0: off), got {self.eval_every!r}")
+        if self.demo not in ("none", "greedy"):
+            errors.append(f"demo: expected 'none' or 'greedy', got {self.demo!r}")
+        elif self.demo == "none":
+            changed = [f for f in ("demo_steps", "demo_margin", "demo_weight") if getattr(self, f) != default(f)]
+            if changed:
+                errors.append(f"{', '.join(changed)}: only used with demo = 'greedy'; set demo or drop them")
+        else:
+            if not (isinstance(self.demo_steps, int) and 1 <= self.demo_steps < min(self.buffer_size, self.total_timesteps)):
+                errors.append(f"demo_steps: expected a whole number >= 1 and below both buffer_size and total_timesteps, "
+                              f"got {self.demo_steps!r}")
+            if self.credit != "step" or self.n_step != 1:
+                errors.append("demo: demonstrations need credit = 'step' and n_step = 1; set them or demo = 'none'")
+        if not (0 < self.demo_margin < float("inf")):
+            errors.append(f"demo_margin: expected a finite value > 0, got {self.demo_margin!r}")
+        if not (0 <= self.demo_weight < float("inf")):
+            errors.append(f"demo_weight: expected a finite value >= 0, got {self.demo_weight!r}")
         if self.guide not in ("none", "greedy"):
             errors.append(f"guide: expected 'none' or 'greedy', got {self.guide!r}")
         if not 0 <= self.guide_fraction <= 1:
@@ -203,7 +229,8 @@ def _default(name: str) -> Any:
 
 #: fields added after session 1 (see :meth:`DqnConfig.digest`: they count only when not at their defaults)
 _ADDED_LATER = ("epsilon_schedule", "exploration_fraction", "double_q", "credit", "network", "device_width", "n_step",
-                "shaping", "move_features", "guide", "guide_fraction", "eval_every", "eval_episodes", "eval_slots", "shaping_position", "shaping_target")
+                "shaping", "move_features", "guide", "guide_fraction", "eval_every", "eval_episodes", "eval_slots", "shaping_position", "shaping_target",
+                "demo", "demo_steps", "demo_margin", "demo_weight")
 
 
 #: Named starting points (``desim-uav train --recipe``); explicit settings override them.

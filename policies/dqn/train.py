@@ -100,7 +100,8 @@ def train(
     target = build_q_network(*net)  # target network, theta_2
     target.load_state_dict(q.state_dict())
     optimizer = FlatAdam(q, cfg.learning_rate)  # Adam (Table I), over one flat buffer: optim.py
-    memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act)
+    demo_steps = cfg.demo_steps if cfg.demo != "none" else 0  # demonstrations (demo.py, option)
+    memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act, keep=demo_steps)
     rng = np.random.default_rng(cfg.seed)
     step, episode, epsilon, log_rows = 0, 0, cfg.start_e, 0
     scenario_toml = dump_toml(sc, with_docs=False)
@@ -137,17 +138,18 @@ def train(
     _truncate_log(log_path, log_rows)
     board = None if writer is None else writer(str(tensorboard), purge_step=step if step else None)
     q_forward = numpy_forward(q)
+    demo_loss = (cfg.demo_margin, cfg.demo_weight) if demo_steps else None
     if isinstance(q, QNetwork):  # Table I's MLP: the gradient by hand (update.py)
         q_layers, target_layers = linear_layers(q), linear_layers(target)
 
         def gradient_step(batch) -> float:
-            return td_update(q_layers, target_layers, optimizer, batch, cfg.gamma, cfg.loss, cfg.double_q)
+            return td_update(q_layers, target_layers, optimizer, batch, cfg.gamma, cfg.loss, cfg.double_q, demo_loss)
     else:  # any other network: the same loss through autograd
 
         def gradient_step(batch) -> float:
             optimizer.zero_grad()
             with torch.enable_grad():
-                value = td_loss_autograd(q, target, batch, cfg.gamma, cfg.loss, cfg.double_q)
+                value = td_loss_autograd(q, target, batch, cfg.gamma, cfg.loss, cfg.double_q, demo_loss)
                 value.backward()
             optimizer.step()
             return float(value.detach())
@@ -160,6 +162,7 @@ def train(
         shape = Shaping(cfg.shaping, cfg.gamma, env.core.n_devices, sc.aoi.a_max, cfg.shaping_position,
                         env.core.n_uavs, shaping_cells, sc.grid.cells, cfg.shaping_target)
     guide = Guide(cfg.guide, env.core) if cfg.guide != "none" else None  # guide.py (option)
+    demonstrator = Guide(cfg.demo, env.core) if demo_steps else None  # demo.py (option)
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
     loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
@@ -196,7 +199,15 @@ def train(
             if linear_e:
                 epsilon = max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * step / linear_e)
             mask = info["action_mask"]
-            if rng.random() < epsilon:
+            expert = -1
+            if step < demo_steps:  # the demonstrator acts (demo.py); a masked choice explores instead
+                action = demonstrator.action(info["uav"], mask)
+                if action is None:
+                    valid = np.flatnonzero(mask)
+                    action = int(valid[rng.integers(len(valid))])
+                else:
+                    expert = action
+            elif rng.random() < epsilon:
                 action = None  # (guide.py, option: some exploring steps take the guide's action)
                 if guide is not None and rng.random() < cfg.guide_fraction:
                     action = guide.action(info["uav"], mask)
@@ -217,7 +228,7 @@ def train(
                 if truncated:
                     nstep.flush(next_obs, next_info["action_mask"])
             elif credit is None:
-                memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
+                memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, terminated, next_info["action_mask"], expert)
             else:
                 credit.acted(obs, action, info["uav"])
                 if next_info["slot"] != info["slot"] or truncated:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from policies.dqn.demo import add_margin_gradient, margin_loss
 from policies.dqn.network import QNetwork, masked_argmax, masked_max
 
 _NEG = torch.finfo(torch.float32).min
@@ -63,9 +64,13 @@ def td_update(
     gamma: float,
     loss: str = "mse",
     double_q: bool = False,
+    demo: tuple[float, float] | None = None,
 ) -> float:
-    """Set the gradients of ``estimate``'s layers to dL/dtheta_1, step ``optimizer``; return L."""
-    s, a, r, s2, done, m2 = batch
+    """Set the gradients of ``estimate``'s layers to dL/dtheta_1, step ``optimizer``; return L.
+
+    With ``demo = (margin, weight)`` and a seventh batch column of expert actions, L adds
+    weight x DQfD's large-margin loss (``policies/dqn/demo.py``)."""
+    s, a, r, s2, done, m2 = batch[:6]
     y = td_targets(target, r, s2, done, m2, gamma, estimate if double_q else None)
     # forward pass of theta_1, keeping each layer's input for the backward pass
     inputs = [s]
@@ -87,6 +92,8 @@ def td_update(
     # backward pass: only Q(s_b, a_b) enters the loss
     g = torch.zeros_like(out)
     g[rows, a] = d_q
+    if demo is not None:
+        value += add_margin_gradient(out, batch[6], demo[0], demo[1], g)
     for i in range(len(estimate) - 1, -1, -1):
         lin = estimate[i]
         if lin.weight.grad is None:  # a torch optimiser's first step
@@ -101,16 +108,18 @@ def td_update(
 
 
 def td_loss_autograd(q: QNetwork, target: QNetwork, batch: tuple[torch.Tensor, ...], gamma: float, loss: str = "mse",
-                     double_q: bool = False):
+                     double_q: bool = False, demo: tuple[float, float] | None = None):
     """The same loss through autograd (the reference the hand-written gradient is tested against)."""
-    s, a, r, s2, done, m2 = batch
+    s, a, r, s2, done, m2 = batch[:6]
     with torch.no_grad():
         if double_q:
             pick = masked_argmax(q(s2), m2)
             y = r + gamma * (1.0 - done) * target(s2).gather(1, pick[:, None]).squeeze(1)
         else:
             y = r + gamma * (1.0 - done) * masked_max(target(s2), m2)
-    q_sa = q(s).gather(1, a[:, None]).squeeze(1)
-    if loss == "mse":
-        return nn.functional.mse_loss(q_sa, y)
-    return nn.functional.smooth_l1_loss(q_sa, y)
+    q_s = q(s)
+    q_sa = q_s.gather(1, a[:, None]).squeeze(1)
+    value = nn.functional.mse_loss(q_sa, y) if loss == "mse" else nn.functional.smooth_l1_loss(q_sa, y)
+    if demo is not None:
+        value = value + demo[1] * margin_loss(q_s, batch[6], demo[0])
+    return value

@@ -1,0 +1,67 @@
+"""Learning from demonstrations (``DqnConfig.demo``; not in the paper, default 'none': off).
+
+DQfD (Hester et al., "Deep Q-learning from Demonstrations", AAAI 2018), in the
+form this trainer needs. With ``demo = "greedy"``:
+
+1. The first ``demo_steps`` environment steps are acted by the demonstrator,
+   the greedy-AoI policy (``policies/greedy.py``) fed by the trainer's own
+   predictor (greedy-genie for genie-DRL, greedy@fa for FA-DRL), through the
+   same adapter as the guide (``policies/dqn/guide.py``). Those transitions
+   carry the demonstrator's action as their *expert* action and stay in the
+   replay memory for the whole run (``ReplayBuffer(keep=demo_steps)``).
+2. Every gradient step adds to the TD loss ``demo_weight`` x DQfD's
+   large-margin loss on the expert rows of the mini-batch::
+
+       J_E = (1/B) sum_{b: expert} [ max_a ( Q(s_b, a) + l(a_E, a) ) - Q(s_b, a_E) ],
+       l(a_E, a) = demo_margin if a != a_E else 0,
+
+   which is 0 once the expert's action leads every other by the margin. The
+   TD loss is the whole of Algorithm 1's, on all rows, demonstrations included.
+3. After the demonstrations the agent acts as in Algorithm 1 (epsilon-greedy
+   on its own Q).
+
+The TD part learns what the demonstrator's schedule earns (the demonstrations
+are on-policy data for it), the margin keeps the greedy action of Q close to
+the demonstrator's where TD has not yet found better, and the learner improves
+on it where the values say so. The margin is in the units of Q, i.e. of the
+rewards times ``reward_scale``. The max runs over all actions, valid or not: a
+masked action is never chosen, so pushing its value down costs nothing.
+"""
+
+from __future__ import annotations
+
+import torch
+
+DEMOS = ("none", "greedy")
+
+
+def margin_terms(q_s: torch.Tensor, expert: torch.Tensor, margin: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Per row: J_E's summand (0 for rows without an expert), the argmax of Q + l, and the expert mask."""
+    has = expert >= 0
+    a_e = expert.clamp(min=0)
+    bonus = torch.full_like(q_s, float(margin))
+    bonus.scatter_(1, a_e[:, None], 0.0)
+    best, pick = (q_s + bonus).max(dim=1)
+    term = (best - q_s.gather(1, a_e[:, None]).squeeze(1)) * has
+    return term, pick, has
+
+
+def margin_loss(q_s: torch.Tensor, expert: torch.Tensor, margin: float) -> torch.Tensor:
+    """J_E of the module docstring (differentiable; the mean over the whole batch)."""
+    term, _, _ = margin_terms(q_s, expert, margin)
+    return term.sum() / q_s.shape[0]
+
+
+@torch.no_grad()
+def add_margin_gradient(q_s: torch.Tensor, expert: torch.Tensor, margin: float, weight: float, g: torch.Tensor) -> float:
+    """Add weight x dJ_E/dQ(s, .) into ``g`` (B x A); return weight x J_E.
+
+    dJ_E/dQ(s_b, a) = (1[a = pick_b] - 1[a = a_E,b]) / B on expert rows (zero where pick = a_E).
+    """
+    term, pick, has = margin_terms(q_s, expert, margin)
+    n = q_s.shape[0]
+    rows = torch.arange(n)
+    w = has.to(q_s.dtype) * (weight / n)
+    g.index_put_((rows, pick), w, accumulate=True)
+    g.index_put_((rows, expert.clamp(min=0)), -w, accumulate=True)
+    return weight * float(term.sum()) / n
