@@ -18,7 +18,8 @@ form this trainer needs. With ``demo = "greedy"``:
    which is 0 once the expert's action leads every other by the margin. The
    TD loss is the whole of Algorithm 1's, on all rows, demonstrations included.
 3. After the demonstrations the agent acts as in Algorithm 1 (epsilon-greedy
-   on its own Q).
+   on its own Q). The epsilon schedule runs from step 0 all the same (log.csv
+   shows it), so ``start_e`` sets how much the agent explores after them.
 
 The TD part learns what the demonstrator's schedule earns (the demonstrations
 are on-policy data for it), the margin keeps the greedy action of Q close to
