@@ -188,3 +188,21 @@ def test_device_policy_refuses_another_problem_of_the_same_input_size(tmp_path):
                         device_xy=np.zeros((5, 2)), device_cell=np.zeros((5, 2)), depots=np.zeros((4, 2)), scenario=sc)
     with pytest.raises(DesimError, match="other device positions"):
         policy.reset(seed=0, context=ctx)
+
+
+def test_dqfd_recipe_is_tuned_plus_demonstrations_and_short_runs_are_told_why(tmp_path, capsys):
+    import json
+
+    from desim_uav.cli.main import main
+
+    short = ["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "-n", "1000", "--recipe", "dqfd",
+             "--no-progress", "--horizon", "50", "--set", "learning_starts=100", "--set", "eval_slots=100"]
+    assert main(short + ["--out", str(tmp_path / "x")]) == 2  # 20k demonstration steps do not fit in 1 000
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "demo_steps" in err[0]
+    out = tmp_path / "d"
+    assert main(short + ["--set", "demo_steps=300", "--out", str(out)]) == 0
+    cfg = json.loads((out / "config.json").read_text())
+    assert (cfg["network"], cfg["double_q"], cfg["demo"], cfg["demo_steps"], cfg["demo_margin"]) == ("device", True, "greedy", 300, 0.1)
+    assert cfg["move_features"] and cfg["shaping"] == 50.0 and cfg["eval_every"] == 20_000 and cfg["start_e"] == 0.05
+    assert (out / "best.pt").exists()  # the final held-out evaluation of a run shorter than eval_every

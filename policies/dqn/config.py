@@ -243,3 +243,9 @@ RECIPES: dict[str, dict[str, Any]] = {
     "tuned": {"network": "device", "epsilon_schedule": "linear", "exploration_fraction": 0.3, "double_q": True,
               "loss": "huber", "reward_scale": 0.01},
 }
+#: 'dqfd': 'tuned' plus post-move distances, shaping c = 50, held-out selection every 20k steps, and
+#: 20k steps of greedy-AoI demonstrations with margin 0.1, then epsilon 0.05 (docs/MODEL.md L17-L22;
+#: the settings that level with or beat greedy-genie on `paper`, docs/PERFORMANCE.md, session 5).
+#: Not the paper's method: the learner starts from greedy's schedule.
+RECIPES["dqfd"] = {**RECIPES["tuned"], "move_features": True, "shaping": 50.0, "eval_every": 20_000, "demo": "greedy",
+                   "demo_margin": 0.1, "start_e": 0.05}
