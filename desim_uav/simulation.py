@@ -39,6 +39,22 @@ def policy_context(world: World) -> PolicyContext:
     )
 
 
+_TOML_CACHE: dict[int, tuple[Any, str]] = {}
+
+
+def _scenario_toml(sc) -> str:
+    """``dump_toml(sc)``, once per scenario object (scenarios are frozen; a short episode would
+    otherwise spend ≈ 0.5 ms of its setup writing the same text again)."""
+    hit = _TOML_CACHE.get(id(sc))
+    if hit is not None and hit[0] is sc:
+        return hit[1]
+    if len(_TOML_CACHE) > 64:
+        _TOML_CACHE.clear()
+    text = dump_toml(sc, with_docs=False)
+    _TOML_CACHE[id(sc)] = (sc, text)
+    return text
+
+
 def record_meta(world: World, policy: Any, predictor: Any) -> dict[str, Any]:
     """What a :class:`RunRecord` keeps about its run besides the per-slot arrays."""
     sc = world.scenario
@@ -47,7 +63,7 @@ def record_meta(world: World, policy: Any, predictor: Any) -> dict[str, Any]:
         policy=getattr(policy, "name", type(policy).__name__),
         predictor=getattr(predictor, "name", predictor if isinstance(predictor, str) else type(predictor).__name__),
         scenario=sc.name,
-        scenario_toml=dump_toml(sc, with_docs=False),
+        scenario_toml=_scenario_toml(sc),
         cells=world.cells,
         spacing_m=sc.grid.spacing_m,
         battery_j=sc.uav.battery_j,

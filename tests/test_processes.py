@@ -190,3 +190,19 @@ def test_records_are_consistent():
         for d in served[t]:
             if d >= 0 and a["W"][t, d]:
                 assert a["A"][t, d] == 1
+
+
+def test_traffic_blocks_grow_without_changing_the_draws():
+    """DeviceTraffic reads its stream in growing blocks (64, 128, ... 1024 rows); W(t) is the same as
+    comparing one big block of the same stream with q, slot by slot."""
+    import numpy as np
+
+    from desim_uav.processes.traffic import DeviceTraffic
+
+    p = np.array([[0.3, 0.9], [0.6, 0.1], [0.5, 0.5]])
+    tr = DeviceTraffic(p, 2, np.random.default_rng(11))
+    tr.set_event(0, True)
+    got = [tr.draw_list()[0] for _ in range(3000)]
+    ref = np.random.default_rng(11).random((3000, 3)) < tr.q
+    assert np.array_equal(np.array(got), ref)
+    assert tr._block.shape[0] == DeviceTraffic.BLOCK  # it reached the full block size

@@ -14,13 +14,17 @@ class DeviceTraffic:
 
     ``q`` = P(w_d(t) = 1 | S(t)) is recomputed only when an event toggles;
     each slot then costs one comparison of D uniforms with ``q``. Uniforms are
-    drawn in blocks, which keeps the trace a function of the seed alone.
+    drawn in blocks, which keeps the trace a function of the seed alone; the
+    blocks grow from ``FIRST_BLOCK`` rows to ``BLOCK`` (the stream is read in
+    order, so the values do not depend on the block sizes: tested), so that a
+    short episode does not pay for a thousand slots of uniforms.
 
     ``S`` is the current event vector as a tuple of bools (a new tuple at each
     toggle, so a reference taken in one slot stays that slot's S(t)).
     """
 
     BLOCK = 1024
+    FIRST_BLOCK = 64
     #: largest 2^K x D table of q precomputed for every joint event state
     TABLE_LIMIT = 1 << 22
     #: up to this many devices a slot compares Python floats; beyond, one numpy row
@@ -58,7 +62,8 @@ class DeviceTraffic:
 
     def _next_row(self) -> int:
         if self._i >= self._block.shape[0]:
-            self._block = self.rng.random((self.BLOCK, self.n_devices))
+            rows = min(self.BLOCK, max(self.FIRST_BLOCK, 2 * self._block.shape[0]))
+            self._block = self.rng.random((rows, self.n_devices))
             self._rows = self._block.tolist() if self._lists else []
             self._i = 0
         i = self._i

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Generator
+from functools import lru_cache
 
 from simpy.core import Environment
 
@@ -49,12 +50,9 @@ class Uav:
         self.trips = 0
         self._path: list[tuple[int, int]] = []
         self._recalled = env.event()
-        m = cells - 1
-        self._steps = [[min(x, m - x) + min(y, m - y) for y in range(cells)] for x in range(cells)]
-        #: per cell, the battery below which one more slot of service could strand the UAV
-        self.recall_floor = [
-            [s * fly_cost + max_service_cost + fly_cost for s in row] for row in self._steps
-        ]
+        #: per cell: grid steps to the nearest depot, and the battery below which one more slot of
+        #: service could strand the UAV (read-only tables, shared by every UAV of the same geometry)
+        self._steps, self.recall_floor = _depot_tables(cells, fly_cost, max_service_cost)
         self.process = env.process(self.recharge_cycle())
 
     # -- state ---------------------------------------------------------------------
@@ -103,3 +101,11 @@ class Uav:
             self.mode = SERVICE
             self.trips += 1
             self._recalled = self.env.event()
+
+
+@lru_cache(maxsize=32)
+def _depot_tables(cells: int, fly_cost: int, max_service_cost: int) -> tuple[list[list[int]], list[list[int]]]:
+    m = cells - 1
+    steps = [[min(x, m - x) + min(y, m - y) for y in range(cells)] for x in range(cells)]
+    floor = [[s * fly_cost + max_service_cost + fly_cost for s in row] for row in steps]
+    return steps, floor
