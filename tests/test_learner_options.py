@@ -393,7 +393,7 @@ def test_demonstrations_are_greedys_actions_and_stay_in_memory(tmp_path):
     replay = checkpoint.load(tmp_path / "d")["replay"]
     experts, actions = replay["experts"].numpy(), replay["actions"].numpy()
     assert replay["size"] == 1000  # 1500 steps into 1000 places: the ring wrapped
-    assert (experts[:400] >= 0).mean() > 0.95 and (experts[400:] == -1).all()
+    assert (experts[:400] >= 0).all() and (experts[400:] == -1).all()  # greedy's own plan is never masked
     has = experts[:400] >= 0
     assert np.array_equal(actions[:400][has], experts[:400][has])
     # the same environment seed, acted by the guide adapter alone: the same first 400 actions
@@ -458,4 +458,12 @@ def test_demo_settings_are_checked():
         DqnConfig(demo="greedy", demo_margin=0.0)
     with pytest.raises(DesimError, match="n_step = 1"):
         DqnConfig(demo="greedy", n_step=3)
-    assert DqnConfig().digest() == DqnConfig(demo="none").digest()  # old runs keep their digest
+    with pytest.raises(DesimError, match="demo_steps: expected a whole number"):
+        DqnConfig(demo="greedy", demo_steps=True)
+    with pytest.raises(DesimError, match="buffer_size"):  # a one-line error, not a TypeError from the bound
+        DqnConfig(demo="greedy", buffer_size="big")
+    with pytest.raises(DesimError, match=r"raise the steps \(--steps\)"):
+        DqnConfig(demo="greedy", total_timesteps=4000)
+    # runs written before the demo fields existed keep their digests (values of session 4's code)
+    assert DqnConfig().digest() == "54ce828f46b7bac8"
+    assert DqnConfig.from_recipe("tuned").digest() == "e6fa324a67f13626"

@@ -206,3 +206,18 @@ def test_traffic_blocks_grow_without_changing_the_draws():
     ref = np.random.default_rng(11).random((3000, 3)) < tr.q
     assert np.array_equal(np.array(got), ref)
     assert tr._block.shape[0] == DeviceTraffic.BLOCK  # it reached the full block size
+    many = np.full((DeviceTraffic.LIST_LIMIT + 2, 1), 0.4)  # beyond LIST_LIMIT: the numpy path
+    tr = DeviceTraffic(many, 1, np.random.default_rng(12))
+    tr.set_event(0, True)
+    got = [tr.draw_list()[0] for _ in range(300)]
+    assert np.array_equal(np.array(got), np.random.default_rng(12).random((300, many.shape[0])) < tr.q)
+
+
+def test_the_records_scenario_text_is_cached_per_scenario_object():
+    from desim_uav.scenario import dump_toml, load_scenario
+    from desim_uav.simulation import _scenario_toml
+
+    a, b = load_scenario("paper"), load_scenario("paper").override({"grid.cells": 9})
+    assert _scenario_toml(a) == dump_toml(a, with_docs=False)
+    assert _scenario_toml(a) is _scenario_toml(a)  # a hit
+    assert _scenario_toml(b) == dump_toml(b, with_docs=False) != _scenario_toml(a)  # another object, its own text

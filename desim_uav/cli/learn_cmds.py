@@ -28,7 +28,7 @@ def add_parsers(sub) -> None:
                    "linear epsilon, Double DQN, Huber, reward scale 0.01, which is what learns on the "
                    "paper scenario (docs/PERFORMANCE.md); dqfd = tuned plus 20k steps of greedy-AoI demonstrations "
                    "(DQfD, not the paper's method), post-move distances, shaping and held-out selection, which "
-                   "levels with greedy-genie (docs/MODEL.md L22). Flags and --set override any of them")
+                   "scores at least greedy-genie's reward (docs/MODEL.md L22). Flags and --set override any of them")
     t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (table1: 200)")
     t.add_argument("--loss", choices=("mse", "huber"), default=None, help="TD loss (Table I: mse)")
     t.add_argument("--reward-scale", type=float, default=None, help="multiply rewards in the TD targets (table1: 1)")

@@ -104,8 +104,9 @@ class Uav:
 
 
 @lru_cache(maxsize=32)
-def _depot_tables(cells: int, fly_cost: int, max_service_cost: int) -> tuple[list[list[int]], list[list[int]]]:
+def _depot_tables(cells: int, fly_cost: int, max_service_cost: int) -> tuple[tuple[tuple[int, ...], ...], ...]:
+    """Per cell: grid steps to the nearest depot, and the recall floor (tuples: shared, so read-only)."""
     m = cells - 1
-    steps = [[min(x, m - x) + min(y, m - y) for y in range(cells)] for x in range(cells)]
-    floor = [[s * fly_cost + max_service_cost + fly_cost for s in row] for row in steps]
+    steps = tuple(tuple(min(x, m - x) + min(y, m - y) for y in range(cells)) for x in range(cells))
+    floor = tuple(tuple(s * fly_cost + max_service_cost + fly_cost for s in row) for row in steps)
     return steps, floor

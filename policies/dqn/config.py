@@ -9,6 +9,9 @@ from typing import Any
 
 from desim_uav.errors import DesimError
 
+#: demonstrators of ``DqnConfig.demo`` (policies/dqn/demo.py)
+DEMOS = ("none", "greedy")
+
 
 @dataclass(frozen=True)
 class DqnConfig:
@@ -152,16 +155,21 @@ class DqnConfig:
             errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
         if isinstance(self.eval_every, bool) or not (isinstance(self.eval_every, int) and self.eval_every >= 0):
             errors.append(f"eval_every: expected a whole number >= 0 (0: off), got {self.eval_every!r}")
-        if self.demo not in ("none", "greedy"):
-            errors.append(f"demo: expected 'none' or 'greedy', got {self.demo!r}")
+        if self.demo not in DEMOS:
+            errors.append(f"demo: expected one of {', '.join(map(repr, DEMOS))}, got {self.demo!r}")
         elif self.demo == "none":
             changed = [f for f in ("demo_steps", "demo_margin", "demo_weight") if getattr(self, f) != default(f)]
             if changed:
                 errors.append(f"{', '.join(changed)}: only used with demo = 'greedy'; set demo or drop them")
         else:
-            if not (isinstance(self.demo_steps, int) and 1 <= self.demo_steps < min(self.buffer_size, self.total_timesteps)):
-                errors.append(f"demo_steps: expected a whole number >= 1 and below both buffer_size and total_timesteps, "
-                              f"got {self.demo_steps!r}")
+            room = min(self.buffer_size, self.total_timesteps) if all(
+                isinstance(v, int) for v in (self.buffer_size, self.total_timesteps)) else None
+            if isinstance(self.demo_steps, bool) or not isinstance(self.demo_steps, int) or self.demo_steps < 1:
+                errors.append(f"demo_steps: expected a whole number >= 1, got {self.demo_steps!r}")
+            elif room is not None and self.demo_steps >= room:
+                errors.append(f"demo_steps: {self.demo_steps} demonstration steps need total_timesteps and buffer_size "
+                              f"above them (now {self.total_timesteps} and {self.buffer_size}); raise the steps "
+                              f"(--steps) or lower demo_steps (--set demo_steps=N)")
             if self.credit != "step" or self.n_step != 1:
                 errors.append("demo: demonstrations need credit = 'step' and n_step = 1; set them or demo = 'none'")
         if not (0 < self.demo_margin < float("inf")):

@@ -33,8 +33,6 @@ from __future__ import annotations
 
 import torch
 
-DEMOS = ("none", "greedy")
-
 
 def margin_terms(q_s: torch.Tensor, expert: torch.Tensor, margin: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Per row: J_E's summand (0 for rows without an expert), the argmax of Q + l, and the expert mask."""
