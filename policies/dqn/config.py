@@ -9,8 +9,9 @@ from typing import Any
 
 from desim_uav.errors import DesimError
 
-#: demonstrators of ``DqnConfig.demo`` (policies/dqn/demo.py)
-DEMOS = ("none", "greedy")
+#: the policies that can guide exploration (``DqnConfig.guide``, policies/dqn/guide.py) or demonstrate
+#: (``DqnConfig.demo``, policies/dqn/demo.py): both act through the same adapter
+GUIDES = ("none", "greedy")
 
 
 @dataclass(frozen=True)
@@ -155,8 +156,8 @@ class DqnConfig:
             errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
         if isinstance(self.eval_every, bool) or not (isinstance(self.eval_every, int) and self.eval_every >= 0):
             errors.append(f"eval_every: expected a whole number >= 0 (0: off), got {self.eval_every!r}")
-        if self.demo not in DEMOS:
-            errors.append(f"demo: expected one of {', '.join(map(repr, DEMOS))}, got {self.demo!r}")
+        if self.demo not in GUIDES:
+            errors.append(f"demo: expected {' or '.join(map(repr, GUIDES))}, got {self.demo!r}")
         elif self.demo == "none":
             changed = [f for f in ("demo_steps", "demo_margin", "demo_weight") if getattr(self, f) != default(f)]
             if changed:
@@ -176,8 +177,8 @@ class DqnConfig:
             errors.append(f"demo_margin: expected a finite value > 0, got {self.demo_margin!r}")
         if not (0 <= self.demo_weight < float("inf")):
             errors.append(f"demo_weight: expected a finite value >= 0, got {self.demo_weight!r}")
-        if self.guide not in ("none", "greedy"):
-            errors.append(f"guide: expected 'none' or 'greedy', got {self.guide!r}")
+        if self.guide not in GUIDES:
+            errors.append(f"guide: expected {' or '.join(map(repr, GUIDES))}, got {self.guide!r}")
         if not 0 <= self.guide_fraction <= 1:
             errors.append(f"guide_fraction: expected a value in [0, 1], got {self.guide_fraction!r}")
         if not isinstance(self.move_features, bool):

@@ -23,8 +23,6 @@ from desim_uav.envs.features import encode_action
 from desim_uav.simulation import policy_context
 from policies.registry import make_policy
 
-GUIDES = ("none", "greedy")
-
 
 class Guide:
     """The guide policy's action for one UAV of the current slot of an :class:`~desim_uav.envs.core.EnvCore`."""

@@ -9,8 +9,8 @@ of eq. (reward_function), the quantity the DQN maximises, is the score.
 * ``eval.csv`` in the run folder lists every evaluation (step, score, ergodic AoI, regret).
 * ``best.pt`` holds the weights with the best score so far (written atomically).
 * A run trained this way acts with its best weights: :meth:`policies.dqn.agent.DqnPolicy.load`
-  picks ``best.pt`` when the run's config has ``eval_every > 0``, ``policy.pt`` otherwise
-  (``weights="last"`` asks for the last weights explicitly).
+  picks ``best.pt`` where the run folder has one (only ``eval_every > 0`` writes it), ``policy.pt``
+  otherwise (``weights="last"`` asks for the last weights explicitly).
 
 The held-out seeds are fixed, so the selection is reproducible; they are not the
 seeds the documentation evaluates on (100-109, 1000-1009), so selecting on them

@@ -169,6 +169,11 @@ def train(
     t_start, s_start = time.perf_counter(), step
     ran = 0
 
+    def uniform(mask) -> int:
+        """A uniformly random valid action: the same draw as rng.choice(valid), cheaper."""
+        valid = np.flatnonzero(mask)
+        return int(valid[rng.integers(len(valid))])
+
     def run_meta(finished: bool) -> dict:
         return {
             "config": cfg.to_dict(), "config_digest": cfg.digest(), "scenario_toml": scenario_toml,
@@ -203,8 +208,7 @@ def train(
             if step < demo_steps:  # the demonstrator acts (demo.py); a masked choice explores instead
                 action = demonstrator.action(info["uav"], mask)
                 if action is None:
-                    valid = np.flatnonzero(mask)
-                    action = int(valid[rng.integers(len(valid))])
+                    action = uniform(mask)
                 else:
                     expert = action
             elif rng.random() < epsilon:
@@ -212,8 +216,7 @@ def train(
                 if guide is not None and rng.random() < cfg.guide_fraction:
                     action = guide.action(info["uav"], mask)
                 if action is None:
-                    valid = np.flatnonzero(mask)
-                    action = int(valid[rng.integers(len(valid))])  # the same draw as rng.choice(valid), cheaper
+                    action = uniform(mask)
             else:  # the estimate network's current weights, read through numpy views
                 q_obs = q_forward(obs)
                 q_obs[mask == 0] = -np.inf
