@@ -267,6 +267,10 @@ def exact_aoi(scenario: Any, policy: str, seed: int | None = None) -> ExactAoi:
         raise DesimError(f"exact evaluation covers policies {', '.join(EXACT_POLICIES)}; got {policy!r}")
     world = build_world(scenario, seed)
     sc = world.scenario
+    if sc.events.holding != "geometric":
+        raise DesimError(
+            f'exact evaluation assumes Markov events (events.holding = "geometric"), got {sc.events.holding!r}; simulate it'
+        )
     a_max, d, u = sc.aoi.a_max, world.n_devices, world.n_uavs
     P_S, pi_S, q, reset_q = _model(world, sc.aoi.reset)
     if policy == "tdma":

@@ -128,6 +128,8 @@ class Simulation:
                 world.eps_off[k],
                 stream(world.seed, "events", k),
                 self.traffic.set_event,
+                holding=sc.events.holding,
+                holding_cv=sc.events.holding_cv,
             )
             for k in range(world.n_events)
         ]

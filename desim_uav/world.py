@@ -113,17 +113,18 @@ def _activation(sc: Scenario, seed: int) -> np.ndarray:
     rng = stream(seed, "activation")
     if act == "uniform":
         return rng.random((d, k))
+    low, high = sc.events.link_strength
     if act == "sparse":
-        # each event reaches each device with probability 1/2, and then strongly (p ~ U(0.8, 1));
+        # each event reaches each device with probability 1/2, with p ~ U(low, high);
         # a device no event reaches gets one at random, so every device can be active
         links = rng.random((d, k)) < 0.5
-        strength = rng.uniform(0.8, 1.0, size=(d, k))
+        strength = rng.uniform(low, high, size=(d, k))
         lonely = ~links.any(axis=1)
         links[np.flatnonzero(lonely), rng.integers(0, k, size=int(lonely.sum()))] = True
         return np.where(links, strength, 0.0)
-    # "one_per_device": device d listens only to event d mod K, strongly
+    # "one_per_device": device d listens only to event d mod K
     p = np.zeros((d, k))
-    p[np.arange(d), np.arange(d) % k] = rng.uniform(0.6, 1.0, size=d)
+    p[np.arange(d), np.arange(d) % k] = rng.uniform(low, high, size=d)
     return p
 
 

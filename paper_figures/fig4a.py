@@ -1,12 +1,21 @@
 """Fig. 4a: the FA's MSE over time for D = 7 and D = 10, and the LSTM's training and validation loss.
 
-Left: MSE(t) = (1/D) sum_d (Y_d(t) - Y~_d(t))^2 between the true activation
-probability Y_d(t) = 1 - prod_k (1 - S_k(t) p_dk) (eq. (activation_Prop)) and
-the FA's prediction from W(0..t-1) (eq. (activation_t_1)), averaged over
-``fa_traces`` independent traces started from the stationary law, with a 95%
-t-band; the prior (the stationary marginal, what the FA predicts at t = 0)
-is drawn beside it, and the paper's 0.5% line. The traffic is the profile
-scenario's with D = 7 and D = 10 devices (its generator draws p_dk for each).
+Left: MSE(t) = (1/D) sum_d (Y_d(t) - Y~_d(t))^2 between a true activation
+probability Y_d(t) and the FA's prediction Y~_d(t) from W(0..t-1)
+(eq. (activation_t_1)), averaged over ``fa_traces`` independent traces started
+from the stationary law, with a 95% t-band, under both readings of "the true
+activation probabilities" (docs/MODEL.md, row P2):
+
+* solid, against P(w_d(t) = 1 | S(t-1)): eq. (activation_t_1) at the true
+  S(t-1), the formula the FA evaluates at its estimate S*(t-1) (from t = 1;
+  S(-1) does not exist);
+* dashed, against P(w_d(t) = 1 | S(t)), eq. (activation_Prop): includes the
+  flips of slot t, which no predictor can foresee (a floor).
+
+The prior (the stationary marginal, what the FA predicts at t = 0) against
+P(w | S(t)) is dotted, beside the paper's 0.5% line. The traffic is the
+profile scenario's with D = 7 and D = 10 devices (its generator draws p_dk for
+each).
 
 Right: the per-slot binary cross-entropy of the LSTM (Sec. IV-B) on its
 training and validation sequences per epoch, trained on ``lstm_train_slots``
@@ -21,10 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
-from desim_uav.model.traffic import activation_probability
 from desim_uav.prediction.forward import predict
 from desim_uav.prediction.joint import JointChain
-from desim_uav.prediction.kpi import mse_over_time
+from desim_uav.prediction.kpi import (
+    mse_over_time,
+    truth_given_current_state,
+    truth_given_previous_state,
+)
 from desim_uav.prediction.synthetic import sample_activity
 from desim_uav.scenario import load_scenario
 from desim_uav.world import build_world
@@ -43,25 +55,48 @@ def traffic(profile: Profile, n_devices: int):
     return world.eps_on, world.eps_off, world.activation
 
 
-def mse_curves(profile: Profile, n_devices: int, progress: Progress | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(R, T) FA MSE curves and (R, T) prior MSE curves over ``fa_traces`` traces of ``fa_trace_slots`` slots."""
+#: the two readings of the MSE: CSV/summary key, legend label, line style
+READINGS = (("vs S(t-1)", "FA vs P(w(t) | S(t-1))", "-"), ("vs S(t)", "FA vs P(w(t) | S(t))", "--"))
+
+
+def mse_curves(profile: Profile, n_devices: int, progress: Progress | None = None) -> dict[str, np.ndarray]:
+    """(R, T) MSE curves over ``fa_traces`` traces of ``fa_trace_slots`` slots.
+
+    Keys: the FA under each reading of :data:`READINGS` (column 0 of "vs S(t-1)" is NaN), and
+    "prior vs S(t)", the stationary marginal against P(w(t) | S(t)).
+    """
     eps_on, eps_off, p = traffic(profile, n_devices)
     chain = JointChain.from_params(eps_on, eps_off, p)
     prior = chain.init @ chain.q  # (D,) the stationary marginal
-    fa, base = [], []
+    out: dict[str, list] = {"vs S(t-1)": [], "vs S(t)": [], "prior vs S(t)": []}
     for r in range(profile.fa_traces):
         w, s = sample_activity(eps_on, eps_off, p, profile.fa_trace_slots, profile.eval_seed + r)
-        truth = activation_probability(s, p)
-        fa.append(mse_over_time(truth, predict(chain, w, "fa")))
-        base.append(mse_over_time(truth, np.broadcast_to(prior, truth.shape)))
+        now = truth_given_current_state(s, p)
+        prob = predict(chain, w, "fa")
+        out["vs S(t-1)"].append(mse_over_time(truth_given_previous_state(s, p, eps_on, eps_off), prob))
+        out["vs S(t)"].append(mse_over_time(now, prob))
+        out["prior vs S(t)"].append(mse_over_time(now, np.broadcast_to(prior, now.shape)))
         if progress and (r + 1) % 50 == 0:
             progress(f"fig4a: FA MSE, D = {n_devices}", r + 1, profile.fa_traces)
-    return np.array(fa), np.array(base)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def claim_summary(mean: np.ndarray) -> dict:
+    """How a mean MSE curve stands against the paper's "less than 0.5 % after 12 slots"."""
+    tail = slice(min(CLAIM_SLOT, mean.size - 1), None)
+    first = int(np.flatnonzero(np.isfinite(mean))[0])
+    return {
+        "first_scored_slot": first, "mse_first_scored_slot": float(mean[first]),
+        "mse_at_claim_slot": float(mean[min(CLAIM_SLOT, mean.size - 1)]),
+        "mean_mse_from_claim_slot": float(mean[tail].mean()),
+        "share_of_slots_below_from_claim_slot": float(np.mean(mean[tail] < THRESHOLD)),
+        "first_slot_staying_below": first_slot_below(mean, THRESHOLD),
+    }
 
 
 def first_slot_below(curve: np.ndarray, threshold: float) -> int | None:
-    """The first slot t from which curve[t:] stays below ``threshold`` (None if never)."""
-    above = np.flatnonzero(curve >= threshold)
+    """The first slot t from which curve[t:] stays below ``threshold`` (None if never; NaN is not below)."""
+    above = np.flatnonzero(~(curve < threshold))
     t = 0 if above.size == 0 else int(above[-1]) + 1
     return t if t < curve.size else None
 
@@ -85,18 +120,21 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     summary: dict = {"profile": profile.name, "traces": profile.fa_traces, "slots": profile.fa_trace_slots,
                      "threshold": THRESHOLD, "claim_slot": CLAIM_SLOT}
     for d, color in ((7, "tab:blue"), (10, "tab:red")):
-        fa, base = mse_curves(profile, d, progress)
-        mean, half = band(ax, t, fa, f"FA, D = {d}", color, floor=1e-5)
-        prior, _ = band(ax, t, base, f"prior (stationary), D = {d}", color, ls=":", floor=1e-5)
-        cols.update({f"fa D={d}": mean, f"fa D={d} lo": mean - half, f"fa D={d} hi": mean + half,
-                     f"prior D={d}": prior})
-        tail = slice(min(CLAIM_SLOT, t.size - 1), None)
-        summary[f"D={d}"] = {
-            "mse_slot0": float(mean[0]), "mse_at_claim_slot": float(mean[min(CLAIM_SLOT, t.size - 1)]),
-            "mean_mse_from_claim_slot": float(mean[tail].mean()), "prior_mse": float(prior.mean()),
-            "share_of_slots_below_from_claim_slot": float(np.mean(mean[tail] < THRESHOLD)),
-            "first_slot_staying_below": first_slot_below(mean, THRESHOLD),
-        }
+        curves = mse_curves(profile, d, progress)
+        summary[f"D={d}"] = {}
+        for key, label, ls in READINGS:
+            rows = curves[key]
+            scored = slice(1, None) if key == "vs S(t-1)" else slice(None)  # S(-1) does not exist
+            mean = np.full(t.size, np.nan)
+            half = np.full(t.size, np.nan)
+            mean[scored], half[scored] = band(ax, t[scored], rows[:, scored], f"{label}, D = {d}", color, ls=ls,
+                                              floor=1e-6)
+            cols.update({f"fa {key} D={d}": mean, f"fa {key} D={d} lo": mean - half,
+                         f"fa {key} D={d} hi": mean + half})
+            summary[f"D={d}"][key] = claim_summary(mean)
+        prior, _ = band(ax, t, curves["prior vs S(t)"], f"prior vs P(w(t) | S(t)), D = {d}", color, ls=":", floor=1e-6)
+        cols[f"prior vs S(t) D={d}"] = prior
+        summary[f"D={d}"]["prior_mse"] = float(prior.mean())
     ax.axhline(THRESHOLD, color="k", lw=0.8, ls="--", label="0.5 %")
     ax.set_yscale("log")
     ax.set_xlabel("time slot t (prediction from W(0..t-1))")

@@ -26,11 +26,13 @@ def lines(out: Path) -> list[str]:
     res: list[str] = []
     f4a = _load(out, "fig4a")
     for d in ("D=7", "D=10"):
-        if d in f4a:
-            s = f4a[d]
-            res.append(f"fig4a {d}: MSE slot 0 {100 * s['mse_slot0']:.1f} %, slot 12 {100 * s['mse_at_claim_slot']:.2f} %, "
-                       f"mean over slots 12.. {100 * s['mean_mse_from_claim_slot']:.2f} % "
-                       f"(below 0.5 % at {100 * s['share_of_slots_below_from_claim_slot']:.0f} % of those slots)")
+        for reading in ("vs S(t-1)", "vs S(t)"):
+            if reading in f4a.get(d, {}):
+                s = f4a[d][reading]
+                res.append(f"fig4a {d} MSE {reading}: slot {s['first_scored_slot']} {100 * s['mse_first_scored_slot']:.1f} %, "
+                           f"slot 12 {100 * s['mse_at_claim_slot']:.2f} %, "
+                           f"mean over slots 12.. {100 * s['mean_mse_from_claim_slot']:.2f} % "
+                           f"(below 0.5 % at {100 * s['share_of_slots_below_from_claim_slot']:.0f} % of those slots)")
     if "lstm" in f4a:
         s = f4a["lstm"]
         res.append(f"fig4a LSTM: {s['epochs']} epochs, best {s['best_epoch']}, best validation BCE {s['best_val_loss']:.3f}")
@@ -58,7 +60,8 @@ def lines(out: Path) -> list[str]:
         res.append(f"table3 {k}: " + ", ".join(f"ep {e}: {r:.0f}" for e, r in zip(t3["checkpoints"], v, strict=True)))
     t2 = _load(out, "table2")
     for p, v in t2.get("probes", {}).items():
-        res.append(f"table2 {p}: accuracy {100 * v['accuracy']:.2f} %, MSE {100 * v['mse']:.3f} %, confusion {v['confusion']}, "
+        res.append(f"table2 {p}: accuracy {100 * v['accuracy']:.2f} %, MSE vs P(w|S(t-1)) "
+                   f"{100 * v['mse_vs_previous_state']:.3f} %, vs P(w|S(t)) {100 * v['mse_vs_current_state']:.3f} %, confusion {v['confusion']}, "
                    f"train {v['train_seconds']:.2f} s, predict {v['predict_seconds']:.3f} s, peak RSS {v['peak_rss_mb']:.0f} MB "
                    f"({v['peak_rss_mb'] - v['peak_rss_after_imports_mb']:.0f} above imports)")
     for p, v in t2.get("dqn_test_seconds", {}).items():

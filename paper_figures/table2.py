@@ -18,7 +18,19 @@ predictor can do with the model known.
 * confusion matrix per 100 instants: rows actual (active, silent), columns
   predicted (active, silent), decisions prob > 0.5, as in the paper.
 
-Writes table2.csv, table2.md and table2_summary.json.
+* the MSE under both readings of "the true activation probabilities"
+  (docs/MODEL.md, row P2): against P(w_d(t) = 1 | S(t-1)), eq. (activation_t_1)
+  at the true previous state (the reading under which the paper's 0.5 % holds),
+  and against P(w_d(t) = 1 | S(t)), eq. (activation_Prop) at the true state.
+
+A second table sets the traffic regimes side by side (:data:`REGIMES`): the
+slow events of ``paper-slow``, ``paper``, ``paper`` with the BS seeing only the
+devices it serves (``observation.history = "served"``, a random-walk schedule
+of U = 2 devices per slot), and ``paper`` with deterministic holding times
+(``events.holding = "deterministic"``: non-Markov traffic the FA and the exact
+filter still model as Markov, while the LSTM learns it from data).
+
+Writes table2.csv, table2.md, table2_regimes.csv, table2_regimes.md and table2_summary.json.
 """
 
 from __future__ import annotations
@@ -33,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from desim_uav.errors import DesimError
+from desim_uav.scenario import load_scenario
 from paper_figures import common, fig8
 from paper_figures.common import Progress, fmt
 from paper_figures.profiles import Profile
@@ -44,16 +57,29 @@ PAPER = {
     "memory per device (MB)": ("190", "1200"),
     "confusion matrix per 100 instants": ("—", "(48 2; 4 46)"),
     "overall accuracy": ("—", "94 %"),
-    "mean square error": ("0.16 %", "—"),
+    "MSE vs P(w(t) | S(t-1))": ("0.16 %", "—"),
 }
+#: (label, scenario, overrides) of the regimes table
+REGIMES = (
+    ("slow events (paper-slow)", "paper-slow", {}),
+    ("paper", "paper", {}),
+    ("paper, BS sees served devices only", "paper", {"observation.history": "served"}),
+    ("paper, deterministic holding", "paper", {"events.holding": "deterministic"}),
+)
 
 
-def probe(profile: Profile, predictor: str, out_dir: Path) -> dict:
-    """The child process's measurements, cached in OUT/evals (a rerun reads them back)."""
-    spec = {"predictor": predictor, "scenario": profile.scenario, "slots": profile.table2_slots,
-            "train_slots": min(profile.lstm_train_slots, profile.table2_slots // 2), "seed": profile.eval_seed,
-            "lstm_seed": profile.seed, "max_epochs": profile.lstm_max_epochs}
-    key = hashlib.sha256(json.dumps({**spec, "scenario": common.digest(profile.scenario)}, sort_keys=True).encode())
+def probe(profile: Profile, predictor: str, out_dir: Path, scenario: str | None = None,
+          overrides: dict | None = None) -> dict:
+    """The child process's measurements, cached in OUT/evals (a rerun reads them back).
+
+    ``scenario`` defaults to the profile's; ``overrides`` (dotted keys) derive a regime from it.
+    """
+    scenario = profile.scenario if scenario is None else scenario
+    spec = {"predictor": predictor, "scenario": scenario, "overrides": overrides or {},
+            "slots": profile.table2_slots, "train_slots": min(profile.lstm_train_slots, profile.table2_slots // 2),
+            "seed": profile.eval_seed, "lstm_seed": profile.seed, "max_epochs": profile.lstm_max_epochs}
+    resolved = load_scenario(scenario).override(overrides or {})
+    key = hashlib.sha256(json.dumps({**spec, "scenario": common.digest(resolved)}, sort_keys=True).encode())
     cached = out_dir / "evals" / f"table2_{predictor}_{key.hexdigest()[:10]}.json"
     if cached.exists():
         return json.loads(cached.read_text())
@@ -113,7 +139,8 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
         "memory above imports (MB)": {p: f"{kp[p]['peak_rss_mb'] - kp[p]['peak_rss_after_imports_mb']:.0f}" for p in PREDICTORS},
         "confusion matrix per 100 instants": {p: per100(kp[p]["confusion"]) for p in PREDICTORS},
         "overall accuracy": {p: f"{100 * kp[p]['accuracy']:.2f} %" for p in PREDICTORS},
-        "mean square error": {p: f"{100 * kp[p]['mse']:.3f} %" for p in PREDICTORS},
+        "MSE vs P(w(t) | S(t-1))": {p: f"{100 * kp[p]['mse_vs_previous_state']:.3f} %" for p in PREDICTORS},
+        "MSE vs P(w(t) | S(t))": {p: f"{100 * kp[p]['mse_vs_current_state']:.3f} %" for p in PREDICTORS},
         "precision / recall, active": {p: f"{100 * kp[p]['active']['precision']:.1f} % / {100 * kp[p]['active']['recall']:.1f} %"
                                        for p in PREDICTORS},
     }
@@ -127,9 +154,48 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
             f"{profile.horizon} slots, median of {profile.dqn_test_episodes}. Our hardware: 2 CPU cores; the paper's: a V100 GPU.")
     written = [common.write_rows(out_dir / "table2.csv", header, rows),
                common.write_markdown(out_dir / "table2.md", header, rows, note)]
+    regimes = regime_probes(profile, out_dir, kp, progress)
+    written += regime_table(profile, out_dir, regimes)
     written.append(common.write_json(out_dir / "table2_summary.json", {
-        "profile": profile.name, "probes": kp, "dqn_test_seconds": test, "paper": PAPER}))
+        "profile": profile.name, "probes": kp, "dqn_test_seconds": test, "paper": PAPER, "regimes": regimes}))
     return written
+
+
+def regime_probes(profile: Profile, out_dir: Path, done: dict, progress: Progress | None = None) -> dict:
+    """{regime label: {predictor: probe}} for :data:`REGIMES` (the profile's own probes are reused)."""
+    out: dict = {}
+    jobs = [(r, p) for r in REGIMES for p in PREDICTORS]
+    for i, ((label, scenario, over), p) in enumerate(jobs):
+        common.report(progress, "table2: traffic regimes", i, len(jobs))
+        if scenario == profile.scenario and not over:
+            out.setdefault(label, {})[p] = done[p]
+        else:
+            out.setdefault(label, {})[p] = probe(profile, p, out_dir, scenario, over)
+    common.report(progress, "table2: traffic regimes", len(jobs), len(jobs))
+    return out
+
+
+def regime_table(profile: Profile, out_dir: Path, regimes: dict) -> list[Path]:
+    """table2_regimes.{csv,md}: one row per regime and predictor."""
+    names = {"fa": "FA", "bayes": "exact filter", "lstm": "LSTM"}
+    header = ["regime", "predictor", "accuracy", "MSE vs P(w(t) | S(t-1))", "MSE vs P(w(t) | S(t))",
+              "confusion per 100 (TP FN; FP TN)", "LSTM training (s)", "LSTM epochs"]
+    rows = []
+    for label, probes in regimes.items():
+        for p in ("fa", "bayes", "lstm"):
+            v = probes[p]
+            rows.append([label, names[p], f"{100 * v['accuracy']:.2f} %", f"{100 * v['mse_vs_previous_state']:.3f} %",
+                         f"{100 * v['mse_vs_current_state']:.3f} %", per100(v["confusion"]),
+                         fmt(v["train_seconds"], 3) if p == "lstm" else "—", str(v.get("epochs", "—"))])
+    n_train = min(profile.lstm_train_slots, profile.table2_slots // 2)
+    note = (f"Profile {profile.name}: for each regime one {profile.table2_slots}-slot trace (seed {profile.eval_seed}); "
+            f"the LSTM trains on slots 0..{n_train - 1} of fully observed traffic, all are scored on the rest. "
+            "Served only: the BS sees the 2 devices a random-walk schedule serves per slot; the LSTM is fed its "
+            "own belief for the others. Deterministic holding: on periods last exactly 1/eps_off slots and off "
+            "periods 1/eps_on; the FA and the exact filter keep their Markov model, so 'exact filter' is then "
+            "the Markov filter, not the optimum, and the MSE vs P(w(t) | S(t-1)) uses the Markov formula.")
+    return [common.write_rows(out_dir / "table2_regimes.csv", header, rows),
+            common.write_markdown(out_dir / "table2_regimes.md", header, rows, note)]
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ EXPECTED = {
     "fig4b": ["fig4b.png", "fig4b.pdf", "fig4b.npz", "fig4b_summary.json"],
     "fig8": [f"fig8{p}.{e}" for p in "abc" for e in ("png", "pdf", "csv")] + ["fig8_ergodic.csv", "fig8_summary.json"],
     "fig9": ["fig9a.png", "fig9a.pdf", "fig9b.png", "fig9b.pdf", "fig9.csv", "fig9_summary.json"],
-    "table2": ["table2.csv", "table2.md", "table2_summary.json"],
+    "table2": ["table2.csv", "table2.md", "table2_regimes.csv", "table2_regimes.md", "table2_summary.json"],
     "table3": ["table3.csv", "table3.md", "table3.png", "table3.pdf", "table3_summary.json"],
 }
 SMOKE_POLICIES = ["RW", "TDMA", "greedy-AoI (FA)", "greedy-genie", "FA-DRL", "LSTM-DRL", "genie-DRL", "Bayes-DRL"]
@@ -80,7 +80,10 @@ def test_csv_columns_and_finite_values(smoke):
     assert set(t3) == {"episode", "FA-DRL", "LSTM-DRL", "genie-DRL", "Bayes-DRL"}
     assert all(np.all(np.isfinite(t3[k])) and np.all(t3[k] < 0) for k in t3 if k != "episode")
     mse = columns(out / "fig4a_mse.csv")
-    assert {"slot", "fa D=7", "fa D=10", "prior D=7", "prior D=10"} <= set(mse)
+    assert {"slot", "prior vs S(t) D=7", "prior vs S(t) D=10"} <= set(mse)
+    for d in (7, 10):
+        assert np.isnan(mse[f"fa vs S(t-1) D={d}"][0]) and np.all(np.isfinite(mse[f"fa vs S(t-1) D={d}"][1:]))
+        assert np.all(np.isfinite(mse[f"fa vs S(t) D={d}"]))
     lstm = columns(out / "fig4a_lstm.csv")
     assert list(lstm) == ["epoch", "train_loss", "val_loss"] and np.all(lstm["val_loss"] > 0)
 
@@ -91,8 +94,11 @@ def test_tables_markdown_rows(smoke):
     t2 = (out / "table2.md").read_text().splitlines()
     assert t2[0].startswith("| quantity | FA (paper) | LSTM (paper) | FA (ours) | LSTM (ours)")
     for q in ("training time per device", "DQN time per test episode", "memory per device", "confusion matrix",
-              "overall accuracy", "mean square error"):
+              "overall accuracy", "MSE vs P(w(t) | S(t-1))", "MSE vs P(w(t) | S(t))"):
         assert sum(line.startswith(f"| {q}") for line in t2) == 1, q
+    regimes = [line for line in (out / "table2_regimes.md").read_text().splitlines() if line.startswith("| ")]
+    assert len(regimes) == 2 + 4 * 3  # header, rule, four regimes x (FA, exact filter, LSTM)
+    assert sum("deterministic holding" in line for line in regimes) == 3
     t3 = [line for line in (out / "table3.md").read_text().splitlines() if line.startswith("| ")]
     assert len(t3) == 2 + len(checkpoints(SMOKE.train_episodes, SMOKE.table3_rows))  # header, rule, rows
 
@@ -112,11 +118,13 @@ def test_figure_data_holds_what_it_must(smoke):
     erg = {r[0]: float(r[header.index("ergodic_age")]) for r in rows}
     for p in SMOKE_POLICIES:
         assert a[p][-1] == pytest.approx(erg[p], rel=1e-6)
-    # 4a: at t = 0 the FA predicts the stationary law (the prior); later it is far below it
+    # 4a: at t = 0 the FA predicts the stationary law (the prior); later it is far below it, and the
+    # previous-state reading (no unforeseeable flips) is below the current-state one
     m = columns(out / "fig4a_mse.csv")
     for d in (7, 10):
-        assert m[f"fa D={d}"][0] == pytest.approx(m[f"prior D={d}"][0], rel=1e-9)
-        assert m[f"fa D={d}"][12:].mean() < 0.25 * m[f"prior D={d}"][12:].mean()
+        assert m[f"fa vs S(t) D={d}"][0] == pytest.approx(m[f"prior vs S(t) D={d}"][0], rel=1e-9)
+        assert m[f"fa vs S(t) D={d}"][12:].mean() < 0.25 * m[f"prior vs S(t) D={d}"][12:].mean()
+        assert m[f"fa vs S(t-1) D={d}"][12:].mean() < m[f"fa vs S(t) D={d}"][12:].mean()
 
 
 @pytest.mark.slow
@@ -167,6 +175,7 @@ def test_first_slot_below():
     assert first_slot_below(np.array([0.3, 0.01, 0.001, 0.02, 0.001, 0.0]), 0.005) == 4
     assert first_slot_below(np.array([0.001, 0.002]), 0.005) == 0
     assert first_slot_below(np.array([0.001, 0.2]), 0.005) is None
+    assert first_slot_below(np.array([np.nan, 0.001, 0.002]), 0.005) == 1  # an unscored slot is not below
 
 
 def test_profiles_scale_up():

@@ -37,14 +37,22 @@ def test_predict_json_contract(tmp_path, predictor):
     r = run("predict", "--trace", str(tr), "--predictor", predictor, "--out", str(out), "--json")
     assert r.returncode == 0, r.stderr
     k = json.loads(r.stdout)
-    for key in ("mse", "accuracy", "active", "silent", "confusion", "train_slots", "train_seconds", "peak_rss_mb"):
+    for key in ("mse_vs_previous_state", "mse_vs_current_state", "mse_vs_previous_state_all_rows",
+                "mse_vs_current_state_all_rows", "accuracy", "active", "silent", "confusion", "train_slots",
+                "train_seconds", "peak_rss_mb"):
         assert key in k
+    # the previous-state reading has no floor from the flips of slot t, so it is the smaller one
+    assert 0 <= k["mse_vs_previous_state"] < k["mse_vs_current_state"]
     for cls in ("active", "silent"):
         assert set(k[cls]) == {"precision", "recall", "f1"}
     assert sum(map(sum, k["confusion"])) == (3000 - 1500) * 6
     assert k["peak_rss_mb"] < 150
     z = np.load(out)
     assert z["prob"].shape == (3000, 6) and np.all((z["prob"] >= 0) & (z["prob"] <= 1))
+    # the per-slot curves average to the all-rows MSEs; row 0 has no S(-1)
+    assert np.isnan(z["mse_t_vs_previous_state"][0])
+    assert np.nanmean(z["mse_t_vs_previous_state"]) == pytest.approx(k["mse_vs_previous_state_all_rows"], rel=1e-9)
+    assert np.mean(z["mse_t_vs_current_state"]) == pytest.approx(k["mse_vs_current_state_all_rows"], rel=1e-9)
 
 
 def test_fa_and_filter_runs_do_not_import_torch(tmp_path):

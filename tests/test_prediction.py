@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from desim_uav.errors import DesimError
-from desim_uav.model.traffic import activation_probability
 from desim_uav.prediction import forward as fw
 from desim_uav.prediction.fit import baum_welch, match_events
 from desim_uav.prediction.forward import OnlineFilter, fa_table, forward, predict
@@ -150,20 +149,75 @@ def test_exact_filter_is_calibrated():
         assert abs(act[m].mean() - prob[m].mean()) < 4.5 * se + 1e-3, (lo, hi)
 
 
-def test_fa_mse_below_half_percent_after_a_dozen_slots():
-    """Fig. 4a's claim, for D = 7 and 10 on slow events with strong activations (docs/MODEL.md)."""
-    rng = np.random.default_rng(8)
-    eps_on, eps_off = [0.004, 0.006, 0.008], [0.008, 0.006, 0.004]
+@pytest.mark.parametrize("preset, reading, claim_holds", [
+    ("paper", "previous", True), ("paper", "current", False), ("paper-slow", "current", True),
+])
+def test_fa_mse_below_half_percent_after_a_dozen_slots(preset, reading, claim_holds):
+    """Fig. 4a's claim for D = 7 and 10 (docs/MODEL.md, row P2): on `paper` it holds against
+    P(w(t) | S(t-1)), while against P(w(t) | S(t)) the unforeseeable flips leave a floor of about 5 %;
+    only the slow events of `paper-slow` meet it under that reading."""
+    from desim_uav.prediction.kpi import truth_given_current_state, truth_given_previous_state
+    from desim_uav.scenario import preset as load_preset
+    from desim_uav.world import build_world
+
     for d in (7, 10):
-        p = np.where(rng.random((d, 3)) < 0.5, rng.uniform(0.8, 1, (d, 3)), 0.0)
+        world = build_world(load_preset(preset).override({"devices.count": d}))
+        eps_on, eps_off, p = world.eps_on, world.eps_off, world.activation
         ch = JointChain.from_params(eps_on, eps_off, p)
         curves = []
         for s in range(60):
             w, S = sample_activity(eps_on, eps_off, p, 300, s)
-            curves.append(mse_over_time(activation_probability(S, p), predict(ch, w, "fa")))
+            truth = (truth_given_previous_state(S, p, eps_on, eps_off) if reading == "previous"
+                     else truth_given_current_state(S, p))
+            curves.append(mse_over_time(truth, predict(ch, w, "fa")))
         curve = np.mean(curves, axis=0)
-        assert curve[0] > 0.02  # high at first, as in Fig. 4a
-        assert curve[12:].mean() < 0.005
+        if reading == "current":
+            assert curve[0] > 0.02  # high at first, as in Fig. 4a
+        assert (curve[12:].mean() < 0.005) == claim_holds, curve[12:].mean()
+
+
+def test_both_mse_readings_against_brute_force():
+    """Each truth by enumeration of the joint event states, each MSE as a plain double loop."""
+    from itertools import product
+
+    from desim_uav.prediction.kpi import (
+        both_mse,
+        truth_given_current_state,
+        truth_given_previous_state,
+    )
+
+    rng = np.random.default_rng(4)
+    eps_on, eps_off = np.array([0.2, 0.05, 0.5]), np.array([0.1, 0.3, 0.25])
+    p = rng.uniform(0, 1, (4, 3))
+    S = rng.random((9, 3)) < 0.5
+    prob = rng.random((9, 4))
+
+    def q(s):  # P(w_d = 1 | S = s): each device silent only if every on-event failed to activate it
+        return np.array([1 - np.prod([(1 - p[d, k]) if s[k] else 1.0 for k in range(3)]) for d in range(4)])
+
+    def q_next(s_prev):  # sum over S(t) of P(S(t) | S(t-1)) P(w(t) = 1 | S(t))
+        total = np.zeros(4)
+        for s in product((0, 1), repeat=3):
+            pr = np.prod([(1 - eps_off[k] if s[k] else eps_off[k]) if s_prev[k] else
+                          (eps_on[k] if s[k] else 1 - eps_on[k]) for k in range(3)])
+            total += pr * q(s)
+        return total
+
+    now = np.array([q(s) for s in S])
+    prev = np.array([q_next(s) for s in S[:-1]])
+    np.testing.assert_allclose(truth_given_current_state(S, p), now, atol=1e-12)
+    got_prev = truth_given_previous_state(S, p, eps_on, eps_off)
+    assert np.all(np.isnan(got_prev[0]))
+    np.testing.assert_allclose(got_prev[1:], prev, atol=1e-12)
+    rows = slice(3, 9)
+    brute_now = sum((now[t, d] - prob[t, d]) ** 2 for t in range(3, 9) for d in range(4)) / 24
+    brute_prev = sum((prev[t - 1, d] - prob[t, d]) ** 2 for t in range(3, 9) for d in range(4)) / 24
+    got = both_mse(S, p, eps_on, eps_off, prob, rows)
+    assert got["mse_vs_current_state"] == pytest.approx(brute_now, rel=1e-12)
+    assert got["mse_vs_previous_state"] == pytest.approx(brute_prev, rel=1e-12)
+    # over all rows the previous-state reading skips row 0
+    brute_all = sum((prev[t - 1, d] - prob[t, d]) ** 2 for t in range(1, 9) for d in range(4)) / 32
+    assert both_mse(S, p, eps_on, eps_off, prob)["mse_vs_previous_state"] == pytest.approx(brute_all, rel=1e-12)
 
 
 def test_em_recovers_parameters_up_to_relabelling():

@@ -17,7 +17,11 @@ def add_parser(sub) -> None:
         help="predict traffic on a trace with fa, bayes or lstm; write prob (T x D) and KPIs",
         description="Row t of `prob` is P(w_d(t) = 1 | W(0..t-1)); row 0 comes from the stationary "
         "law. KPIs are scored on the rows from --train-slots on (the LSTM, and --fit, learn from "
-        "the rows before).",
+        "the rows before). The MSE is given under both readings of the paper's 'true activation "
+        "probability': mse_vs_previous_state against P(w_d(t) = 1 | S(t-1)) (eq. activation_t_1 at "
+        "the true S(t-1): the error of the state estimate alone) and mse_vs_current_state against "
+        "P(w_d(t) = 1 | S(t)) (eq. activation_Prop: includes the flips of slot t no predictor can "
+        "foresee). The output .npz holds both per-slot curves.",
     )
     p.add_argument("--trace", "-t", required=True, help="a trace .npz written by `desim-uav trace`")
     p.add_argument("--predictor", required=True, choices=("fa", "bayes", "lstm"), help="the predictor")
@@ -31,9 +35,14 @@ def add_parser(sub) -> None:
 
 
 def cmd_predict(args) -> int:
-    from desim_uav.model.traffic import activation_probability
     from desim_uav.prediction.joint import JointChain
-    from desim_uav.prediction.kpi import classification, mse, mse_over_time
+    from desim_uav.prediction.kpi import (
+        both_mse,
+        classification,
+        mse_over_time,
+        truth_given_current_state,
+        truth_given_previous_state,
+    )
     from desim_uav.recorder import atomic_savez, load_trace
 
     tr = load_trace(args.trace, keys=("S", "W", "eps_on", "eps_off", "activation"))
@@ -89,16 +98,19 @@ def cmd_predict(args) -> int:
         extra.update(train_loss=np.array(rep.train_loss), val_loss=np.array(rep.val_loss))
     info["predict_seconds"] = time.perf_counter() - t0 - info["train_seconds"]
 
-    truth = activation_probability(tr["S"], act)
     held = slice(n_train, T)
     decision = (prob > 0.5).astype(np.int8)
-    info["mse"] = mse(truth[held], prob[held])
-    info["mse_all_rows"] = mse(truth, prob)
+    info.update(both_mse(tr["S"], act, eps_on, eps_off, prob, held))
+    info.update({f"{k}_all_rows": v for k, v in both_mse(tr["S"], act, eps_on, eps_off, prob).items()})
     info.update(classification(W[held], decision[held]))
     info["peak_rss_mb"] = peak_rss_mb()
     out_prob = decision.astype(float) if args.binary else prob
     try:
-        path = atomic_savez(args.out, {"prob": out_prob, "decision": decision, "mse_t": mse_over_time(truth, prob), **extra},
+        path = atomic_savez(args.out, {
+            "prob": out_prob, "decision": decision,
+            "mse_t_vs_current_state": mse_over_time(truth_given_current_state(tr["S"], act), prob),
+            "mse_t_vs_previous_state": mse_over_time(truth_given_previous_state(tr["S"], act, eps_on, eps_off), prob),
+            **extra},
                             compress=False)
     except OSError as exc:
         raise DesimError(f"cannot write {args.out!r}: {exc.strerror}; choose a writable path") from None
@@ -108,7 +120,8 @@ def cmd_predict(args) -> int:
         print_json(info)
     else:
         print(
-            f"{args.predictor}: MSE {info['mse']:.4g}, accuracy {info['accuracy']:.3f}, "
+            f"{args.predictor}: MSE {info['mse_vs_previous_state']:.4g} vs P(w(t) | S(t-1)), "
+            f"{info['mse_vs_current_state']:.4g} vs P(w(t) | S(t)), accuracy {info['accuracy']:.3f}, "
             f"F1 active {info['active']['f1']:.3f} / silent {info['silent']['f1']:.3f} "
             f"on rows {n_train}..{T - 1}; wrote {path}"
         )

@@ -39,6 +39,23 @@ def activation_probability(s, p) -> np.ndarray:
     return 1.0 - np.prod(factors, axis=2)
 
 
+def next_activation_probability(s, p, eps_on, eps_off) -> np.ndarray:
+    """P(w_d(t+1) = 1 | S(t) = s), eq. (activation_t_1) evaluated at the state ``s``.
+
+    1 - prod_k [1 - eps_k^1 + eps_k^1 (1 - p_dk)] if s_k = 0, [eps_k^0 + (1 - eps_k^0)(1 - p_dk)]
+    if s_k = 1: event k is on in slot t+1 with probability eps_k^1 or 1 - eps_k^0. The FA plugs in
+    its S*(t); the "previous state" MSE reading plugs in the true S(t).
+
+    ``s`` is (K,) or (T, K); returns (D,) or (T, D).
+    """
+    s = np.asarray(s, dtype=bool)
+    p = np.asarray(p, dtype=float)
+    stay_off = 1.0 - np.asarray(eps_on, dtype=float) * p  # (D, K): 1 - eps^1 + eps^1 (1 - p)
+    stay_on = 1.0 - (1.0 - np.asarray(eps_off, dtype=float)) * p  # eps^0 + (1 - eps^0)(1 - p)
+    factors = np.where(s[..., None, :], stay_on, stay_off)  # (..., D, K)
+    return 1.0 - np.prod(factors, axis=-1)
+
+
 def stationary_activity(eps_on, eps_off, p) -> np.ndarray:
     """Long-run P(w_d = 1) = 1 - prod_k (1 - pi_k p_dk): the K chains are independent."""
     pi = stationary_on(eps_on, eps_off)

@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from desim_uav.errors import DesimError
+from desim_uav.model.traffic import next_activation_probability
 from desim_uav.prediction.joint import DENSE_LIMIT, JointChain, state_bits
 
 #: state spaces up to this size use the chunked scan in batch mode
@@ -55,12 +56,7 @@ def _emissions(chain: JointChain, w: np.ndarray, seen: np.ndarray | None, start:
 
 def fa_table(chain: JointChain) -> np.ndarray:
     """(2^K, D): eq. (activation_t_1) for every possible S*(t)."""
-    p = chain.activation  # (D, K)
-    stay_off = 1.0 - chain.eps_on[None, :] * p  # 1 - eps^1 + eps^1 (1 - p)
-    stay_on = 1.0 - (1.0 - chain.eps_off[None, :]) * p  # eps^0 + (1 - eps^0)(1 - p)
-    bits = state_bits(chain.n_events).astype(bool)  # (S, K)
-    factors = np.where(bits[:, None, :], stay_on[None], stay_off[None])  # (S, D, K)
-    return 1.0 - np.prod(factors, axis=2)
+    return next_activation_probability(state_bits(chain.n_events), chain.activation, chain.eps_on, chain.eps_off)
 
 
 def _scan(chain: JointChain, lik: np.ndarray) -> np.ndarray:

@@ -8,12 +8,28 @@ from __future__ import annotations
 
 import numpy as np
 
+from desim_uav.model.holding import GEOMETRIC, draw_holding, draw_residual
 from desim_uav.model.traffic import activation_probability, stationary_on
 from desim_uav.streams import stream
 
 
-def sample_activity(eps_on, eps_off, activation, slots: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def sample_activity(
+    eps_on,
+    eps_off,
+    activation,
+    slots: int,
+    seed: int,
+    *,
+    holding: str = GEOMETRIC,
+    holding_cv: float = 0.5,
+) -> tuple[np.ndarray, np.ndarray]:
     """(W (T, D) int8, S (T, K) int8): K chains from stationarity, W(t) ~ eq. (activation_Prop).
+
+    ``holding`` (``events.holding``) is the law of the on and off periods; the
+    default ``"geometric"`` is the Markov chain of eq. (State_Matrix), drawn
+    exactly as before. Another law gives each event a stationary alternating
+    renewal process (on with probability pi, first period the equilibrium
+    residual, then fresh periods; see :mod:`desim_uav.model.holding`).
 
     Draws from the ``predictor`` stream of ``seed``, never from the simulation's streams.
     """
@@ -22,10 +38,31 @@ def sample_activity(eps_on, eps_off, activation, slots: int, seed: int) -> tuple
     eps_off = np.asarray(eps_off, float)
     k = eps_on.size
     s = rng.random(k) < stationary_on(eps_on, eps_off)
-    S = np.empty((slots, k), dtype=bool)
-    u = rng.random((slots, k))
-    for t in range(slots):
-        S[t] = s
-        s = s ^ (u[t] < np.where(s, eps_off, eps_on))
+    if holding == GEOMETRIC:
+        S = np.empty((slots, k), dtype=bool)
+        u = rng.random((slots, k))
+        for t in range(slots):
+            S[t] = s
+            s = s ^ (u[t] < np.where(s, eps_off, eps_on))
+    else:
+        S = np.column_stack(
+            [_renewal_trace(bool(s[j]), 1 / eps_off[j], 1 / eps_on[j], holding, holding_cv, slots, rng)
+             for j in range(k)]
+        ).reshape(slots, k)
     W = rng.random((slots, np.asarray(activation).shape[0])) < activation_probability(S, activation)
     return W.astype(np.int8), S.astype(np.int8)
+
+
+def _renewal_trace(on: bool, m_on: float, m_off: float, law: str, cv: float, slots: int, rng) -> np.ndarray:
+    """(slots,) bool: one stationary alternating renewal path starting in state ``on``."""
+    means = (m_off, m_on)
+    lengths = [draw_residual(law, means[on], cv, rng, 1)]
+    total, state = int(lengths[0][0]), not on  # state of the next period
+    block = 2 * max(8, int(slots / (m_on + m_off)) + 8)  # enough periods for the horizon, usually
+    while total < slots:
+        m = np.array([means[state], means[not state]] * (block // 2))
+        lengths.append(draw_holding(law, m, cv, rng, block))
+        total += int(lengths[-1].sum())
+    runs = np.concatenate(lengths)
+    states = (np.arange(runs.size) % 2 == 0) == on  # on, off, on, ... if it starts on
+    return np.repeat(states, runs)[:slots]

@@ -1,4 +1,4 @@
-"""The hidden binary Markov events S_k(t) (Sec. II-B, eq. (State_Matrix))."""
+"""The hidden binary events S_k(t) (Sec. II-B, eq. (State_Matrix)), Markov or with other holding laws."""
 
 from __future__ import annotations
 
@@ -7,6 +7,13 @@ from collections.abc import Callable, Generator
 import numpy as np
 from simpy.core import Environment
 
+from desim_uav.model.holding import (
+    GEOMETRIC,
+    HOLDING_LAWS,
+    draw_holding,
+    draw_residual,
+    whole_period,
+)
 from desim_uav.processes.boundary import BoundaryTimeout
 
 
@@ -25,6 +32,13 @@ class EventChain:
     from the same bit generator, so the times are exactly those of one scalar
     draw per toggle.
 
+    ``holding`` (``events.holding``) swaps the geometric law for another of
+    the same means (:mod:`desim_uav.model.holding`; ``holding_cv`` is read by
+    ``"lognormal"`` only). The chain is then a stationary alternating renewal
+    process: on with probability pi, its first period the equilibrium residual
+    of the current state's law, the later ones fresh draws, ``BLOCK`` at a
+    time. The default ``"geometric"`` runs the code above, draw for draw.
+
     ``on_toggle(k, state)`` is called at each toggle (at the slot boundary).
     """
 
@@ -38,6 +52,9 @@ class EventChain:
         eps_off: float,
         rng: np.random.Generator,
         on_toggle: Callable[[int, bool], None],
+        *,
+        holding: str = GEOMETRIC,
+        holding_cv: float = 0.5,
     ):
         self.env = env
         self.k = k
@@ -45,17 +62,43 @@ class EventChain:
         self.eps_off = float(eps_off)
         self.rng = rng
         self.on_toggle = on_toggle
+        if holding not in HOLDING_LAWS:
+            raise ValueError(f"unknown holding law {holding!r}; choose one of {', '.join(HOLDING_LAWS)}")
+        if holding != GEOMETRIC and not (self.eps_on > 0.0 and self.eps_off > 0.0):
+            raise ValueError(f"holding = {holding!r} needs eps_on and eps_off > 0, got {eps_on}, {eps_off}")
+        self.holding = holding
+        self.holding_cv = float(holding_cv)
+        # mean period of the off and of the on state; whole numbers for "deterministic"
+        self._mean = (1.0 / self.eps_on, 1.0 / self.eps_off) if holding != GEOMETRIC else None
+        if holding == "deterministic":
+            whole = (whole_period(self.eps_on), whole_period(self.eps_off))
+            if None in whole:
+                raise ValueError(f'holding = "deterministic" needs whole 1/eps, got 1/{eps_on}, 1/{eps_off}')
+            self._mean = (float(whole[0]), float(whole[1]))
+        self._started = False
         self.state = bool(rng.random() < self.eps_on / (self.eps_on + self.eps_off))
         self.toggles = 0
         self.process = env.process(self.run())
 
     def _holding_times(self) -> list[int]:
         """The next holding times, starting with that of the current state."""
+        if self.holding != GEOMETRIC:
+            return self._renewal_times()
         here = self.eps_off if self.state else self.eps_on
         there = self.eps_on if self.state else self.eps_off
         if there <= 0.0:  # the next state is absorbing: one holding time is all there is
             return [int(self.rng.geometric(here))]
         return self.rng.geometric(np.array([here, there] * (self.BLOCK // 2))).tolist()
+
+    def _renewal_times(self) -> list[int]:
+        """Non-geometric laws: the first call starts with the stationary residual, then fresh periods."""
+        here, there = self._mean[self.state], self._mean[not self.state]
+        law, cv, rng = self.holding, self.holding_cv, self.rng
+        if self._started:
+            return draw_holding(law, np.array([here, there] * (self.BLOCK // 2)), cv, rng, self.BLOCK).tolist()
+        self._started = True
+        first = draw_residual(law, here, cv, rng, 1).tolist()
+        return first + draw_holding(law, np.array([there, here] * (self.BLOCK // 2)), cv, rng, self.BLOCK).tolist()
 
     def run(self) -> Generator:
         env, k, on_toggle = self.env, self.k, self.on_toggle

@@ -2,11 +2,19 @@
 
 ``paper``
     Table I literally. The paper does not give K, epsilon or p_dk; we choose
-    D = 10 and U = 2 as in Figs. 4b, 8 and 9, K = 3 slowly switching events
-    (eps ~ 0.004-0.008, stationary on-probabilities 1/3, 1/2, 2/3) and sparse,
-    strong activations (each p_dk is 0 or U(0.8, 1)), the regime in which the
-    paper's prediction numbers (FA MSE < 0.5 % after 12 slots, LSTM accuracy
-    94 %) are attainable (docs/MODEL.md, row 11).
+    D = 10 and U = 2 as in Figs. 4b, 8 and 9, and K = 3 events that stay off
+    25 slots and on 16 slots on average (eps_on = 0.04, eps_off = 0.0625),
+    each reaching each device with probability 1/2 and then with p_dk = 0.99.
+    This matches every traffic figure the paper states: 48 % of device-slots
+    active (its confusion counts: 50 of 100), 94.3 % Bayes-optimal accuracy
+    (94 %), the FA's MSE against P(w(t) = 1 | S(t - 1)) below 0.5 % from the
+    second slot on, and it leaves room to learn: serving every active device
+    every slot ages 0.62x random walk (docs/MODEL.md, row 11).
+``paper-slow``
+    The same network with slowly switching events (eps ~ 0.004-0.008,
+    stationary on-probabilities 1/3, 1/2, 2/3) and p_dk ~ U(0.8, 1) on the
+    links: 41 % active, 95.6 % accuracy, but serve-all ages 0.85x random walk,
+    so no schedule can beat random walk by much.
 ``physical``
     ``paper`` with the rotor constants that Table I seems to have mis-transcribed
     (v0 = 4.03 m/s, solidity 0.05, disc area 0.503 m^2, as in Zeng et al.),
@@ -30,6 +38,14 @@ _PAPER: dict[str, Any] = {"name": "paper"}
 
 _PRESETS: dict[str, dict[str, Any]] = {
     "paper": _PAPER,
+    "paper-slow": {
+        "name": "paper-slow",
+        "events": {
+            "eps_on": [0.004, 0.006, 0.008],
+            "eps_off": [0.008, 0.006, 0.004],
+            "link_strength": [0.8, 1.0],
+        },
+    },
     "physical": {
         "name": "physical",
         "uav": {"slot_energy": "tau", "battery_j": 500_000.0, "battery_quanta": 2000},
@@ -57,6 +73,7 @@ _PRESETS: dict[str, dict[str, Any]] = {
             "eps_on": [0.02, 0.02, 0.02],
             "eps_off": [0.3, 0.3, 0.3],
             "activation": "one_per_device",
+            "link_strength": [0.6, 1.0],
         },
     },
     "memoryless": {

@@ -92,12 +92,33 @@ class DeviceSpec:
 @dataclass(frozen=True)
 class EventSpec:
     count: int = _f(3, "number of hidden binary Markov events", "K")
-    eps_on: tuple[float, ...] = _f((0.004, 0.006, 0.008), "K values of P(off -> on)", "epsilon_k^1")
-    eps_off: tuple[float, ...] = _f((0.008, 0.006, 0.004), "K values of P(on -> off)", "epsilon_k^0")
+    eps_on: tuple[float, ...] = _f(
+        (0.04, 0.04, 0.04), "K values of P(off -> on); an off period lasts 1/eps_on slots on average", "epsilon_k^1"
+    )
+    eps_off: tuple[float, ...] = _f(
+        (0.0625, 0.0625, 0.0625), "K values of P(on -> off); an on period lasts 1/eps_off slots on average",
+        "epsilon_k^0",
+    )
     activation: Any = _f(
         "sparse",
-        'D x K matrix p_dk, or a generator drawn from the seed: "sparse", "uniform" or "one_per_device"',
+        'D x K matrix p_dk, or a generator drawn from the seed: "sparse" (each event reaches each device '
+        'with probability 1/2), "uniform" (p_dk ~ U(0, 1)) or "one_per_device" (device d hears event d mod K)',
         "p_dk, eq. (State_Matrix_1)",
+    )
+    link_strength: tuple[float, ...] = _f(
+        (0.99, 0.99),
+        "[low, high]: a link drawn by the sparse or one_per_device generator has p_dk ~ U(low, high)",
+        "p_dk",
+    )
+    holding: str = _f(
+        "geometric",
+        'law of an on or off period (means 1/eps_off, 1/eps_on kept): "geometric" (the Markov chain), or '
+        'the what-ifs "deterministic" (exactly 1/eps slots, a whole number) and "lognormal" (CV holding_cv)',
+        "eq. (State_Matrix)",
+        ("geometric", "deterministic", "lognormal"),
+    )
+    holding_cv: float = _f(
+        0.5, 'coefficient of variation of a period under holding = "lognormal" (read by that law only); > 0'
     )
 
 

@@ -91,6 +91,35 @@ def _check_points(c: _Checker, path: str, pts: Any, n: int, count_path: str, hal
             c.err(ip, f"{list(p)} is off the grid; |x| and |y| must be <= {half:g} m")
 
 
+def _check_holding(c: _Checker, e: Any) -> None:
+    """A non-geometric ``events.holding`` needs every 1/eps (a mean period) to exist, and whole for deterministic."""
+    from desim_uav.model.holding import whole_period
+
+    law = e.holding
+    for key in ("eps_on", "eps_off"):
+        vals = getattr(e, key)
+        if not isinstance(vals, (list, tuple)):
+            continue
+        for i, v in enumerate(vals):
+            if not (_is_num(v) and 0.0 <= v <= 1.0):
+                continue  # reported above
+            path = f"events.{key}[{i}]"
+            if v == 0:
+                c.err(
+                    path,
+                    f'holding = "{law}" needs {key} > 0 (1/{key} is the mean period); a state that is '
+                    'never left exists only under holding = "geometric"',
+                )
+            elif law == "deterministic" and whole_period(v) is None:
+                m = 1.0 / v
+                lo, hi = max(1, math.floor(m)), math.floor(m) + 1
+                c.err(
+                    path,
+                    f'holding = "deterministic" needs 1/{key} to be a whole number of slots, got '
+                    f"1/{v:g} = {m:.2f}; use e.g. {1 / lo:.6g} ({lo} slots) or {1 / hi:.6g} ({hi} slots)",
+                )
+
+
 def validate_scenario(sc: Scenario) -> None:
     """Raise :class:`ScenarioError` listing every problem of ``sc``; return ``None`` if valid."""
     c = _Checker()
@@ -170,8 +199,16 @@ def validate_scenario(sc: Scenario) -> None:
                     "eps_on and eps_off are both 0, so event "
                     f"{i} never moves and has no stationary distribution; make one of them > 0",
                 )
+    c.positive("events.holding_cv", e.holding_cv)
+    if e.holding in ("deterministic", "lognormal"):
+        _check_holding(c, e)
 
     # activation matrix
+    ls = e.link_strength
+    if not isinstance(ls, (list, tuple)) or len(ls) != 2:
+        c.err("events.link_strength", f"expected [low, high], two probabilities, got {ls!r}")
+    elif c.prob("events.link_strength[0]", ls[0]) & c.prob("events.link_strength[1]", ls[1]) and ls[0] > ls[1]:
+        c.err("events.link_strength", f"low must be <= high, got {list(ls)}; swap them")
     act = e.activation
     if isinstance(act, str):
         c.choice("events.activation", act, ACTIVATION_GENERATORS)
