@@ -121,7 +121,7 @@ def replicate(scenario, policy: str, exact, rounds: int):
     return {k: np.array(v) for k, v in out.items()}
 
 
-@pytest.mark.parametrize("name", ["paper", "bursty"])
+@pytest.mark.parametrize("name", ["paper", "paper-slow", "bursty"])
 @pytest.mark.parametrize("policy", ["tdma", "random"])
 def test_simulator_matches_exact_chain(name, policy):
     sc = preset(name)
