@@ -63,7 +63,7 @@ class Profile:
     lstm_train_slots: int = 10_000
     """activity slots the LSTM trains on (Fig. 4a's loss curves, Table II, and LSTM-DRL's online
     predictor through the scenario's observation.lstm_train_slots)"""
-    lstm_max_epochs: int = 60
+    lstm_max_epochs: int = 400
     """upper bound on LSTM epochs (early stopping on the validation loss)"""
     table2_slots: int = 20_000
     """slots of the Table II trace; the LSTM trains on the first lstm_train_slots, all score on the rest"""

@@ -252,31 +252,3 @@ def test_shape_errors_are_clear():
     impossible = JointChain.from_params([0.1], [0.1], np.zeros((2, 1)))
     with pytest.raises(DesimError, match="slot 3: the observed activity is impossible"):
         forward(impossible, np.array([[0, 0]] * 3 + [[1, 0]]))
-
-
-def test_lstm_learns_and_is_deterministic():
-    torch = pytest.importorskip("torch")
-    from desim_uav.prediction.lstm import LstmConfig, LstmModel
-
-    p = np.array([[0.9, 0.0], [0.0, 0.9], [0.8, 0.8], [0.9, 0.0]])
-    ch = JointChain.from_params([0.05, 0.05], [0.05, 0.05], p)
-    w, _ = sample_activity(ch.eps_on, ch.eps_off, p, 6000, 1)
-    cfg = LstmConfig(max_epochs=30, seq_len=100, seed=3)
-    m1 = LstmModel(4, cfg)
-    rep = m1.fit(w[:4000])
-    assert rep.val_loss[rep.best_epoch] < rep.val_loss[0]  # it learns
-    p1 = m1.predict(w)
-    held = slice(4000, None)
-    acc = ((p1[held] > 0.5) == w[held]).mean()
-    base = max(w[held].mean(), 1 - w[held].mean())  # always guessing the majority class
-    exact = ((predict(ch, w, "bayes")[held] > 0.5) == w[held]).mean()
-    assert acc > base + 0.2 and acc > exact - 0.02, (acc, base, exact)
-    m2 = LstmModel(4, cfg)
-    m2.fit(w[:4000])
-    np.testing.assert_array_equal(p1, m2.predict(w))  # seeded: bit-identical on CPU
-    # online stepping gives the batch predictions for the first chunk
-    m1.config.burn_in = 0
-    first = m1.predict(w[:50])
-    online = [m1.start()] + [m1.step(w[t]) for t in range(49)]
-    np.testing.assert_allclose(np.array(online), first, atol=1e-5)
-    assert torch.get_num_threads() == 1

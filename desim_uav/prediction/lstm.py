@@ -6,15 +6,38 @@ W(0..t-1) only, like the filters'. The stacked LSTM layers are the paper's
 (64, 128, 64), followed by a linear layer to D outputs; the loss is binary
 cross-entropy and the optimiser Adam (Table I).
 
-Training cuts the training rows into sequences of ``seq_len`` slots (each from
-a zero state), holds out the last ``val_fraction`` of them, and stops early
-when the validation loss has not improved for ``patience`` epochs, keeping the
-best weights. Prediction over a long trace runs in parallel chunks, each
+Training (:meth:`LstmModel.fit`) holds out the last ``val_fraction`` of the
+rows, scored as one warmed-up sequence, and stops when that validation loss
+has not improved for ``patience`` epochs (``max_epochs`` is only a safety
+bound), keeping the best weights. An epoch is ``rows // seq_len`` windows at
+random offsets, ``batch_size`` per Adam step; each window's first ``warmup``
+slots run the state up from zero and are not scored. What each part buys was
+measured on 10 000-slot traces trained on their first 5 000 slots, 3 seeds
+(``benchmarks/traffic_regimes.py``; the LSTM's held-out accuracy gap to the
+exact filter's, mean / worst seed, on ``noisy_fast``: 0.22 / 0.23 pp with all):
+
+- the output bias starts at the logits of the training rows' activity rates:
+  without it rare traffic (``bursty``) sits for ~45 epochs on the plateau of
+  the constant predictor, which early stopping takes for convergence (~1.2 pp);
+- half the windows come from the time-reversed rows (the traffic law is
+  time-reversible: stationary two-state chains or alternating renewal
+  periods, independent per-slot draws): without, 0.57 / 0.88 pp (overfitting);
+- the validated and kept weights are a moving average of the iterates
+  (:func:`_ema_fn`): without, 0.51 / 0.93 pp;
+- a 10 % rather than 20 % validation split (0.30 / 0.40 pp; ``paper-slow``
+  0.31 / 0.79 instead of 0.05 / 0.06), and the ``warmup`` (0.31 / 0.42 pp
+  without);
+- gradients are clipped to norm ``clip_norm``, a guard against loss spikes
+  (one cost a ``paper-slow`` seed 2 pp with batches of 8);
+- a lower learning rate (1e-3) or halving it on plateaus gives the same
+  accuracy, the former in 1.6-2x the epochs.
+
+Prediction over a long trace runs in parallel chunks, each
 preceded by ``burn_in`` slots that warm the state up (the LSTM forgets far
 faster than that), instead of one 200 000-step sequential pass.
 
 Seeded and deterministic on CPU: the seed fixes the initial weights and the
-batch order; one torch thread.
+window draws; one torch thread.
 """
 
 from __future__ import annotations
@@ -31,24 +54,41 @@ from desim_uav.errors import DesimError
 
 @dataclass
 class LstmConfig:
-    """Hyper-parameters (defaults: Table I layers, BCE, Adam)."""
+    """Hyper-parameters (Table I: layers (64, 128, 64), BCE, Adam; the rest measured, see the module docstring)."""
 
     hidden: tuple[int, ...] = (64, 128, 64)
     """LSTM layer sizes, the paper's (64, 128, 64)."""
-    seq_len: int = 128
-    """slots per training sequence"""
-    batch_size: int = 16
-    """sequences per Adam step"""
+    seq_len: int = 64
+    """scored slots per training window"""
+    warmup: int = 32
+    """slots before them in each window that run the state up from zero, not scored"""
+    batch_size: int = 4
+    """windows per Adam step"""
     lr: float = 3e-3
     """Adam learning rate"""
-    max_epochs: int = 60
-    """upper bound on epochs"""
-    patience: int = 6
+    weight_decay: float = 0.0
+    """Adam's L2 penalty"""
+    clip_norm: float = 1.0
+    """gradient-norm clip per step (0: none)"""
+    ema: float = 0.995
+    """cap on the decay of the moving average of the weights that is validated and kept (0: the raw
+    weights); the decay ramps up as (1 + n) / (10 + n) after n steps and stays below the cap in
+    runs of ~1 000 steps, so the average spans the last ~10 % of the steps"""
+    lr_patience: int = 0
+    """epochs without improvement before the learning rate is multiplied by ``lr_factor`` (0: constant)"""
+    lr_factor: float = 0.5
+    reverse_augment: bool = True
+    """also train on the time-reversed rows (the traffic law is time-reversible)"""
+    max_epochs: int = 400
+    """safety bound on epochs; validation stops training long before it"""
+    patience: int = 10
     """epochs without validation improvement before stopping"""
-    val_fraction: float = 0.2
-    """share of the training sequences held out for early stopping"""
+    min_delta: float = 1e-5
+    """improvement of the validation BCE that counts"""
+    val_fraction: float = 0.1
+    """share of the training rows (the last ones) held out for early stopping"""
     burn_in: int = 256
-    """slots that warm up the state before each prediction chunk"""
+    """slots that warm up the state before each prediction chunk (and the validation split)"""
     chunk: int = 2048
     """slots predicted per parallel chunk"""
     seed: int = 0
@@ -77,8 +117,12 @@ class TrainReport:
     train_loss: list[float] = field(default_factory=list)
     val_loss: list[float] = field(default_factory=list)
     best_epoch: int = 0
+    """0-based epoch whose weights were kept"""
     seconds: float = 0.0
     train_slots: int = 0
+    """rows given to :meth:`LstmModel.fit` (training and validation split)"""
+    stopped_early: bool = False
+    """True when validation stopped training, False when ``max_epochs`` did"""
 
 
 def _inputs(w: np.ndarray) -> np.ndarray:
@@ -100,55 +144,92 @@ class LstmModel:
         self.report = TrainReport()
 
     def fit(self, w: np.ndarray, progress=None) -> TrainReport:
-        """Train on activity ``w`` (T, D); returns loss curves (per-slot BCE)."""
+        """Train on activity ``w`` (T, D) until the validation loss stops improving; returns the curves.
+
+        The last ``val_fraction`` of the rows is the validation split, scored as
+        one contiguous sequence warmed up on the ``burn_in`` training rows
+        before it (as :meth:`predict` sees a trace). Each epoch draws
+        ``len(train rows) // seq_len`` windows at random offsets (half of them
+        from the time-reversed rows when ``reverse_augment``); a window's
+        first ``warmup`` slots run the state up from zero and are not scored.
+        Losses are per-slot BCE; the kept weights are the averaged ones of the
+        best validation epoch.
+        """
         cfg = self.config
         w = np.asarray(w, dtype=np.float32)
         if w.ndim != 2 or w.shape[1] != self.n_devices:
             raise DesimError(f"LSTM training trace has shape {w.shape}; expected T x {self.n_devices}")
-        n_seq = w.shape[0] // cfg.seq_len
-        if n_seq < 4:
+        T = w.shape[0]
+        window = cfg.warmup + cfg.seq_len
+        n_val = max(1, int(round(T * cfg.val_fraction)))
+        n_fit = T - n_val
+        if n_fit < window or T < 2 * window:
             raise DesimError(
-                f"LSTM training needs at least {4 * cfg.seq_len} slots, got {w.shape[0]}; lower --train-slots"
+                f"LSTM training needs at least {2 * window} slots, got {T}; lower --train-slots"
                 " or give a longer trace"
             )
         t0 = time.perf_counter()
-        x = torch.from_numpy(_inputs(w)[: n_seq * cfg.seq_len].reshape(n_seq, cfg.seq_len, -1))
-        y = torch.from_numpy(w[: n_seq * cfg.seq_len].reshape(n_seq, cfg.seq_len, -1))
-        n_val = max(1, int(round(n_seq * cfg.val_fraction)))
-        xt, yt, xv, yv = x[:-n_val], y[:-n_val], x[-n_val:], y[-n_val:]
+        torch.set_num_threads(1)
+        x_all = _inputs(w)
+        fwd = w[:n_fit]
+        # stream 0: the training rows; stream 1: the same rows reversed in time
+        streams = [fwd, fwd[::-1]] if cfg.reverse_augment else [fwd]
+        xs = torch.from_numpy(np.stack([_inputs(s) for s in streams]))
+        ys = torch.from_numpy(np.ascontiguousarray(np.stack(streams)))
+        v0 = max(0, n_fit - cfg.burn_in)
+        xv = torch.from_numpy(x_all[v0:])[None]
+        yv = torch.from_numpy(w[n_fit:])[None]
+        with torch.no_grad():  # start the output at the marginal rates (else a long plateau on rare traffic)
+            m = np.clip(fwd.mean(axis=0), 1e-3, 1 - 1e-3)
+            self.net.head.bias.copy_(torch.from_numpy(np.log(m / (1 - m)).astype(np.float32)))
         gen = torch.Generator().manual_seed(cfg.seed)
-        opt = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
+        opt = torch.optim.Adam(self.net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        sched = (torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=cfg.lr_factor, patience=cfg.lr_patience)
+                 if cfg.lr_patience else None)
+        avg = torch.optim.swa_utils.AveragedModel(self.net, avg_fn=_ema_fn(cfg.ema)) if cfg.ema else None
+        evaluated = avg.module if avg is not None else self.net
         loss_fn = nn.BCEWithLogitsLoss()
+        offsets = torch.arange(window)
+        n_windows = max(1, n_fit // cfg.seq_len)
         best, best_state, stale = np.inf, None, 0
-        rep = TrainReport(train_slots=int(w.shape[0]))
+        rep = TrainReport(train_slots=int(T))
         for epoch in range(cfg.max_epochs):
             self.net.train()
-            order = torch.randperm(xt.shape[0], generator=gen)
+            starts = torch.randint(0, n_fit - window + 1, (n_windows,), generator=gen)
+            which = torch.randint(0, len(streams), (n_windows,), generator=gen)
             total, n = 0.0, 0
-            for i in range(0, len(order), cfg.batch_size):
-                idx = order[i : i + cfg.batch_size]
-                logits, _ = self.net(xt[idx])
-                loss = loss_fn(logits, yt[idx])
+            for i in range(0, n_windows, cfg.batch_size):
+                rows = starts[i : i + cfg.batch_size, None] + offsets
+                src = which[i : i + cfg.batch_size, None]
+                logits, _ = self.net(xs[src, rows])
+                loss = loss_fn(logits[:, cfg.warmup :], ys[src, rows][:, cfg.warmup :])
                 if not torch.isfinite(loss):
                     raise DesimError(f"LSTM training loss became {loss.item()} at epoch {epoch}")
                 opt.zero_grad()
                 loss.backward()
+                if cfg.clip_norm:
+                    nn.utils.clip_grad_norm_(self.net.parameters(), cfg.clip_norm)
                 opt.step()
-                total += loss.item() * len(idx)
-                n += len(idx)
-            self.net.eval()
+                if avg is not None:
+                    avg.update_parameters(self.net)
+                total += loss.item() * len(rows)
+                n += len(rows)
+            evaluated.eval()
             with torch.inference_mode():
-                vloss = loss_fn(self.net(xv)[0], yv).item()
+                vloss = loss_fn(evaluated(xv)[0][:, n_fit - v0 :], yv).item()
             rep.train_loss.append(total / n)
             rep.val_loss.append(vloss)
             if progress:
                 progress(epoch + 1, cfg.max_epochs)
-            if vloss < best - 1e-5:
+            if sched is not None:
+                sched.step(vloss)
+            if vloss < best - cfg.min_delta:
                 best, stale, rep.best_epoch = vloss, 0, epoch
-                best_state = {k: v.clone() for k, v in self.net.state_dict().items()}
+                best_state = {k: v.clone() for k, v in evaluated.state_dict().items()}
             else:
                 stale += 1
                 if stale >= cfg.patience:
+                    rep.stopped_early = True
                     break
         if best_state is not None:
             self.net.load_state_dict(best_state)
@@ -218,6 +299,17 @@ class LstmModel:
         return self._step(w)
 
 
+def _ema_fn(decay: float):
+    """Moving average of the weights whose decay ramps up, min(decay, (1 + n) / (10 + n)) after n steps,
+    so that it follows the fast early progress instead of lagging ~1 / (1 - decay) steps behind."""
+
+    def avg(averaged, current, n):
+        d = min(decay, (1.0 + float(n)) / (10.0 + float(n)))
+        return averaged + (current - averaged) * (1.0 - d)
+
+    return avg
+
+
 def _numpy_cells(net: LstmNet) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per LSTM layer ([W_ih W_hh]^T, b_ih + b_hh) as float32 arrays."""
     cells = []
@@ -251,12 +343,15 @@ class LstmPredictor:
 
     def reset(self, world) -> None:
         n = self.train_slots or world.scenario.observation.lstm_train_slots
-        key = (world.eps_on.tobytes(), world.eps_off.tobytes(), world.activation.tobytes(), n, self.config.seed)
+        ev = world.scenario.events
+        key = (world.eps_on.tobytes(), world.eps_off.tobytes(), world.activation.tobytes(), ev.holding,
+               ev.holding_cv, n, self.config.seed)
         model = _CACHE.get(key)
         if model is None:
             from desim_uav.prediction.synthetic import sample_activity
 
-            w, _ = sample_activity(world.eps_on, world.eps_off, world.activation, n, world.seed)
+            w, _ = sample_activity(world.eps_on, world.eps_off, world.activation, n, world.seed,
+                                   holding=ev.holding, holding_cv=ev.holding_cv)
             model = LstmModel(world.n_devices, self.config)
             model.fit(w)
             _CACHE[key] = model
