@@ -18,6 +18,9 @@ three events share one period (16 + 25 slots), so their relative phases are
 fixed for a whole trace: an LSTM trained on the trace's own first half learns
 them and beats the Markov filter, one trained on an independent trace
 (``--lstm-train-slots``) learns the wrong ones and falls far behind it.
+``deterministic-drifting`` (``scenarios/paper_deterministic.toml``) gives the
+events distinct cycles (41, 36, 45 slots), so the phases drift and an LSTM
+trained on an independent trace meets them all.
 
 Regimes: ``paper-slow``, ``paper``, ``bursty``, ``memoryless``, ``noisy_fast``
 (``scenarios/noisy_fast.toml``), ``paper-deterministic`` and ``paper-lognormal``
@@ -49,6 +52,7 @@ REGIMES: dict[str, tuple[str, dict]] = {
     "noisy_fast": (str(ROOT / "scenarios" / "noisy_fast.toml"), {}),
     "paper-deterministic": ("paper", {"events.holding": "deterministic"}),
     "paper-lognormal": ("paper", {"events.holding": "lognormal"}),
+    "deterministic-drifting": (str(ROOT / "scenarios" / "paper_deterministic.toml"), {}),
     "dense": ("dense", {}),
 }
 DEFAULT_REGIMES = [r for r in REGIMES if r != "dense"]

@@ -27,8 +27,9 @@ A second table sets the traffic regimes side by side (:data:`REGIMES`): the
 slow events of ``paper-slow``, ``paper``, ``paper`` with the BS seeing only the
 devices it serves (``observation.history = "served"``, a random-walk schedule
 of U = 2 devices per slot), and ``paper`` with deterministic holding times
-(``events.holding = "deterministic"``: non-Markov traffic the FA and the exact
-filter still model as Markov, while the LSTM learns it from data).
+(``scenarios/paper_deterministic.toml``: every period lasts exactly 1/eps slots,
+cycles of 41, 36 and 45 slots; non-Markov traffic the FA and the exact filter
+still model as Markov, while the LSTM learns it from data).
 
 Writes table2.csv, table2.md, table2_regimes.csv, table2_regimes.md and table2_summary.json.
 """
@@ -64,7 +65,8 @@ REGIMES = (
     ("slow events (paper-slow)", "paper-slow", {}),
     ("paper", "paper", {}),
     ("paper, BS sees served devices only", "paper", {"observation.history": "served"}),
-    ("paper, deterministic holding", "paper", {"events.holding": "deterministic"}),
+    ("paper, deterministic holding", str(Path(__file__).resolve().parents[1] / "scenarios" / "paper_deterministic.toml"),
+     {}),
 )
 
 
@@ -191,8 +193,8 @@ def regime_table(profile: Profile, out_dir: Path, regimes: dict) -> list[Path]:
     note = (f"Profile {profile.name}: for each regime one {profile.table2_slots}-slot trace (seed {profile.eval_seed}); "
             f"the LSTM trains on slots 0..{n_train - 1} of fully observed traffic, all are scored on the rest. "
             "Served only: the BS sees the 2 devices a random-walk schedule serves per slot; the LSTM is fed its "
-            "own belief for the others. Deterministic holding: on periods last exactly 1/eps_off slots and off "
-            "periods 1/eps_on; the FA and the exact filter keep their Markov model, so 'exact filter' is then "
+            "own belief for the others. Deterministic holding (scenarios/paper_deterministic.toml): on periods "
+            "last exactly 1/eps_off slots and off periods 1/eps_on; the FA and the exact filter keep their Markov model, so 'exact filter' is then "
             "the Markov filter, not the optimum, and the MSE vs P(w(t) | S(t-1)) uses the Markov formula.")
     return [common.write_rows(out_dir / "table2_regimes.csv", header, rows),
             common.write_markdown(out_dir / "table2_regimes.md", header, rows, note)]
