@@ -189,8 +189,12 @@ def write_rows(path: Path, header: list[str], rows: list[list[Any]]) -> Path:
 
 
 def write_markdown(path: Path, header: list[str], rows: list[list[Any]], note: str = "") -> Path:
-    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
-    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    """A Markdown table; a '|' inside a cell is escaped, so P(w | S) stays one cell."""
+    def cell(c: Any) -> str:
+        return str(c).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(map(cell, header)) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    lines += ["| " + " | ".join(map(cell, row)) + " |" for row in rows]
     text = "\n".join(lines) + "\n"
     if note:
         text += "\n" + note.strip() + "\n"

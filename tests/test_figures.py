@@ -95,7 +95,8 @@ def test_tables_markdown_rows(smoke):
     assert t2[0].startswith("| quantity | FA (paper) | LSTM (paper) | FA (ours) | LSTM (ours)")
     for q in ("training time per device", "DQN time per test episode", "memory per device", "confusion matrix",
               "overall accuracy", "MSE vs P(w(t) | S(t-1))", "MSE vs P(w(t) | S(t))"):
-        assert sum(line.startswith(f"| {q}") for line in t2) == 1, q
+        assert sum(line.startswith(f"| {q.replace('|', chr(92) + '|')}") for line in t2) == 1, q
+    assert all(line.count(" | ") == 5 for line in t2 if line.startswith("| ")), "a cell's '|' split a row"
     regimes = [line for line in (out / "table2_regimes.md").read_text().splitlines() if line.startswith("| ")]
     assert len(regimes) == 2 + 4 * 3  # header, rule, four regimes x (FA, exact filter, LSTM)
     assert sum("deterministic holding" in line for line in regimes) == 3
