@@ -1,8 +1,9 @@
 """genie-DRL against the exact value-iteration optimum on scenarios/mdp_small.toml.
 
-    python benchmarks/dqn_vs_optimum.py [--steps 30000] [--episodes 200] [--out runs/mdp_dqn]
+    python benchmarks/dqn_vs_optimum.py [--steps 30000] [--episodes 200] [--recipe tuned] [--out runs/mdp_dqn]
 
-Solves the instance (analysis.mdp), trains the DQN with the same gamma, and
+Solves the instance (analysis.mdp), trains the DQN (``--recipe``, default ``tuned``: what
+``desim-uav train`` runs) with the same gamma (the instance has one UAV, so per slot is per step), and
 prints V*(s0), the DQN's mean discounted return over evaluation episodes with
 a 99 % CI, and the gap in percent (the issue asks for <= 5 %).
 """
@@ -29,11 +30,14 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=30_000)
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--gamma", type=float, default=0.95)
+    ap.add_argument("--recipe", default="tuned", help="DQN recipe (policies/dqn/config.py RECIPES); gamma is --gamma's")
+    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="runs/mdp_dqn")
     args = ap.parse_args()
     sol = solve(SCENARIO, gamma=args.gamma)
     v0 = sol.start_value(tuple(build_world(SCENARIO).start_cells[0]))
-    train(SCENARIO, "genie", DqnConfig(total_timesteps=args.steps, horizon=200, gamma=args.gamma, seed=0), args.out)
+    cfg = DqnConfig.from_recipe(args.recipe, total_timesteps=args.steps, horizon=200, gamma=args.gamma, seed=args.seed)
+    train(SCENARIO, "genie", cfg, args.out)
     policy = make_policy(args.out)
     T = horizon_for(args.gamma)
     vals = [
@@ -41,7 +45,7 @@ def main() -> None:
         for s in range(args.episodes)
     ]
     ci = t_interval(vals, 0.99)
-    print(f"V*(s0) = {v0:.3f}; genie-DRL ({args.steps} steps) = {ci.mean:.3f} ± {ci.half_width:.3f}; "
+    print(f"V*(s0) = {v0:.3f}; genie-DRL ({args.recipe}, {args.steps} steps) = {ci.mean:.3f} ± {ci.half_width:.3f}; "
           f"gap {100 * (v0 - ci.mean) / abs(v0):.1f} %")
 
 

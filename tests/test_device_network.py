@@ -84,8 +84,27 @@ def test_numpy_forward_follows_in_place_updates():
     before = f(x).copy()
     with torch.no_grad():
         net.head[-1].bias.add_(1.0)
-    np.testing.assert_allclose(f(x)[5:], before[5:] + 1.0, rtol=1e-5, atol=1e-5)
-    np.testing.assert_allclose(f(x)[:5], before[:5], rtol=1e-6)  # the 'nobody' row has its own head
+    np.testing.assert_allclose(f(x), before + 1.0, rtol=1e-5, atol=1e-5)  # 'nobody' too: one shared head
+    with torch.no_grad():  # the encoder's cell columns (a constant input) are followed as well
+        net.enc.weight[:, 10:12].add_(0.5)
+    want = net(torch.from_numpy(x)[None])[0].detach().numpy()
+    np.testing.assert_allclose(f(x), want, rtol=1e-5, atol=1e-5)
+
+
+def test_nobody_is_the_shared_head_on_a_zero_feature_device():
+    """Q(s, nobody) = head(ReLU(enc(phi_0) + ctx(s))), phi_0 = 0 but the deciding UAV's Delta and away flag."""
+    net, rng = _net(4), np.random.default_rng(4)
+    assert not hasattr(net, "none")  # no separate head
+    x = _state(rng, turn=1, taken=(0,))
+    s = torch.from_numpy(x)[None]
+    phi0 = torch.zeros(1, 12)
+    d, u = D, U
+    phi0[0, 8] = float(x[2 * d + 2 * u + 1])  # UAV 1's Delta
+    phi0[0, 9] = float(x[2 * d + 3 * u + 1])  # and away flag
+    e0 = torch.relu(net.enc(phi0) + net.ctx(s))
+    torch.testing.assert_close(net(s)[0, :5], net.head(e0)[0])
+    # and the numpy acting path agrees
+    np.testing.assert_allclose(device_numpy_forward(net)(x)[:5], net(s)[0, :5].detach().numpy(), rtol=1e-5, atol=1e-5)
 
 
 def test_relabelling_devices_permutes_their_q_rows():
@@ -156,13 +175,19 @@ def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):
     assert main(["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "-n", "300", "--recipe", "tuned",
                  "--horizon", "50", "--set", "learning_starts=100", "--no-progress", "--out", str(out)]) == 0
     cfg = json.loads((out / "config.json").read_text())
-    assert (cfg["network"], cfg["loss"], cfg["double_q"], cfg["epsilon_schedule"]) == ("device", "huber", True, "linear")
-    assert (cfg["reward_scale"], cfg["horizon"], cfg["learning_starts"]) == (0.01, 50, 100)
-    plain = tmp_path / "p"
+    assert (cfg["network"], cfg["loss"], cfg["double_q"], cfg["epsilon_schedule"]) == ("device", "mse", False, "linear")
+    assert (cfg["reward_scale"], cfg["gamma"], cfg["train_frequency"], cfg["batch_size"]) == (0.01, 0.9, 8, 128)
+    assert (cfg["exploration_fraction"], cfg["horizon"], cfg["learning_starts"]) == (0.3, 50, 100)
+    plain = tmp_path / "p"  # no --recipe: tuned
     assert main(["train", "-s", "scenarios/tiny.toml", "-n", "200", "--no-progress", "--out", str(plain),
-                 "--set", "learning_starts=100"]) == 0
+                 "--set", "learning_starts=100", "--reward-scale", "0.1"]) == 0
     cfg = json.loads((plain / "config.json").read_text())
-    assert (cfg["network"], cfg["loss"], cfg["horizon"], cfg["reward_scale"]) == ("mlp", "mse", 200, 1.0)
+    assert (cfg["network"], cfg["gamma"], cfg["horizon"], cfg["reward_scale"]) == ("device", 0.9, 200, 0.1)
+    paper = tmp_path / "t"  # --recipe table1: the paper's Table I, the DqnConfig defaults
+    assert main(["train", "-s", "scenarios/tiny.toml", "-n", "200", "--recipe", "table1", "--no-progress",
+                 "--out", str(paper), "--set", "learning_starts=100"]) == 0
+    cfg = json.loads((paper / "config.json").read_text())
+    assert {k: v for k, v in cfg.items() if k != "predictor"} == DqnConfig(total_timesteps=200, learning_starts=100).to_dict()
     with pytest.raises(SystemExit) as e:
         main(["train", "-s", "scenarios/tiny.toml", "--recipe", "fast", "--out", str(tmp_path / "x")])
     assert e.value.code == 2
@@ -203,6 +228,6 @@ def test_dqfd_recipe_is_tuned_plus_demonstrations_and_short_runs_are_told_why(tm
     out = tmp_path / "d"
     assert main(short + ["--set", "demo_steps=300", "--out", str(out)]) == 0
     cfg = json.loads((out / "config.json").read_text())
-    assert (cfg["network"], cfg["double_q"], cfg["demo"], cfg["demo_steps"], cfg["demo_margin"]) == ("device", True, "greedy", 300, 0.1)
-    assert cfg["move_features"] and cfg["shaping"] == 50.0 and cfg["eval_every"] == 20_000 and cfg["start_e"] == 0.05
+    assert (cfg["network"], cfg["gamma"], cfg["demo"], cfg["demo_steps"], cfg["demo_margin"]) == ("device", 0.9, "greedy", 300, 0.1)
+    assert cfg["move_features"] and cfg["shaping"] == 10.0 and cfg["eval_every"] == 20_000 and cfg["start_e"] == 0.05
     assert (out / "best.pt").exists()  # the final held-out evaluation of a run shorter than eval_every

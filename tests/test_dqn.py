@@ -237,7 +237,7 @@ def test_hand_written_td_gradient_equals_autograd(loss, double_q, demo):
         torch.randint(0, n_act, (b,), generator=gen),
         torch.randn(b, generator=gen) * 3.0,  # |TD error| above 1 too, so Huber's two branches both occur
         torch.rand(b, n_in, generator=gen),
-        (torch.rand(b, generator=gen) < 0.2).float(),
+        torch.where(torch.rand(b, generator=gen) < 0.5, 0.9, 1.0),  # per-transition discounts: slot ends and mid-slot
         torch.rand(b, n_act, generator=gen) < 0.6,
     )
     batch[5][:, 0] = True  # "nobody, hover" is always valid
@@ -245,10 +245,10 @@ def test_hand_written_td_gradient_equals_autograd(loss, double_q, demo):
         expert = torch.where(torch.rand(b, generator=gen) < 0.5, torch.randint(0, n_act, (b,), generator=gen), -1)
         expert[:4] = batch[1][:4]
         batch = batch + (expert,)
-    ref = td_loss_autograd(q2, target, batch, 0.9, loss, double_q, demo)
+    ref = td_loss_autograd(q2, target, batch, loss, double_q, demo)
     ref.backward()
     opt = torch.optim.SGD(q.parameters(), lr=0.0)  # no step: compare the raw gradients
-    value = td_update(linear_layers(q), linear_layers(target), opt, batch, 0.9, loss, double_q, demo)
+    value = td_update(linear_layers(q), linear_layers(target), opt, batch, loss, double_q, demo)
     assert value == pytest.approx(ref.item(), rel=1e-5)
     for p, p2 in zip(q.parameters(), q2.parameters(), strict=True):
         assert p.grad is not None and float(p2.grad.abs().max()) > 0
@@ -267,7 +267,7 @@ def test_linear_epsilon_schedule_and_double_q_are_part_of_the_run(tmp_path):
     for s, e in zip(steps, eps, strict=True):  # logged at episode ends: the value of the episode's last step
         assert e == pytest.approx(max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * (s - 1) / half), abs=1e-9)
     assert eps[-1] == cfg.end_e and eps[0] < 1.0
-    # other settings: refused on the same folder; the defaults keep the digest runs were written with
+    # other settings: refused on the same folder
     with pytest.raises(DesimError, match="other settings"):
         train("paper", "fa", DqnConfig(**{**TINY, "epsilon_schedule": "linear", "double_q": True}), tmp_path / "lin")
     assert DqnConfig(**TINY).digest() != DqnConfig(**{**TINY, "double_q": True}).digest()
@@ -292,16 +292,37 @@ def load_paper_with(changes):
     return load_scenario("paper").override(changes)
 
 
-def test_slot_credit_stores_one_transition_per_uav_and_slot(tmp_path):
-    """credit = "slot": each transition spans a slot for one UAV and carries that slot's reward."""
-    from policies.dqn.config import DqnConfig as Cfg
+def test_discount_is_one_inside_a_slot_and_gamma_at_its_end(tmp_path):
+    """Per-slot discounting: on `paper` (U = 2) the replay memory holds discount 1 for UAV 0's step (the
+    slot goes on) and gamma for UAV 1's (it completes the slot, which pays the reward), the episode's
+    last (truncated) step included; and the TD target of a 2-UAV slot, by hand, follows."""
+    from policies.dqn.network import QNetwork
+    from policies.dqn.update import linear_layers, td_loss_autograd, td_targets
 
-    train("paper", "genie", Cfg(**{**TINY, "credit": "slot"}), tmp_path / "run")
+    cfg = DqnConfig(total_timesteps=80, horizon=40, learning_starts=80, buffer_size=200, seed=2, checkpoints=1,
+                    gamma=0.8, reward_scale=0.5)
+    train("paper", "fa", cfg, tmp_path / "run")
     rp = checkpoint.load(tmp_path / "run")["replay"]
     d, u = 10, 2
-    turn = 2 * d + 4 * u
-    obs, nxt, r = rp["obs"].numpy(), rp["next_obs"].numpy(), rp["rewards"].numpy()
-    assert int(rp["size"]) == TINY["total_timesteps"]  # every decision ends up in one transition
-    assert np.all(r < 0)  # every one carries a slot's reward (AoI >= 1 makes it negative)
-    assert np.array_equal(obs[:, turn:turn + u].argmax(1), nxt[:, turn:turn + u].argmax(1))  # same UAV's turn
-    assert np.mean(np.any(obs[:, :d] != nxt[:, :d], axis=1)) > 0.9  # a slot has passed: the ages moved
+    turn = rp["obs"][:, 2 * d + 4 * u : 2 * d + 5 * u].argmax(1)
+    disc, r = rp["discounts"], rp["rewards"]
+    assert torch.equal(disc, torch.where(turn == 1, 0.8, 1.0))  # 40 slots: steps 0..79, truncated at 79
+    assert torch.all(r[turn == 0] == 0) and torch.all(r[turn == 1] < 0)  # the slot's reward on its last step
+    # by hand: y_0 = 0 + 1 * max Q'(s_1), y_1 = r scaled + 0.8 * max Q'(s_2) (truncation still bootstraps)
+    torch.manual_seed(0)
+    net = QNetwork(rp["obs"].shape[1], rp["next_masks"].shape[1])
+    with torch.no_grad():
+        q_next = torch.where(rp["next_masks"][:2], net(rp["next_obs"][:2]), -1e30).amax(1)
+    y = td_targets(linear_layers(net), r[:2], rp["next_obs"][:2], disc[:2], rp["next_masks"][:2])
+    torch.testing.assert_close(y, torch.stack([q_next[0], r[1] + 0.8 * q_next[1]]))
+    last = torch.arange(len(r))[-1:]
+    y_last = td_targets(linear_layers(net), r[last], rp["next_obs"][last], disc[last], rp["next_masks"][last])
+    with torch.no_grad():
+        q_last = torch.where(rp["next_masks"][last], net(rp["next_obs"][last]), -1e30).amax(1)
+    torch.testing.assert_close(y_last, r[last] + 0.8 * q_last)
+    # the autograd loss uses the same targets: at Q(s, a) = y the loss is 0
+    batch = (rp["obs"][:2], rp["actions"][:2], r[:2], rp["next_obs"][:2], disc[:2], rp["next_masks"][:2])
+    with torch.no_grad():
+        q_sa = net(rp["obs"][:2]).gather(1, rp["actions"][:2, None]).squeeze(1)
+    shifted = (batch[0], batch[1], batch[2] + (q_sa - y), batch[3], batch[4], batch[5])
+    assert float(td_loss_autograd(net, net, shifted).detach()) == pytest.approx(0.0, abs=1e-10)

@@ -1,5 +1,5 @@
-"""Learner options: n-step returns (DqnConfig.n_step), potential-based shaping (DqnConfig.shaping) and guided
-exploration (DqnConfig.guide)."""
+"""Learner options: potential-based shaping (DqnConfig.shaping), held-out selection (DqnConfig.eval_every)
+and demonstrations (DqnConfig.demo)."""
 
 from __future__ import annotations
 
@@ -10,94 +10,25 @@ torch = pytest.importorskip("torch")
 
 from desim_uav.errors import DesimError  # noqa: E402
 from policies.dqn.config import DqnConfig  # noqa: E402
-from policies.dqn.nstep import NStep  # noqa: E402
 from policies.dqn.replay import ReplayBuffer  # noqa: E402
-from policies.dqn.update import td_targets  # noqa: E402
-
-
-def _run(n, rewards, gamma=0.5, terminal_at=None):
-    mem = ReplayBuffer(16, 1, 2)
-    ns = NStep(mem, n, gamma)
-    for t, r in enumerate(rewards):
-        term = terminal_at == t
-        ns.add(np.array([t], np.float32), t % 2, r, np.array([t + 1], np.float32), term, np.array([1, 1]))
-        if term:
-            break
-    ns.flush(np.array([len(rewards)], np.float32), np.array([1, 1]))
-    k = mem.size
-    return mem.obs[:k, 0].tolist(), mem.rewards[:k].tolist(), mem.next_obs[:k, 0].tolist(), mem.dones[:k].tolist()
-
-
-def test_three_step_windows_by_hand():
-    # gamma 0.5, rewards 1, 2, 3, 4 then truncation: s0 -> 1 + 0.5*2 + 0.25*3 = 2.75, bootstrap from s3, etc.
-    obs, ret, nxt, done = _run(3, [1.0, 2.0, 3.0, 4.0])
-    assert obs == [0, 1, 2, 3]
-    assert ret == [2.75, 4.5, 5.0, 4.0]
-    assert nxt == [3, 4, 4, 4]
-    # gamma (1 - done) is the bootstrap discount gamma^k: 0.125, 0.125, 0.25, 0.5
-    assert [0.5 * (1 - d) for d in done] == [0.125, 0.125, 0.25, 0.5]
-
-
-def test_one_step_is_the_plain_transition_and_termination_cuts_the_bootstrap():
-    obs, ret, nxt, done = _run(1, [1.0, 2.0])
-    assert (obs, ret, nxt, done) == ([0, 1], [1.0, 2.0], [1, 2], [0.0, 0.0])
-    obs, ret, nxt, done = _run(3, [1.0, 2.0, 3.0], terminal_at=1)
-    assert ret == [2.0, 2.0] and done == [1.0, 1.0] and nxt == [2, 2]
-
-
-def test_td_target_of_an_n_step_transition():
-    from policies.dqn.network import QNetwork
-    from policies.dqn.update import linear_layers
-
-    torch.manual_seed(0)
-    net = QNetwork(1, 2, (4,))
-    mem = ReplayBuffer(8, 1, 2)
-    ns = NStep(mem, 2, 0.9)
-    ns.add(np.array([0.0], np.float32), 0, 1.0, np.array([1.0], np.float32), False, np.array([1, 1]))
-    ns.add(np.array([1.0], np.float32), 1, 2.0, np.array([2.0], np.float32), False, np.array([1, 1]))
-    y = td_targets(linear_layers(net), mem.rewards[:1], mem.next_obs[:1], mem.dones[:1], mem.next_masks[:1], 0.9)
-    with torch.no_grad():
-        q2 = net(torch.tensor([[2.0]])).max()
-    torch.testing.assert_close(y[0], torch.tensor(1.0 + 0.9 * 2.0) + 0.81 * q2)
-
-
-def test_n_step_needs_step_credit():
-    with pytest.raises(DesimError, match="n_step"):
-        DqnConfig(n_step=3, credit="slot")
-    with pytest.raises(DesimError, match="n_step"):
-        DqnConfig(n_step=0)
-
-
-def test_training_with_n_step_resumes_bit_identically(tmp_path):
-    from policies.dqn import checkpoint
-    from policies.dqn.train import train
-
-    cfg = DqnConfig(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=3, n_step=3)
-    train("paper", "fa", cfg, tmp_path / "a")
-    train("paper", "fa", cfg, tmp_path / "b", stop_after=470)
-    assert checkpoint.load(tmp_path / "b")["step"] == 400
-    assert train("paper", "fa", cfg, tmp_path / "b").resumed_from == 400
-    wa, wb = checkpoint.load(tmp_path / "a")["q"], checkpoint.load(tmp_path / "b")["q"]
-    assert all(torch.equal(wa[k], wb[k]) for k in wa)
 
 
 def test_potential_shaping_by_hand():
     from policies.dqn.shaping import Shaping
 
-    sh = Shaping(coef=10.0, gamma=0.9, n_devices=2, a_max=50)
+    sh = Shaping(coef=10.0, n_devices=2, a_max=50)
     s = np.array([10 / 50, 30 / 50, 0.7, 0.1], np.float32)  # ages 10 and 30, then other features
     s2 = np.array([11 / 50, 1 / 50, 0.7, 0.1], np.float32)  # the second device served: ages 11 and 1
-    # Phi(s) = -10 * 20 = -200, Phi(s') = -10 * 6 = -60: F = 0.9 * -60 + 200 = 146
-    assert sh(-6.0, s, s2) == pytest.approx(-6.0 + 146.0, rel=1e-5)
+    # Phi(s) = -10 * 20 = -200, Phi(s') = -10 * 6 = -60: F = 0.9 * -60 + 200 = 146 (discount 0.9)
+    assert sh(-6.0, s, s2, 0.9) == pytest.approx(-6.0 + 146.0, rel=1e-5)
+    assert sh(0.0, s, s, 1.0) == 0.0  # inside a slot (discount 1, same ages): no shaping
     with pytest.raises(DesimError, match="shaping"):
         DqnConfig(shaping=-1.0)
-    with pytest.raises(DesimError, match="shaping"):
-        DqnConfig(shaping=1.0, credit="slot")
 
 
 def test_shaping_changes_the_learner_rewards_only(tmp_path):
     """Same seed: the first (all-random, epsilon = 1) episode logs the same rewards, and the replay
-    memory's rewards differ by exactly gamma Phi(s') - Phi(s)."""
+    memory's rewards differ by exactly discount Phi(s') - Phi(s), with each transition's own discount."""
     from policies.dqn import checkpoint
     from policies.dqn.shaping import Shaping
     from policies.dqn.train import train
@@ -112,25 +43,26 @@ def test_shaping_changes_the_learner_rewards_only(tmp_path):
     from desim_uav.scenario import load_scenario
 
     sc = load_scenario("paper")
-    sh = Shaping(5.0, 0.99, sc.devices.count, sc.aoi.a_max)
-    want = [sh(float(r), s.numpy(), s2.numpy()) for r, s, s2 in zip(a["rewards"], a["obs"], a["next_obs"], strict=True)]
+    sh = Shaping(5.0, sc.devices.count, sc.aoi.a_max)
+    want = [sh(float(r), s.numpy(), s2.numpy(), float(g))
+            for r, s, s2, g in zip(a["rewards"], a["obs"], a["next_obs"], a["discounts"], strict=True)]
     np.testing.assert_allclose(b["rewards"].numpy(), want, rtol=1e-4, atol=1e-3)
     assert not torch.allclose(a["rewards"], b["rewards"])
 
 
-# -- guided exploration (DqnConfig.guide, policies/dqn/guide.py) ---------------------------------
+# -- the demonstrator adapter (policies/dqn/demo.py) ----------------------------------------------
 
-def test_guide_steps_reproduce_greedys_run_through_the_adapter():
-    """Every step taken from the guide (unmasked) gives exactly simulate()'s greedy record (paper, U = 2)."""
+def test_demonstrator_steps_reproduce_greedys_run_through_the_adapter():
+    """Every step taken from the demonstrator (unmasked) gives exactly simulate()'s greedy record (paper, U = 2)."""
     pytest.importorskip("gymnasium")
     from desim_uav.envs import UavAoIEnv
     from desim_uav.simulation import simulate
-    from policies.dqn.guide import Guide
+    from policies.dqn.demo import Demonstrator
     from policies.registry import make_policy
 
     env = UavAoIEnv(scenario="paper", predictor="genie", horizon=300)
     obs, info = env.reset(seed=4)
-    guide, masked, done = Guide("greedy", env.core), 0, False
+    guide, masked, done = Demonstrator("greedy", env.core), 0, False
     while not done:
         a = guide.action(info["uav"], info["action_mask"])
         if a is None:  # never for greedy's own plan: it schedules distinct devices and hovers when away
@@ -144,54 +76,25 @@ def test_guide_steps_reproduce_greedys_run_through_the_adapter():
     assert ref.arrays["served"].max() >= 0  # greedy-genie served someone: the comparison has teeth
 
 
-def test_guide_returns_none_for_a_masked_action():
+def test_demonstrator_returns_none_for_a_masked_action():
     pytest.importorskip("gymnasium")
     from desim_uav.envs import UavAoIEnv
-    from policies.dqn.guide import Guide
+    from policies.dqn.demo import Demonstrator
 
     env = UavAoIEnv(scenario="paper", predictor="genie", horizon=50)
     _, info = env.reset(seed=1)
-    guide = Guide("greedy", env.core)
+    guide = Demonstrator("greedy", env.core)
     a = guide.action(0, info["action_mask"])
     assert a is not None
     assert guide.action(0, np.zeros_like(info["action_mask"])) is None
 
 
-def test_guided_runs_resume_bit_identically_and_differ_from_unguided(tmp_path):
-    from policies.dqn import checkpoint
-    from policies.dqn.train import train
-
-    kw = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=2, guide="greedy")
-    train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / "a")
-    train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / "b", stop_after=470)
-    assert train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / "b").resumed_from > 0
-    wa, wb = checkpoint.load(tmp_path / "a"), checkpoint.load(tmp_path / "b")
-    for k in wa["q"]:
-        assert torch.equal(wa["q"][k], wb["q"][k]), k
-    # the same random draws with a guide that never acts: the difference is the guide's doing alone
-    import policies.dqn.guide as guide_mod
-
-    real = guide_mod.Guide.action
-    guide_mod.Guide.action = lambda self, turn, mask: None
-    try:
-        train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / "c")
-    finally:
-        guide_mod.Guide.action = real
-    wc = checkpoint.load(tmp_path / "c")
-    acts_a, acts_c = (w["replay"]["actions"].numpy() for w in (wa, wc))
-    assert acts_a.shape == acts_c.shape
-    assert (acts_a != acts_c).any()  # guided steps changed the explored actions
-
-
-def test_guide_settings_are_checked():
-    with pytest.raises(DesimError, match="guide"):
-        DqnConfig(guide="tdma")
-    with pytest.raises(DesimError, match="guide_fraction"):
-        DqnConfig(guide="greedy", guide_fraction=1.5)
-    with pytest.raises(DesimError, match="guide_fraction: expected a number"):
-        DqnConfig(guide="greedy", guide_fraction="abc")  # as `--set guide_fraction=abc` gives it
-    with pytest.raises(DesimError, match="guide_fraction"):
-        DqnConfig(guide_fraction=0.9)  # unused without a guide
+def test_removed_options_are_unknown_and_shaping_settings_are_checked():
+    for gone in ("credit", "n_step", "guide", "guide_fraction"):
+        with pytest.raises(DesimError, match="unknown DQN settings"):
+            DqnConfig.from_dict({gone: 1})
+    with pytest.raises(DesimError, match="shaping: expected a number"):
+        DqnConfig(shaping="abc")  # as `--set shaping=abc` gives it
     with pytest.raises(DesimError, match="shaping_target"):
         DqnConfig(shaping_target="top")  # unused without shaping_position
 
@@ -297,7 +200,7 @@ def test_position_potential_by_hand():
     """D = 2, U = 2 on an 11-cell grid: UAV 0 in service at (0, 0), UAV 1 away; devices at (3, 4) and (10, 0)."""
     from policies.dqn.shaping import Shaping
 
-    sh = Shaping(0.0, 0.9, 2, 10, position=2.0, n_uavs=2, device_cells=np.array([[0.3, 0.4], [1.0, 0.0]]), cells=11)
+    sh = Shaping(0.0, 2, 10, position=2.0, n_uavs=2, device_cells=np.array([[0.3, 0.4], [1.0, 0.0]]), cells=11)
     x = np.zeros(3 * 2 + 5 * 2, np.float32)
     x[0:2] = [0.5, 0.2]  # A / A_max
     x[2:4] = [1.0, 0.5]  # predicted activity: weights w = A p = 0.5, 0.1
@@ -308,7 +211,7 @@ def test_position_potential_by_hand():
     assert sh.potential(x) == pytest.approx(-15.0, rel=1e-6)
     y = x.copy()
     y[4] = 0.1  # UAV 0 one cell east: distances 6 and 9 -> (3.0 + 0.9) / 0.6 = 6.5
-    assert sh(1.0, x, y) == pytest.approx(1.0 + 0.9 * -13.0 + 15.0, rel=1e-6)
+    assert sh(1.0, x, y, 0.9) == pytest.approx(1.0 + 0.9 * -13.0 + 15.0, rel=1e-6)
     x[0:2] = 0.0  # nobody worth serving: no pull
     assert sh.spread(x) == 0.0
 
@@ -317,7 +220,7 @@ def test_position_potential_top_target_by_hand():
     """'top': each UAV in service is matched to one of the devices with the largest A p (least total distance)."""
     from policies.dqn.shaping import Shaping
 
-    sh = Shaping(0.0, 0.9, 2, 10, position=1.0, n_uavs=2, device_cells=np.array([[0.3, 0.4], [1.0, 0.0]]), cells=11,
+    sh = Shaping(0.0, 2, 10, position=1.0, n_uavs=2, device_cells=np.array([[0.3, 0.4], [1.0, 0.0]]), cells=11,
                  target="top")
     x = np.zeros(3 * 2 + 5 * 2, np.float32)
     x[0:2], x[2:4] = [0.5, 0.2], [1.0, 0.5]
@@ -339,8 +242,8 @@ def test_position_potential_needs_a_fixed_layout(tmp_path):
     sc = load_scenario("scenarios/tiny.toml").override({"sim.fixed_world": False})
     with pytest.raises(DesimError, match="fixed_world"):
         train(sc, "genie", DqnConfig(total_timesteps=100, shaping_position=1.0), tmp_path / "x")
-    with pytest.raises(DesimError, match="shaping"):
-        DqnConfig(shaping_position=1.0, credit="slot")
+    with pytest.raises(DesimError, match="shaping_position"):
+        DqnConfig(shaping_position=-1.0)
 
 
 # -- demonstrations (DqnConfig.demo, policies/dqn/demo.py) ---------------------------------------------
@@ -386,7 +289,7 @@ def test_demonstrations_are_greedys_actions_and_stay_in_memory(tmp_path):
     pytest.importorskip("gymnasium")
     from desim_uav.envs import UavAoIEnv
     from policies.dqn import checkpoint
-    from policies.dqn.guide import Guide
+    from policies.dqn.demo import Demonstrator
     from policies.dqn.train import train
 
     train("scenarios/tiny.toml", "genie", DqnConfig(**DEMO), tmp_path / "d")
@@ -396,10 +299,10 @@ def test_demonstrations_are_greedys_actions_and_stay_in_memory(tmp_path):
     assert (experts[:400] >= 0).all() and (experts[400:] == -1).all()  # greedy's own plan is never masked
     has = experts[:400] >= 0
     assert np.array_equal(actions[:400][has], experts[:400][has])
-    # the same environment seed, acted by the guide adapter alone: the same first 400 actions
+    # the same environment seed, acted by the demonstrator adapter alone: the same first 400 actions
     env = UavAoIEnv(scenario="scenarios/tiny.toml", predictor="genie", horizon=40)
     _, info = env.reset(seed=DEMO["seed"])
-    guide, acted = Guide("greedy", env.core), []
+    guide, acted = Demonstrator("greedy", env.core), []
     while len(acted) < 400:
         a = guide.action(info["uav"], info["action_mask"])
         a = int(np.flatnonzero(info["action_mask"])[0]) if a is None else a
@@ -456,14 +359,12 @@ def test_demo_settings_are_checked():
         DqnConfig(demo="greedy", demo_margin="wide")
     with pytest.raises(DesimError, match="demo_margin: expected a finite value > 0"):
         DqnConfig(demo="greedy", demo_margin=0.0)
-    with pytest.raises(DesimError, match="n_step = 1"):
-        DqnConfig(demo="greedy", n_step=3)
     with pytest.raises(DesimError, match="demo_steps: expected a whole number"):
         DqnConfig(demo="greedy", demo_steps=True)
     with pytest.raises(DesimError, match="buffer_size"):  # a one-line error, not a TypeError from the bound
         DqnConfig(demo="greedy", buffer_size="big")
     with pytest.raises(DesimError, match=r"raise the steps \(--steps\)"):
         DqnConfig(demo="greedy", total_timesteps=4000)
-    # runs written before the demo fields existed keep their digests (values of session 4's code)
-    assert DqnConfig().digest() == "54ce828f46b7bac8"
-    assert DqnConfig.from_recipe("tuned").digest() == "e6fa324a67f13626"
+    # every setting enters the digest, at its default or not
+    assert DqnConfig().digest() != DqnConfig(learning_rate=4.0001e-4).digest()
+    assert DqnConfig().digest() == DqnConfig.from_recipe("table1").digest() != DqnConfig.from_recipe("tuned").digest()

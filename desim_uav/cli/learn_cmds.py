@@ -23,15 +23,16 @@ def add_parsers(sub) -> None:
                    help="traffic predictor in the state (default fa: FA-DRL)")
     t.add_argument("--steps", "-n", type=positive_int, default=40_000, help="environment steps (one UAV decision each)")
     t.add_argument("--seed", type=nonneg_int, default=0, help="seed (network, exploration, replay, environment)")
-    t.add_argument("--recipe", choices=tuple(RECIPES), default="table1",
-                   help="starting settings: table1 = the paper's Table I (default); tuned = the per-device network, "
-                   "linear epsilon, Double DQN, Huber, reward scale 0.01, which is what learns on the "
-                   "paper scenario (docs/PERFORMANCE.md); dqfd = tuned plus 20k steps of greedy-AoI demonstrations "
-                   "(DQfD, not the paper's method), post-move distances, shaping and held-out selection, which "
-                   "scores at least greedy-genie's reward (docs/MODEL.md L22). Flags and --set override any of them")
-    t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (table1: 200)")
+    t.add_argument("--recipe", choices=tuple(RECIPES), default="tuned",
+                   help="starting settings: tuned (default) = rewards scaled by 0.01, gamma 0.9 per slot, the "
+                   "per-device network, linear epsilon over the first 30%% of the steps, MSE, an update every 8 "
+                   "steps on 128 transitions: what learns on our model (docs/MODEL.md L14); table1 = the paper's "
+                   "Table I settings, literally; dqfd = tuned plus 20k steps of greedy-AoI demonstrations "
+                   "(DQfD, not the paper's method), post-move distances, shaping and held-out selection "
+                   "(docs/MODEL.md L22). Flags and --set override any of them")
+    t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (default 200)")
     t.add_argument("--loss", choices=("mse", "huber"), default=None, help="TD loss (Table I: mse)")
-    t.add_argument("--reward-scale", type=float, default=None, help="multiply rewards in the TD targets (table1: 1)")
+    t.add_argument("--reward-scale", type=float, default=None, help="multiply rewards in the TD targets (tuned: 0.01, table1: 1)")
     t.add_argument("--out", "-o", required=True, help="run folder")
     t.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
                    help="any other DQN setting by its DqnConfig name, repeatable: e.g. --set learning_rate=1e-3 "

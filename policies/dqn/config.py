@@ -9,9 +9,8 @@ from typing import Any
 
 from desim_uav.errors import DesimError
 
-#: the policies that can guide exploration (``DqnConfig.guide``, policies/dqn/guide.py) or demonstrate
-#: (``DqnConfig.demo``, policies/dqn/demo.py): both act through the same adapter
-GUIDES = ("none", "greedy")
+#: the policies that can demonstrate (``DqnConfig.demo``, policies/dqn/demo.py)
+DEMONSTRATORS = ("none", "greedy")
 
 
 @dataclass(frozen=True)
@@ -23,7 +22,8 @@ class DqnConfig:
     learning_rate: float = 4e-4
     """Adam learning rate (Table I: alpha = 0.0004)"""
     gamma: float = 0.99
-    """discount factor (Table I)"""
+    """discount factor per slot (Table I): a slot is U environment steps, one per UAV; the steps
+    inside a slot are not discounted, the step that completes the slot is (docs/MODEL.md L1)"""
     hidden: tuple[int, ...] = (64, 128, 128, 64)
     """MLP layer sizes with ReLU (Table I: DQN layers)"""
     network: str = "mlp"
@@ -55,22 +55,9 @@ class DqnConfig:
     exploration_fraction of the steps, per step (CleanRL's), independent of the episode length"""
     exploration_fraction: float = 0.5
     """share of the steps over which the 'linear' schedule decays"""
-    credit: str = "step"
-    """'step': one transition per UAV decision, the slot's reward on the last (docs/MODEL.md L1);
-    'slot': one transition per UAV and slot, each credited with the slot's reward
-    (policies/dqn/credit.py; not in the paper)"""
-    n_step: int = 1
-    """transitions span up to n steps with the discounted reward sum and a gamma^n bootstrap
-    (policies/dqn/nstep.py; not in the paper; needs credit = 'step')"""
     shaping: float = 0.0
     """c of the potential Phi(s) = -c mean_d A_d added as gamma Phi(s') - Phi(s) to the learner's
-    rewards (policies/dqn/shaping.py; policy-invariant; not in the paper; 0: off; needs credit = 'step')"""
-    guide: str = "none"
-    """'greedy': a share guide_fraction of the exploring steps take the greedy-AoI policy's action
-    (fed by the trainer's predictor) instead of a uniform one (policies/dqn/guide.py, docs/MODEL.md L19;
-    not in the paper); 'none': Algorithm 1's uniform exploration"""
-    guide_fraction: float = 0.5
-    """share of the exploring steps that the guide decides (unused with guide = 'none')"""
+    rewards (policies/dqn/shaping.py; policy-invariant; not in the paper; 0: off)"""
     demo: str = "none"
     """'greedy': the first demo_steps steps are acted by the greedy-AoI policy (fed by the trainer's
     predictor), kept in the replay memory for the whole run, and a large-margin loss pulls Q's greedy
@@ -84,7 +71,7 @@ class DqnConfig:
     shaping_position: float = 0.0
     """c2 of a second potential, -c2 x the (A_d p_d)-weighted Manhattan distance in cells from each UAV in
     service to the devices (policies/dqn/shaping.py, docs/MODEL.md L21; not in the paper; 0: off; needs
-    credit = 'step' and sim.fixed_world = true)"""
+    sim.fixed_world = true)"""
     shaping_target: str = "mean"
     """what shaping_position pulls the UAVs toward: 'mean' (the weighted mean distance to all devices) or
     'top' (one device per UAV: the largest A_d p_d, matched by least total distance)"""
@@ -111,7 +98,7 @@ class DqnConfig:
 
     def __post_init__(self) -> None:
         errors = []
-        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints", "device_width", "n_step",
+        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints", "device_width",
                   "eval_episodes", "eval_slots"):
             v = getattr(self, f)
             if not isinstance(v, int) or v < 1:
@@ -130,9 +117,7 @@ class DqnConfig:
             errors.append(f"exploration_fraction: expected a value in (0, 1], got {self.exploration_fraction!r}")
         if self.network not in ("mlp", "device"):
             errors.append(f"network: expected 'mlp' or 'device', got {self.network!r}")
-        if self.credit not in ("step", "slot"):
-            errors.append(f"credit: expected 'step' or 'slot', got {self.credit!r}")
-        for f in ("shaping", "shaping_position", "guide_fraction", "demo_margin", "demo_weight"):
+        for f in ("shaping", "shaping_position", "demo_margin", "demo_weight"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 errors.append(f"{f}: expected a number, got {v!r}")
@@ -146,18 +131,12 @@ class DqnConfig:
         elif self.shaping_target != "mean" and not self.shaping_position:
             errors.append("shaping_target: only used with shaping_position > 0; set shaping_position or drop shaping_target")
         default = _default
-        if self.guide == "none" and self.guide_fraction != default("guide_fraction"):
-            errors.append("guide_fraction: only used with guide = 'greedy'; set guide or drop guide_fraction")
         if not self.eval_every and (self.eval_episodes, self.eval_slots) != (default("eval_episodes"), default("eval_slots")):
             errors.append("eval_episodes, eval_slots: only used with eval_every > 0; set eval_every or drop them")
-        if self.credit == "slot" and (self.shaping or self.shaping_position):
-            errors.append("shaping: reward shaping needs credit = 'step'; set shaping = 0 or credit = 'step'")
-        if self.credit == "slot" and self.n_step != 1:
-            errors.append("n_step: n-step returns need credit = 'step'; set n_step = 1 or credit = 'step'")
         if isinstance(self.eval_every, bool) or not (isinstance(self.eval_every, int) and self.eval_every >= 0):
             errors.append(f"eval_every: expected a whole number >= 0 (0: off), got {self.eval_every!r}")
-        if self.demo not in GUIDES:
-            errors.append(f"demo: expected {' or '.join(map(repr, GUIDES))}, got {self.demo!r}")
+        if self.demo not in DEMONSTRATORS:
+            errors.append(f"demo: expected {' or '.join(map(repr, DEMONSTRATORS))}, got {self.demo!r}")
         elif self.demo == "none":
             changed = [f for f in ("demo_steps", "demo_margin", "demo_weight") if getattr(self, f) != default(f)]
             if changed:
@@ -171,16 +150,10 @@ class DqnConfig:
                 errors.append(f"demo_steps: {self.demo_steps} demonstration steps need total_timesteps and buffer_size "
                               f"above them (now {self.total_timesteps} and {self.buffer_size}); raise the steps "
                               f"(--steps) or lower demo_steps (--set demo_steps=N)")
-            if self.credit != "step" or self.n_step != 1:
-                errors.append("demo: demonstrations need credit = 'step' and n_step = 1; set them or demo = 'none'")
         if not (0 < self.demo_margin < float("inf")):
             errors.append(f"demo_margin: expected a finite value > 0, got {self.demo_margin!r}")
         if not (0 <= self.demo_weight < float("inf")):
             errors.append(f"demo_weight: expected a finite value >= 0, got {self.demo_weight!r}")
-        if self.guide not in GUIDES:
-            errors.append(f"guide: expected {' or '.join(map(repr, GUIDES))}, got {self.guide!r}")
-        if not 0 <= self.guide_fraction <= 1:
-            errors.append(f"guide_fraction: expected a value in [0, 1], got {self.guide_fraction!r}")
         if not isinstance(self.move_features, bool):
             errors.append(f"move_features: expected true or false, got {self.move_features!r}")
         elif self.move_features and self.network != "device":
@@ -222,13 +195,8 @@ class DqnConfig:
         return cls(**d)
 
     def digest(self) -> str:
-        """A hash of the settings; fields added after a run format was fixed count only when not at
-        their defaults, so runs written before they existed still resume and load."""
-        d = self.to_dict()
-        for key in _ADDED_LATER:
-            if d.get(key) == _default(key):
-                del d[key]
-        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+        """A hash of all the settings (a run folder resumes only with the same)."""
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _default(name: str) -> Any:
@@ -236,25 +204,20 @@ def _default(name: str) -> Any:
     return DqnConfig.__dataclass_fields__[name].default
 
 
-#: fields added after session 1 (see :meth:`DqnConfig.digest`: they count only when not at their defaults)
-_ADDED_LATER = ("epsilon_schedule", "exploration_fraction", "double_q", "credit", "network", "device_width", "n_step",
-                "shaping", "move_features", "guide", "guide_fraction", "eval_every", "eval_episodes", "eval_slots", "shaping_position", "shaping_target",
-                "demo", "demo_steps", "demo_margin", "demo_weight")
-
-
-#: Named starting points (``desim-uav train --recipe``); explicit settings override them.
-#: 'table1' is the paper's Table I (the field defaults). 'tuned' is what learns the paper's
-#: schedules on our model (docs/PERFORMANCE.md, docs/MODEL.md L14): the per-device network,
-#: CleanRL's per-step epsilon over the first 30 % of the steps, Double DQN, and Huber loss on
-#: rewards scaled by 0.01 (the optimal policy is unchanged).
+#: Named starting points (``desim-uav train --recipe``; ``tuned`` when none is given); explicit
+#: settings override them. 'table1' is the paper's Table I, literally (the field defaults).
+#: 'tuned' is what learns on our model (docs/MODEL.md L14-L16): rewards scaled by 0.01 (the optimal
+#: policy is unchanged; Q of order 1 instead of 10^3 under MSE), gamma 0.9 per slot, the per-device
+#: network with 'nobody' scored by the same head, CleanRL's per-step epsilon over the first 30 % of
+#: the steps, MSE, no Double DQN, an update every 8 steps on 128 transitions.
 RECIPES: dict[str, dict[str, Any]] = {
     "table1": {},
-    "tuned": {"network": "device", "epsilon_schedule": "linear", "exploration_fraction": 0.3, "double_q": True,
-              "loss": "huber", "reward_scale": 0.01},
+    "tuned": {"reward_scale": 0.01, "gamma": 0.9, "network": "device", "epsilon_schedule": "linear",
+              "exploration_fraction": 0.3, "loss": "mse", "double_q": False, "train_frequency": 8, "batch_size": 128},
 }
-#: 'dqfd': 'tuned' plus post-move distances, shaping c = 50, held-out selection every 20k steps, and
-#: 20k steps of greedy-AoI demonstrations with margin 0.1, then epsilon 0.05 (docs/MODEL.md L17-L22;
-#: the settings that level with or beat greedy-genie on `paper`, docs/PERFORMANCE.md, session 5).
-#: Not the paper's method: the learner starts from greedy's schedule.
-RECIPES["dqfd"] = {**RECIPES["tuned"], "move_features": True, "shaping": 50.0, "eval_every": 20_000, "demo": "greedy",
+#: 'dqfd': 'tuned' plus post-move distances, shaping c = 10 (= 1/(1 - gamma) per slot, the role c = 50
+#: had under gamma 0.99 per UAV step), held-out selection every 20k steps, and 20k steps of greedy-AoI
+#: demonstrations with margin 0.1, then epsilon 0.05 (docs/MODEL.md L17-L22). Not the paper's method:
+#: the learner starts from greedy's schedule.
+RECIPES["dqfd"] = {**RECIPES["tuned"], "move_features": True, "shaping": 10.0, "eval_every": 20_000, "demo": "greedy",
                    "demo_margin": 0.1, "start_e": 0.05}

@@ -5,8 +5,10 @@ form this trainer needs. With ``demo = "greedy"``:
 
 1. The first ``demo_steps`` environment steps are acted by the demonstrator,
    the greedy-AoI policy (``policies/greedy.py``) fed by the trainer's own
-   predictor (greedy-genie for genie-DRL, greedy@fa for FA-DRL), through the
-   same adapter as the guide (``policies/dqn/guide.py``). Those transitions
+   predictor (greedy-genie for genie-DRL, greedy@fa for FA-DRL), through
+   :class:`Demonstrator` (an away UAV's move is ignored by the model, so its
+   demonstrated action hovers; an action the mask forbids is replaced by a
+   uniformly random one, without an expert label). Those transitions
    carry the demonstrator's action as their *expert* action and stay in the
    replay memory for the whole run (``ReplayBuffer(keep=demo_steps)``).
 2. Every gradient step adds to the TD loss ``demo_weight`` x DQfD's
@@ -31,7 +33,39 @@ masked action is never chosen, so pushing its value down costs nothing.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
+
+from desim_uav.envs.features import encode_action
+from desim_uav.simulation import policy_context
+from policies.registry import make_policy
+
+
+class Demonstrator:
+    """A registered policy's action for one UAV of the current slot of an :class:`~desim_uav.envs.core.EnvCore`."""
+
+    def __init__(self, name: str, core) -> None:
+        self.policy = make_policy(name)
+        self.core = core
+        self._sim = None
+        self._t = -1
+        self._rows: list[list[int]] = []
+
+    def action(self, turn: int, mask: np.ndarray) -> int | None:
+        """The policy's action for UAV ``turn`` as a discrete action, or None where ``mask`` forbids it."""
+        core = self.core
+        sim, t = core.sim, int(core.obs.t)
+        if sim is not self._sim:  # a new episode: the policy starts afresh on its world
+            self.policy.reset(0, policy_context(sim.world))
+            self._sim, self._t = sim, -1
+        if t != self._t:  # one slot action per slot, computed before any UAV of it decides
+            self._rows = self.policy.predict(core.obs)[0].tolist()
+            self._t = t
+        dev, mv = self._rows[turn]
+        if core.obs.tolist("away")[turn]:  # an away UAV's move is ignored; the mask asks for 'hover'
+            mv = 0
+        a = encode_action(dev, mv)
+        return a if mask[a] else None
 
 
 def margin_terms(q_s: torch.Tensor, expert: torch.Tensor, margin: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

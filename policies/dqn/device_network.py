@@ -8,7 +8,13 @@ device's own features and a summary of the whole state:
     c        = ctx(s)                                  (MLP on the state vector of envs/features.py)
     e_d      = ReLU(enc(phi_d(s)) + c)                 (one row per device)
     Q(s, (d, m)) = head(e_d)[m]                        (m: the 5 moves)
-    Q(s, (nobody, m)) = none(c)[m]
+    Q(s, (nobody, m)) = head(e_0)[m],  e_0 = ReLU(enc(phi_0(s)) + c)
+
+"Nobody" is scored by the same head as a virtual device phi_0 whose features are
+all 0 (no age, no activity, no cell) except the deciding UAV's Delta and away
+flag. A separate head for it would be trained only by the 5 of the 5 (D + 1)
+actions that pick nobody, drift, and be picked where it overestimates; through
+the shared head its value is "a device worth nothing" from the start.
 
 With ``move_features`` (``DqnConfig.move_features``) the device rows also get a
 term linear in two features of the (device, move) pair, with weights that the
@@ -73,7 +79,6 @@ class DeviceQNetwork(nn.Module):
         self.ctx = nn.Sequential(nn.Linear(n_in, h), nn.ReLU(), nn.Linear(h, h))
         self.enc = nn.Linear(N_FEATURES, h)
         self.head = nn.Sequential(nn.Linear(h, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 5))
-        self.none = nn.Sequential(nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 5))
         if self.move_features:
             self.move_coef = nn.Linear(h, 2)
 
@@ -110,12 +115,15 @@ class DeviceQNetwork(nn.Module):
         if s.dim() == 1:  # one state, as QNetwork accepts
             return self.forward(s[None])[0]
         c = self.ctx(s)
-        e = torch.relu(self.enc(self.features(s)) + c[:, None, :])
-        q_dev = self.head(e)
-        if self.move_features:
-            q_dev = q_dev + (self.move_coef(e)[:, :, None, :] * self.move_distances(s)).sum(-1)
-        q_none = self.none(c)[:, None, :]
-        return torch.cat([q_none, q_dev], 1).reshape(s.shape[0], 5 * (self.n_devices + 1))
+        phi = self.features(s)
+        none = torch.zeros_like(phi[:, :1])  # the virtual device 'nobody': only the deciding UAV's Delta, away
+        none[..., 8:10] = phi[:, :1, 8:10]
+        e = torch.relu(self.enc(torch.cat([none, phi], 1)) + c[:, None, :])  # (B, D + 1, h)
+        q = self.head(e)
+        if self.move_features:  # the device rows only: 'nobody' serves no one
+            q_dev = q[:, 1:] + (self.move_coef(e[:, 1:])[:, :, None, :] * self.move_distances(s)).sum(-1)
+            q = torch.cat([q[:, :1], q_dev], 1)
+        return q.reshape(s.shape[0], 5 * (self.n_devices + 1))
 
 
 def device_numpy_forward(net: DeviceQNetwork):
@@ -134,10 +142,10 @@ def device_numpy_forward(net: DeviceQNetwork):
     we, be = net.enc.weight.detach().numpy().T, net.enc.bias.detach().numpy()
     w_var, w_delta, w_away, w_cells = we[:8], we[8], we[9], we[10:12]
     (h1, hb1), (h2, hb2), (h3, hb3) = linear_views(net.head)
-    (n1, nb1), (n2, nb2) = linear_views(net.none)
     relu = np.maximum
     o_pos, o_delta, o_away, o_turn, o_taken = 2 * d, 2 * d + 2 * u, 2 * d + 3 * u, 2 * d + 4 * u, 2 * d + 5 * u
     phi = np.empty((8, d), dtype=np.float32)  # rows: the first 8 features of the module docstring
+    pre = np.empty((d + 1, we.shape[1]), dtype=np.float32)  # encoder input of 'nobody' (row 0) and the devices
     moves = net.move_features
     if moves:
         mk, mkb = net.move_coef.weight.detach().numpy().T, net.move_coef.bias.detach().numpy()
@@ -159,13 +167,14 @@ def device_numpy_forward(net: DeviceQNetwork):
         np.minimum(dist.min(0), _OTHER_CAP, out=phi[7])
         c = relu(x @ c1 + cb1, 0.0) @ c2 + cb2
         shared = c + be + (turn @ x[o_delta:o_away]) * w_delta + (turn @ x[o_away:o_turn]) * w_away
-        e = relu(phi.T @ w_var + dev @ w_cells + shared, 0.0)
-        q_dev = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3
+        pre[0] = shared  # 'nobody': all its features are 0 but Delta and away, which 'shared' holds
+        pre[1:] = phi.T @ w_var + dev @ w_cells + shared
+        e = relu(pre, 0.0)
+        q = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3  # (D + 1, 5)
         if moves:
             off = dev_m - turn @ pos  # (D, 5, 2)
-            k = e @ mk + mkb  # (D, 2)
-            q_dev += np.abs(off).sum(-1) * k[:, :1] + (off * off).sum(-1) * k[:, 1:]
-        q_none = relu(relu(c, 0.0) @ n1 + nb1, 0.0) @ n2 + nb2
-        return np.concatenate([q_none, q_dev.ravel()])
+            k = e[1:] @ mk + mkb  # (D, 2)
+            q[1:] += np.abs(off).sum(-1) * k[:, :1] + (off * off).sum(-1) * k[:, 1:]
+        return q.ravel()
 
     return forward

@@ -1,4 +1,9 @@
-"""The replay memory of Sec. V-C: a ring buffer of <s, a, r, s', done, mask(s')> in torch tensors.
+"""The replay memory of Sec. V-C: a ring buffer of <s, a, r, s', discount, mask(s')> in torch tensors.
+
+``discount`` is what multiplies the bootstrap of the transition's TD target
+(``policies/dqn/update.py``): gamma on the step that completes a slot, 1 on the
+steps between the UAVs of a slot, 0 after a termination (the environment never
+terminates; a truncated episode bootstraps like any other step).
 
 Tensors (not numpy arrays) so that a checkpoint holding the buffer loads
 with ``torch.load(weights_only=True)``.
@@ -25,9 +30,9 @@ class ReplayBuffer:
         self.next_obs = torch.zeros((capacity, n_inputs), dtype=torch.float32)
         self.actions = torch.zeros(capacity, dtype=torch.int64)
         self.rewards = torch.zeros(capacity, dtype=torch.float32)
-        self.dones = torch.zeros(capacity, dtype=torch.float32)
+        self.discounts = torch.zeros(capacity, dtype=torch.float32)
         self.next_masks = torch.zeros((capacity, n_actions), dtype=torch.bool)
-        self._keys = ("obs", "next_obs", "actions", "rewards", "dones", "next_masks")
+        self._keys = ("obs", "next_obs", "actions", "rewards", "discounts", "next_masks")
         if keep:
             self.experts = torch.full((capacity,), -1, dtype=torch.int64)
             self._keys += ("experts",)
@@ -36,7 +41,7 @@ class ReplayBuffer:
         # numpy views of the same memory: cheap single-row writes
         self._np = {k: getattr(self, k).numpy() for k in self._keys}
 
-    def add(self, obs, action: int, reward: float, next_obs, done: bool, next_mask, expert: int = -1) -> None:
+    def add(self, obs, action: int, reward: float, next_obs, discount: float, next_mask, expert: int = -1) -> None:
         i, v = self.pos, self._np
         if self.keep:
             v["experts"][i] = expert
@@ -44,14 +49,14 @@ class ReplayBuffer:
         v["next_obs"][i] = next_obs
         v["actions"][i] = action
         v["rewards"][i] = reward
-        v["dones"][i] = done
+        v["discounts"][i] = discount
         v["next_masks"][i] = next_mask
         self.pos = i + 1 if i + 1 < self.capacity else self.keep
         self.size = min(self.size + 1, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...]:
         idx = torch.from_numpy(rng.integers(0, self.size, size=batch_size))
-        batch = (self.obs[idx], self.actions[idx], self.rewards[idx], self.next_obs[idx], self.dones[idx], self.next_masks[idx])
+        batch = (self.obs[idx], self.actions[idx], self.rewards[idx], self.next_obs[idx], self.discounts[idx], self.next_masks[idx])
         return batch + (self.experts[idx],) if self.keep else batch
 
     def state_dict(self) -> dict:

@@ -1,13 +1,15 @@
 """Potential-based reward shaping (``DqnConfig.shaping``; not in the paper, default 0: off).
 
 Ng, Harada & Russell (1999): adding F(s, s') = gamma Phi(s') - Phi(s) to every reward leaves the
-optimal policy of the discounted MDP unchanged, for any potential Phi. Here
+optimal policy of the discounted MDP unchanged, for any potential Phi. The gamma is the transition's
+own discount (``policies/dqn/replay.py``: gamma on the step that completes a slot, 1 inside it). Here
 
     Phi(s) = -c (1/D) sum_d A_d            (c = ``shaping``; A_d read from the state vector)
 
 so serving a device of age A, which lowers the mean age by (A - 1)/D, is paid c (A - 1)/D at once
 instead of only through the bootstrapped future rewards; with c = 1/(1 - gamma_slot) that is the
-discounted AoI it saves if it were never served again. Only the learner's targets see F: the
+discounted AoI it saves if it were never served again. (Inside a slot neither the ages nor the UAV
+positions of the state change, so F = 0 there.) Only the learner's targets see F: the
 logged episode rewards and every evaluation use r(t) of eq. (reward_function) unchanged.
 
 ``shaping_position = c2`` (docs/MODEL.md L21) adds a second potential, on where the UAVs are:
@@ -32,9 +34,8 @@ from policies.greedy import assign
 
 
 class Shaping:
-    def __init__(self, coef: float, gamma: float, n_devices: int, a_max: int, position: float = 0.0,
+    def __init__(self, coef: float, n_devices: int, a_max: int, position: float = 0.0,
                  n_uavs: int = 1, device_cells: np.ndarray | None = None, cells: int = 11, target: str = "mean"):
-        self.gamma = float(gamma)
         self.scale = -float(coef) * float(a_max) / float(n_devices)  # the state holds A_d / A_max
         self.d, self.u = int(n_devices), int(n_uavs)
         self.position = float(position)
@@ -73,6 +74,6 @@ class Shaping:
         cols = assign(cost.tolist())
         return float(sum(cost[i][j] for i, j in enumerate(cols)))
 
-    def __call__(self, reward: float, obs: np.ndarray, next_obs: np.ndarray) -> float:
-        """r + gamma Phi(s') - Phi(s)."""
-        return reward + self.gamma * self.potential(next_obs) - self.potential(obs)
+    def __call__(self, reward: float, obs: np.ndarray, next_obs: np.ndarray, discount: float) -> float:
+        """r + discount Phi(s') - Phi(s)."""
+        return reward + discount * self.potential(next_obs) - self.potential(obs)

@@ -3,7 +3,10 @@
 The agent acts on :class:`desim_uav.envs.UavAoIEnv`: the state of Sec. V-A.1
 (AoI, UAV positions, Delta_u, the predictor's activity; the predictor decides
 FA-DRL, Bayes-DRL, LSTM-DRL or genie-DRL), one UAV's (device, move) per
-environment step, and the reward of eq. (reward_function).
+environment step, and the reward of eq. (reward_function), paid on the step
+that completes the slot. Discounting is per slot: a transition between two
+UAVs of the same slot has discount 1, the one that completes the slot gamma
+(the paper's MDP has one step per slot; docs/MODEL.md L1).
 
 Checkpoints are taken at episode boundaries, where the environment's whole
 state is its random generator (a running SimPy episode holds generator frames,
@@ -31,10 +34,8 @@ from desim_uav.errors import DesimError
 from desim_uav.scenario import dump_toml, load_scenario
 from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
-from policies.dqn.credit import SlotCredit
-from policies.dqn.guide import Guide
+from policies.dqn.demo import Demonstrator
 from policies.dqn.network import QNetwork, build_q_network, numpy_forward
-from policies.dqn.nstep import NStep
 from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
 from policies.dqn.selection import BEST_FILENAME, EVAL_LOG, BestSelector
@@ -143,26 +144,23 @@ def train(
         q_layers, target_layers = linear_layers(q), linear_layers(target)
 
         def gradient_step(batch) -> float:
-            return td_update(q_layers, target_layers, optimizer, batch, cfg.gamma, cfg.loss, cfg.double_q, demo_loss)
+            return td_update(q_layers, target_layers, optimizer, batch, cfg.loss, cfg.double_q, demo_loss)
     else:  # any other network: the same loss through autograd
 
         def gradient_step(batch) -> float:
             optimizer.zero_grad()
             with torch.enable_grad():
-                value = td_loss_autograd(q, target, batch, cfg.gamma, cfg.loss, cfg.double_q, demo_loss)
+                value = td_loss_autograd(q, target, batch, cfg.loss, cfg.double_q, demo_loss)
                 value.backward()
             optimizer.step()
             return float(value.detach())
 
     linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
-    credit = SlotCredit(memory, env.core.n_devices, env.core.n_uavs, cfg.reward_scale) if cfg.credit == "slot" else None
-    nstep = NStep(memory, cfg.n_step, cfg.gamma) if cfg.n_step > 1 else None
     shape = None
     if cfg.shaping or cfg.shaping_position:
-        shape = Shaping(cfg.shaping, cfg.gamma, env.core.n_devices, sc.aoi.a_max, cfg.shaping_position,
+        shape = Shaping(cfg.shaping, env.core.n_devices, sc.aoi.a_max, cfg.shaping_position,
                         env.core.n_uavs, shaping_cells, sc.grid.cells, cfg.shaping_target)
-    guide = Guide(cfg.guide, env.core) if cfg.guide != "none" else None  # guide.py (option)
-    demonstrator = Guide(cfg.demo, env.core) if demo_steps else None  # demo.py (option)
+    demonstrator = Demonstrator(cfg.demo, env.core) if demo_steps else None  # demo.py (option)
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
     loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
@@ -212,11 +210,7 @@ def train(
                 else:
                     expert = action
             elif rng.random() < epsilon:
-                action = None  # (guide.py, option: some exploring steps take the guide's action)
-                if guide is not None and rng.random() < cfg.guide_fraction:
-                    action = guide.action(info["uav"], mask)
-                if action is None:
-                    action = uniform(mask)
+                action = uniform(mask)
             else:  # the estimate network's current weights, read through numpy views
                 q_obs = q_forward(obs)
                 q_obs[mask == 0] = -np.inf
@@ -224,29 +218,18 @@ def train(
             next_obs, reward, terminated, truncated, next_info = env.step(action)
             if not math.isfinite(reward):
                 raise TrainingDiverged(f"step {step}: the reward is {reward}; check the scenario's reward weights")
-            # line 13: save <s, a, r, s'> in the replay memory (per slot and UAV with credit = "slot")
-            learn_r = reward if shape is None else shape(reward, obs, next_obs)  # shaping.py (option)
-            if nstep is not None:  # n-step returns (nstep.py), the window flushed at the episode end
-                nstep.add(obs, action, learn_r * cfg.reward_scale, next_obs, terminated, next_info["action_mask"])
-                if truncated:
-                    nstep.flush(next_obs, next_info["action_mask"])
-            elif credit is None:
-                memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, terminated, next_info["action_mask"], expert)
-            else:
-                credit.acted(obs, action, info["uav"])
-                if next_info["slot"] != info["slot"] or truncated:
-                    credit.slot_done(reward)
-                if truncated or terminated:
-                    credit.episode_end(next_obs, lambda u, m=next_info["action_mask"]: m if u == 0 else env.core.mask(u, []))
-                else:
-                    credit.decision(next_obs, next_info["action_mask"], next_info["uav"])
+            # line 13: save <s, a, r, s'> in the replay memory, with the discount of its TD target:
+            # gamma on the step that completes the slot, 1 between the UAVs of a slot (0 after a termination)
+            discount = 0.0 if terminated else cfg.gamma if "mean_aoi" in next_info else 1.0
+            learn_r = reward if shape is None else shape(reward, obs, next_obs, discount)  # shaping.py (option)
+            memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, discount, next_info["action_mask"], expert)
             episode_reward += reward
             if "mean_aoi" in next_info:
                 episode_aoi += next_info["mean_aoi"]
                 n_slots += 1
             # lines 14-15: sample a mini-batch and take a gradient step on the TD error
             if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
-                # (y = r + gamma max_a' Q(s', a' | theta_2); gradient_step above: by hand or autograd)
+                # (y = r + discount max_a' Q(s', a' | theta_2); gradient_step above: by hand or autograd)
                 batch = memory.sample(cfg.batch_size, rng)
                 loss_value = gradient_step(batch)
                 if not np.isfinite(loss_value):

@@ -1,12 +1,15 @@
 """One gradient step on the TD error (Algorithm 1, lines 14-15), with the MLP's gradient written out.
 
-For a mini-batch (s, a, r, s', done, mask(s')) and the target network theta_2,
+For a mini-batch (s, a, r, s', discount, mask(s')) and the target network theta_2,
 
-    y   = r + gamma (1 - done) max_{a' valid in s'} Q(s', a' | theta_2)
+    y   = r + discount max_{a' valid in s'} Q(s', a' | theta_2)
     L   = mean_b l(Q(s_b, a_b | theta_1) - y_b)      l: squared error (Table I) or Huber
 
-and Adam takes one step on theta_1. :func:`td_update` computes dL/dtheta_1 by
-back-propagating through the ReLU MLP by hand (one matrix product per layer
+and Adam takes one step on theta_1. ``discount`` is the transition's own (the replay memory's
+column, ``policies/dqn/replay.py``): gamma once per slot, on the step that completes it, and 1 on
+the steps between the UAVs of a slot, so gamma means per slot whatever U is.
+
+:func:`td_update` computes dL/dtheta_1 by back-propagating through the ReLU MLP by hand (one matrix product per layer
 and direction) instead of through autograd: torch's autograd bookkeeping costs
 more than the arithmetic for a 64-row batch through layers of 64-128 units,
 and the hand-written pass halves the update time (docs/PERFORMANCE.md). The
@@ -40,10 +43,10 @@ def _forward(layers: list[nn.Linear], x: torch.Tensor) -> torch.Tensor:
 
 
 @torch.no_grad()
-def td_targets(target: list[nn.Linear], r, s2, done, m2, gamma: float, estimate: list[nn.Linear] | None = None):
-    """y = r + gamma (1 - done) max over the valid a' of Q(s', a' | theta_2).
+def td_targets(target: list[nn.Linear], r, s2, discount, m2, estimate: list[nn.Linear] | None = None):
+    """y = r + discount max over the valid a' of Q(s', a' | theta_2).
 
-    With ``estimate`` (Double DQN, van Hasselt et al. 2016): y = r + gamma (1 - done)
+    With ``estimate`` (Double DQN, van Hasselt et al. 2016): y = r + discount
     Q(s', argmax_a' Q(s', a' | theta_1) | theta_2), over the valid a'.
     """
     q_next = _forward(target, s2)
@@ -52,7 +55,7 @@ def td_targets(target: list[nn.Linear], r, s2, done, m2, gamma: float, estimate:
     else:
         pick = torch.where(m2, _forward(estimate, s2), _NEG).argmax(dim=1)
         best = q_next.gather(1, pick[:, None]).squeeze(1)
-    return r + gamma * (1.0 - done) * best
+    return r + discount * best
 
 
 @torch.no_grad()
@@ -61,7 +64,6 @@ def td_update(
     target: list[nn.Linear],
     optimizer: torch.optim.Optimizer,
     batch: tuple[torch.Tensor, ...],
-    gamma: float,
     loss: str = "mse",
     double_q: bool = False,
     demo: tuple[float, float] | None = None,
@@ -70,8 +72,8 @@ def td_update(
 
     With ``demo = (margin, weight)`` and a seventh batch column of expert actions, L adds
     weight x DQfD's large-margin loss (``policies/dqn/demo.py``)."""
-    s, a, r, s2, done, m2 = batch[:6]
-    y = td_targets(target, r, s2, done, m2, gamma, estimate if double_q else None)
+    s, a, r, s2, discount, m2 = batch[:6]
+    y = td_targets(target, r, s2, discount, m2, estimate if double_q else None)
     # forward pass of theta_1, keeping each layer's input for the backward pass
     inputs = [s]
     x = s
@@ -107,16 +109,16 @@ def td_update(
     return value
 
 
-def td_loss_autograd(q: QNetwork, target: QNetwork, batch: tuple[torch.Tensor, ...], gamma: float, loss: str = "mse",
+def td_loss_autograd(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor, ...], loss: str = "mse",
                      double_q: bool = False, demo: tuple[float, float] | None = None):
-    """The same loss through autograd (the reference the hand-written gradient is tested against)."""
-    s, a, r, s2, done, m2 = batch[:6]
+    """The same loss through autograd (any network; the reference the hand-written gradient is tested against)."""
+    s, a, r, s2, discount, m2 = batch[:6]
     with torch.no_grad():
         if double_q:
             pick = masked_argmax(q(s2), m2)
-            y = r + gamma * (1.0 - done) * target(s2).gather(1, pick[:, None]).squeeze(1)
+            y = r + discount * target(s2).gather(1, pick[:, None]).squeeze(1)
         else:
-            y = r + gamma * (1.0 - done) * masked_max(target(s2), m2)
+            y = r + discount * masked_max(target(s2), m2)
     q_s = q(s)
     q_sa = q_s.gather(1, a[:, None]).squeeze(1)
     value = nn.functional.mse_loss(q_sa, y) if loss == "mse" else nn.functional.smooth_l1_loss(q_sa, y)
