@@ -16,7 +16,7 @@ from scipy import stats
 from analysis.confidence import t_interval
 from analysis.theory import device_activity_probability, event_on_probability
 from desim_uav.cli.main import main
-from desim_uav.errors import DesimError, ScenarioError
+from desim_uav.errors import DesimError
 from desim_uav.model.holding import (
     draw_holding,
     draw_residual,
@@ -31,6 +31,7 @@ from desim_uav.scenario import preset
 from desim_uav.simulation import simulate
 from desim_uav.streams import stream
 from policies import make_policy
+from tests.test_scenario import errors_of
 
 LEVEL = 0.999
 Z = stats.norm.ppf(1 - (1 - LEVEL) / 2)
@@ -232,12 +233,6 @@ def test_event_chain_geometric_unchanged():
 
 
 # -- scenario validation, exact-analysis guard, CLI --------------------------------------------------
-def errors_of(changes: dict) -> list[str]:
-    with pytest.raises(ScenarioError) as exc:
-        preset("paper").override(changes)
-    return exc.value.errors
-
-
 @pytest.mark.parametrize(
     "changes, field, words",
     [
