@@ -6,14 +6,14 @@
     25 slots and on 16 slots on average (eps_on = 0.04, eps_off = 0.0625),
     each reaching each device with probability 1/2 and then with p_dk = 0.99.
     This matches every traffic figure the paper states: 48 % of device-slots
-    active (its confusion counts: 50 of 100), 94.3 % Bayes-optimal accuracy
-    (94 %), the FA's MSE against P(w(t) = 1 | S(t - 1)) below 0.5 % from the
-    second slot on, and it leaves room to learn: serving every active device
+    active (its confusion counts: 50 of 100), 94.4 % Bayes-optimal accuracy
+    (94 %), the FA's MSE against P(w(t) = 1 | S(t - 1)) below 0.5 % from
+    slot 1 on, and it leaves room to learn: serving every active device
     every slot ages 0.62x random walk (docs/MODEL.md, row 11).
 ``paper-slow``
     The same network with slowly switching events (eps ~ 0.004-0.008,
     stationary on-probabilities 1/3, 1/2, 2/3) and p_dk ~ U(0.8, 1) on the
-    links: 41 % active, 95.6 % accuracy, but serve-all ages 0.85x random walk,
+    links: 52 % active, 94.5 % accuracy, but serve-all ages 0.85x random walk,
     so no schedule can beat random walk by much.
 ``physical``
     ``paper`` with the rotor constants that Table I seems to have mis-transcribed
