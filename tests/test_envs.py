@@ -134,3 +134,88 @@ def test_state_and_mask_follow_the_table_of_features_py():
         acts = np.array([[-1, int(np.flatnonzero(obs.valid_moves[k])[0])] for k in range(u)])
         sim.act(acts)  # the same Observation object is refreshed for the next slot
     assert away_seen > 0
+
+
+# -- the mid-slot state: earlier UAVs at their post-move cells (features.py, docs/MODEL.md L1) ----
+
+def _positions(x, d, u):
+    return x[2 * d : 2 * d + 2 * u].reshape(u, 2)
+
+
+@pytest.mark.parametrize("move", range(5))
+def test_uav_1_sees_uav_0_after_its_move_and_the_global_state_is_unchanged(move):
+    from desim_uav.model.grid import apply_move
+
+    env = UavAoIEnv(scenario="paper", horizon=5)
+    x0, _ = env.reset(seed=0)
+    core = env.core
+    d, u, cells = core.n_devices, core.n_uavs, env.core.scenario.grid.cells
+    assert u == 2
+    cell0, cell1 = (tuple(c) for c in core.obs.tolist("uav_cell"))
+    assert cell0 == (0, 0) and not core.obs.tolist("away")[0]  # SW depot: south and west leave the grid
+    before = core.encode(None, ())
+    x1, _, _, _, info = env.step(encode_action(-1, move))
+    assert info["uav"] == 1
+    after, on_grid = apply_move(cell0, move, cells)
+    assert on_grid == (move in (0, 1, 3))
+    if not on_grid:
+        assert after == cell0  # an off-grid move hovers, as the simulator applies it
+    want = np.array([after, cell1], dtype=float) / (cells - 1)
+    np.testing.assert_array_equal(_positions(x1, d, u), want.astype(np.float32))
+    # the rest of the state is the slot's: only the deciding-UAV block moves on
+    rest = np.ones(len(x1), bool)
+    rest[2 * d : 2 * d + 2] = False
+    rest[2 * d + 4 * u : 2 * d + 5 * u] = False
+    np.testing.assert_array_equal(x1[rest], x0[rest])
+    # the global view is still the state at the slot's start
+    np.testing.assert_array_equal(core.encode(None, ()), before)
+    np.testing.assert_array_equal(_positions(before, d, u), _positions(x0, d, u))
+    _, _, _, _, info = env.step(encode_action(-1, 0))  # the simulator put UAV 0 where the state said
+    assert tuple(core.obs.tolist("uav_cell")[0]) == after
+
+
+def test_an_away_uav_is_shown_where_it_is():
+    from desim_uav.envs.features import encode, moved_positions
+    from desim_uav.observation import Observation
+
+    cells = np.array([[3, 4], [7, 7]])
+    obs = Observation(t=0, aoi=np.ones(3, np.int64), prob=np.full(3, 0.5), active=None, uav_cell=cells,
+                      uav_xy=(cells - 5) * 100.0, battery=np.full(2, 9), delta=np.full(2, 9),
+                      away=np.array([True, False]), valid_moves=np.ones((2, 5), bool))
+    assert moved_positions(obs, [1], 11) == [0.3, 0.4]  # away: its move is ignored
+    x = encode(obs, 10, 11, 100, 1, (), [1])
+    np.testing.assert_array_equal(x[6:10], np.array([0.3, 0.4, 0.7, 0.7], np.float32))
+    np.testing.assert_array_equal(encode(obs, 10, 11, 100, None, ()), encode(obs, 10, 11, 100, None, (), []))
+    obs_in = Observation(t=0, aoi=np.ones(3, np.int64), prob=np.full(3, 0.5), active=None, uav_cell=cells,
+                         uav_xy=(cells - 5) * 100.0, battery=np.full(2, 9), delta=np.full(2, 9),
+                         away=np.array([False, False]), valid_moves=np.ones((2, 5), bool))
+    assert moved_positions(obs_in, [1], 11) == [0.3, 0.5]  # in service: north is +y
+
+
+def test_dqn_policy_in_simulate_makes_the_gym_envs_choices():
+    """DqnPolicy._predict re-creates the env's per-UAV states (post-move positions included)."""
+    import torch
+
+    from policies.dqn.agent import DqnPolicy
+    from policies.dqn.network import QNetwork
+
+    env = UavAoIEnv(scenario="paper", predictor="fa", horizon=300)
+    obs, info = env.reset(seed=5)
+    d, u = env.core.n_devices, env.core.n_uavs
+    torch.manual_seed(3)
+    net = QNetwork(len(obs), n_actions(d))
+    with torch.no_grad():
+        for p in net.parameters():
+            p.mul_(4.0)  # picks that depend strongly on the state
+    policy = DqnPolicy(net, len(obs), "fa", "random-net")
+    done, shown = False, 0
+    while not done:
+        q = policy.q_values(obs)
+        q[info["action_mask"] == 0] = -np.inf
+        if info["uav"] == 1:
+            shown += int(not np.array_equal(_positions(obs, d, u), _positions(env.core.encode(None, ()), d, u)))
+        obs, _, _, done, info = env.step(int(q.argmax()))
+    assert shown > 0  # UAV 0 moved in some slots, and UAV 1 saw it
+    ref = simulate("paper", policy, slots=300, seed=env.core.sim.world.seed, predictor="fa")
+    for key in ("served", "battery", "uav_cell"):
+        assert np.array_equal(env.core.sim.record.arrays[key], ref.arrays[key]), key

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from desim_uav.envs.features import action_mask, encode_shared, with_turn
+from desim_uav.envs.features import action_mask, encode_shared, moved_positions, with_turn
 from desim_uav.model.reward import immediate_reward, power_in_reward_unit
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import Simulation
@@ -64,14 +64,19 @@ class EnvCore:
         reward = immediate_reward(mean_age, p, regret, r.zeta1, r.zeta2)
         return reward, {"mean_aoi": mean_age, "mean_power_w": mean_power_w, "regret": regret}
 
-    def encode(self, turn: int | None, taken) -> np.ndarray:
-        """The state for UAV ``turn`` (None: the global view); the slot's shared part is cached."""
+    def encode(self, turn: int | None, taken, moves=()) -> np.ndarray:
+        """The state for UAV ``turn`` (None: the global view); the slot's shared part is cached.
+
+        ``taken`` and ``moves``: the devices and the moves UAVs 0..turn-1 chose this slot; the
+        state shows those UAVs at their post-move cells (features.py, docs/MODEL.md L1).
+        """
         key = (id(self.sim), self.obs.t, self.done)
         if self._shared_key != key:
             sc = self.scenario
             self._shared = encode_shared(self.obs, sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
             self._shared_key = key
-        return with_turn(self._shared, self.n_devices, self.n_uavs, turn, taken)
+        pos = moved_positions(self.obs, moves, self.scenario.grid.cells)
+        return with_turn(self._shared, self.n_devices, self.n_uavs, turn, taken, pos)
 
     def mask(self, turn: int, taken) -> np.ndarray:
         return action_mask(self.obs, min(turn, self.n_uavs - 1), taken, self.n_devices)

@@ -5,7 +5,8 @@ State (all in [0, 1], float32), for D devices and U UAVs:
 ====================  =====  ==============================================
 AoI A_d(t-1) / A_max    D    i) the AoI vector
 predicted activity      D    iv) the predictor's P(w_d(t) = 1) (LSTM: 0/1 if binary)
-UAV grid position      2U    ii) l_u, as grid index / (cells - 1)
+UAV grid position      2U    ii) l_u, as grid index / (cells - 1); after its move this slot
+                                 for the UAVs that already decided (see below)
 Delta_u / e_max         U    iii) energy left beyond the trip to the nearest depot
 away                    U    1 while a UAV flies home or charges
 deciding UAV            U    one-hot of the UAV whose action comes next (zeros in ``state()``)
@@ -16,11 +17,22 @@ Action: one integer a in [0, 5 (D + 1)): device ``a // 5 - 1`` (-1: nobody) and
 move ``a % 5`` (0 hover, 1 north, 2 south, 3 east, 4 west). A slot takes U
 such actions, one per UAV in turn, so the action space grows as 5 (D + 1)
 instead of (5 (D + 1))^U.
+
+Inside a slot (docs/MODEL.md L1), the state UAV u > 0 decides in shows UAVs
+0..u-1 at the cells their chosen moves take them to, by the simulator's rules
+(:func:`desim_uav.model.grid.apply_move`: a move off the grid hovers; a UAV
+away does not move), and the devices they took; the later UAVs are still at
+their cells of the slot's start. :func:`encode_shared` builds the slot's part
+once, :func:`with_turn` adds a decision's blocks, :func:`moved_positions` the
+earlier UAVs' post-move positions. The global view (``turn`` None, nothing
+decided) is the state at the start of the slot.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from desim_uav.model.grid import apply_move
 
 
 def n_actions(n_devices: int) -> int:
@@ -41,15 +53,44 @@ def state_size(n_devices: int, n_uavs: int) -> int:
     return 3 * n_devices + 5 * n_uavs
 
 
-def encode(obs, a_max: int, cells: int, battery_quanta: int, turn: int | None, taken) -> np.ndarray:
-    """The float32 state vector of the table above; ``turn`` None gives the global view."""
+def encode(obs, a_max: int, cells: int, battery_quanta: int, turn: int | None, taken, moves=()) -> np.ndarray:
+    """The float32 state vector of the table above; ``turn`` None gives the global view.
+
+    ``moves``: the moves UAVs 0..len(moves)-1 chose earlier in this slot (:func:`moved_positions`).
+    """
     out = encode_shared(obs, a_max, cells, battery_quanta)
-    return with_turn(out, len(obs.tolist("aoi")), len(obs.tolist("uav_cell")), turn, taken)
+    pos = moved_positions(obs, moves, cells)
+    return with_turn(out, len(obs.tolist("aoi")), len(obs.tolist("uav_cell")), turn, taken, pos)
 
 
-def with_turn(shared: np.ndarray, d: int, u: int, turn: int | None, taken) -> np.ndarray:
-    """A copy of the slot's shared state with the deciding-UAV and taken blocks filled in."""
+def moved_positions(obs, moves, cells: int) -> list[float]:
+    """The position entries (x, y, / (cells - 1)) of UAVs 0..len(moves)-1 after their moves this slot.
+
+    ``moves[k]`` is the move UAV k chose; it takes the UAV where the simulator will:
+    :func:`~desim_uav.model.grid.apply_move` (a move off the grid hovers), and nowhere
+    for a UAV that is away (its move is ignored). Same float64 division as :func:`encode_shared`.
+    """
+    if not len(moves):
+        return []
+    uav_cells, away = obs.tolist("uav_cell"), obs.tolist("away")
+    span = max(cells - 1, 1)
+    out: list[float] = []
+    for k, mv in enumerate(moves):
+        cell = tuple(uav_cells[k])
+        if not away[k] and mv:
+            cell, _ = apply_move(cell, int(mv), cells)
+        out += (cell[0] / span, cell[1] / span)
+    return out
+
+
+def with_turn(shared: np.ndarray, d: int, u: int, turn: int | None, taken, moved=()) -> np.ndarray:
+    """A copy of the slot's shared state with the deciding-UAV and taken blocks filled in.
+
+    ``moved`` (:func:`moved_positions`) overwrites the positions of the UAVs that already decided.
+    """
     out = shared.copy()
+    if len(moved):
+        out[2 * d : 2 * d + len(moved)] = moved
     o = 2 * d + 4 * u
     if turn is not None:
         out[o + turn] = 1.0

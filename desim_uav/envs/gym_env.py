@@ -1,7 +1,9 @@
 """Gymnasium adapter: ``gymnasium.make("desim_uav/UavAoI-v0", scenario="paper")``.
 
 One environment step is one UAV's decision; a slot of the SimPy model
-advances once every UAV has decided (see :mod:`desim_uav.envs.features`).
+advances once every UAV has decided (see :mod:`desim_uav.envs.features`);
+the state of UAV u > 0 shows the devices UAVs 0..u-1 took and the cells
+their moves take them to.
 The slot's reward r(t) of eq. (reward_function) is paid on the step that
 completes the slot, 0 on the others. Episodes are truncated after
 ``horizon`` slots and never terminate: recharging trips are part of the
@@ -77,7 +79,8 @@ class UavAoIEnv(gym.Env):
         self._taken = []
 
     def _observe(self) -> np.ndarray:
-        return self.core.encode(self._turn if not self.core.done else 0, self._taken)
+        # the UAVs that already decided in this slot are shown at their post-move cells (features.py)
+        return self.core.encode(self._turn if not self.core.done else 0, self._taken, [mv for _, mv in self._actions])
 
     def _info(self) -> dict:
         return {"action_mask": self.action_masks(), "slot": self.core.slot, "uav": self._turn}

@@ -17,7 +17,9 @@ class UavAoIParallelEnv(ParallelEnv):
 
     Agents ``uav_0 .. uav_{U-1}`` act simultaneously each slot; every agent
     receives the team reward r(t) of eq. (reward_function). Agent u observes
-    the global state with its own one-hot in the 'deciding UAV' block;
+    the global state with its own one-hot in the 'deciding UAV' block (all
+    agents decide at once, so no agent sees another's device or move of the
+    slot: 'taken' is empty and the positions are the slot's start);
     :meth:`state` is the global view (no one-hot). If two agents pick the same
     device, the scenario's conflict rule applies (``first_wins``: the
     lower-index UAV serves). Truncated after ``horizon`` slots.

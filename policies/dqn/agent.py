@@ -8,7 +8,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from desim_uav.envs.features import action_mask, cell_fraction, decode, encode_shared, with_turn
+from desim_uav.envs.features import (
+    action_mask,
+    cell_fraction,
+    decode,
+    encode_shared,
+    moved_positions,
+    with_turn,
+)
 from desim_uav.errors import DesimError
 from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy
@@ -92,10 +99,12 @@ class DqnPolicy(Policy):
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
         taken: list[int] = []
+        moves: list[int] = []
         rows = []
         shared = encode_shared(obs, *self._enc)
         for u in range(self._U):
-            x = with_turn(shared, self._D, self._U, u, taken)
+            # as the Gymnasium env builds it: earlier UAVs at their post-move cells, their devices taken
+            x = with_turn(shared, self._D, self._U, u, taken, moved_positions(obs, moves, self._enc[1]))
             invalid = action_mask(obs, u, taken, self._D) == 0
             if self.use_torch:
                 with torch.inference_mode():
@@ -106,6 +115,7 @@ class DqnPolicy(Policy):
                 a = int(q.argmax())
             dev, mv = decode(a)
             rows.append((dev, mv))
+            moves.append(mv)
             if dev >= 0:
                 taken.append(dev)
         return np.array(rows, dtype=np.int64)

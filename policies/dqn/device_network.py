@@ -40,7 +40,8 @@ A_d / A_max, p̂_d       the device's AoI and predicted activity
 taken_d                already scheduled this slot by an earlier UAV
 A_d p̂_d                their product (the expected age a service removes)
 dx, dy, |dx| + |dy|    device cell minus the deciding UAV's, / (cells - 1)
-other                  Manhattan distance to the nearest *other* UAV (capped at 2)
+other                  Manhattan distance to the nearest *other* UAV (capped at 2); the UAVs
+                       that decided earlier in the slot are at their post-move cells in the state
 Delta, away            the deciding UAV's energy margin and away flag
 x_d, y_d               the device's own cell, / (cells - 1)
 =====================  ==============================================

@@ -8,8 +8,8 @@ own discount (``policies/dqn/replay.py``: gamma on the step that completes a slo
 
 so serving a device of age A, which lowers the mean age by (A - 1)/D, is paid c (A - 1)/D at once
 instead of only through the bootstrapped future rewards; with c = 1/(1 - gamma_slot) that is the
-discounted AoI it saves if it were never served again. (Inside a slot neither the ages nor the UAV
-positions of the state change, so F = 0 there.) Only the learner's targets see F: the
+discounted AoI it saves if it were never served again. (Inside a slot the ages of the state do not
+change, so this F is 0 there.) Only the learner's targets see F: the
 logged episode rewards and every evaluation use r(t) of eq. (reward_function) unchanged.
 
 ``shaping_position = c2`` (docs/MODEL.md L21) adds a second potential, on where the UAVs are:
@@ -19,7 +19,9 @@ logged episode rewards and every evaluation use r(t) of eq. (reward_function) un
 the Manhattan distance in cells from each UAV in service to the devices, weighted by the expected
 age a service would remove (AoI times predicted activity, both from the state). Moving one cell
 toward the devices that are worth serving is paid about c2 at once; the optimal policy is again
-unchanged (the potential is a function of the state alone).
+unchanged (the potential is a function of the state alone). The state shows a UAV that already
+decided in this slot at its post-move cell (envs/features.py), so UAV u < U - 1's move is paid on
+its own sub-step (discount 1), the last UAV's on the step that completes the slot.
 
 ``shaping_target = "top"`` pulls each UAV toward *one* device instead: as many devices with the
 largest A_d p_d as there are UAVs in service (greedy-AoI's choice when no UAV is away), matched
