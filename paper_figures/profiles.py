@@ -96,9 +96,8 @@ PROFILES = {p.name: p for p in (SMOKE, QUICK, PAPER)}
 
 #: DQN training speed on the paper scenario (D = 10, U = 2) with the 'tuned' recipe (per-device
 #: network), environment steps per second: the rate in the last row of each Fig. 8 agent's log.csv in
-#: the session-3 quick run, two figure processes sharing the 2 cores (one core each; 615-995 across
-#: all 13 agents). Table I's MLP ('table1') runs ≈ 1 330-2 000 steps/s.
-MEASURED_STEPS_PER_S = {"fa": 720.0, "bayes": 765.0, "genie": 725.0, "lstm": 615.0}
+#: a quick run with two figure processes sharing the 2 cores (1 920-2 170 across all 13 agents).
+MEASURED_STEPS_PER_S = {"fa": 2090.0, "bayes": 2150.0, "genie": 1970.0, "lstm": 1950.0}
 #: evaluation cost per simulated slot (s): baselines (desim-uav bench: 53-77 k slots/s), and the
 #: DQN test episodes of Table II (per-device network: FA-/Bayes-DRL 0.32-0.33 ms, LSTM-DRL 0.41 ms
 #: per slot on a shared machine; the LSTM's one-off training per traffic model is counted in 'lstm')
