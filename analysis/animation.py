@@ -4,7 +4,7 @@ The input is a :class:`~desim_uav.recorder.RunRecord` made with
 ``simulate(..., full=True)`` or a trace dict from
 :func:`desim_uav.recorder.load_trace`; both become :class:`RunFrames`, which
 :func:`write_gif` draws with matplotlib's ``FuncAnimation`` and ``PillowWriter``.
-Row t of every array is the state after slot t's actions (DESIGN section 4).
+Row t of every array is the state after slot t's actions (docs/FORMATS.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Per-slot records of a run, and the trace file of DESIGN section 4.
+"""Per-slot records of a run, and the trace file (docs/FORMATS.md).
 
 The controller writes one row per slot into preallocated arrays; nothing is
 averaged here. ``analysis.metrics`` turns a :class:`RunRecord` into ergodic
@@ -95,7 +95,7 @@ class RunRecord:
 
     # -- trace file ------------------------------------------------------------------
     def trace_arrays(self) -> dict[str, np.ndarray]:
-        """The arrays of the trace format (DESIGN section 4)."""
+        """The arrays of the trace format (docs/FORMATS.md)."""
         if not self.full:
             raise DesimError("this run kept no per-device arrays; run it with full=True to write a trace")
         a = self.arrays

@@ -1,4 +1,4 @@
-"""The three scales every figure script runs at: ``smoke``, ``quick`` and ``paper`` (DESIGN section 6).
+"""The three scales every figure script runs at: ``smoke``, ``quick`` and ``paper`` (paper_figures/README.md).
 
 * ``smoke`` exercises every code path in seconds (the test suite runs it);
   its numbers mean nothing.

@@ -50,7 +50,7 @@ def add_parsers(sub) -> None:
         "trace",
         help="write the per-slot trace of one run to a .npz file",
         description="Write S, W, A, served, uav_xy, battery, tx_power_w, device_xy, eps_on, eps_off "
-        "and activation (DESIGN section 4) of one run.",
+        "and activation of one run (the format: docs/FORMATS.md).",
     )
     _common(t)
     t.add_argument("--out", "-o", required=True, help="output .npz path")

@@ -9,7 +9,7 @@ def power_in_reward_unit(power_w: float, unit: str, reference_w: float) -> float
     """P_d expressed in ``reward.power_unit``: W, nW, or normalized by ``reference_w``.
 
     In watts P_d is about 1e-11 to 1e-9, which would make zeta_1 = 25
-    meaningless (DESIGN section 5.3), hence the explicit unit.
+    meaningless (docs/MODEL.md row 3), hence the explicit unit.
     """
     if unit == "normalized":
         return power_w / reference_w
