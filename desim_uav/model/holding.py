@@ -37,6 +37,8 @@ All functions are pure given ``rng`` (a :class:`numpy.random.Generator`).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 GEOMETRIC = "geometric"
@@ -161,3 +163,27 @@ def residual_pmf(h_sample: np.ndarray, r_max: int) -> np.ndarray:
     tail = counts[::-1].cumsum()[::-1]  # tail[r] = #{H >= r}
     return tail[1 : r_max + 1] / h.sum()
 
+
+def alternating_periods(law: str, on: bool, m_on: float, m_off: float, cv: float, rng: np.random.Generator,
+                        block: int = 64) -> Iterator[list[int]]:
+    """Period lengths of one stationary alternating renewal path that starts in state ``on``, in blocks.
+
+    The first block is the equilibrium residual of the starting state's period followed by ``block``
+    fresh periods; each later block is ``block`` fresh periods (``block`` even, so a block always
+    starts in the same state as the path). ``"deterministic"`` needs whole means (:func:`whole_period`).
+    """
+    means = (float(m_off), float(m_on))
+    if law == DETERMINISTIC:
+        whole = [whole_period(1.0 / m) for m in means]
+        if None in whole:
+            raise ValueError(f'holding = "deterministic" needs whole mean periods, got {means[1]:g} on, {means[0]:g} off')
+        means = (float(whole[0]), float(whole[1]))
+    return _period_blocks(law, means[on], means[not on], cv, rng, block)  # checked here, drawn lazily
+
+
+def _period_blocks(law: str, here: float, there: float, cv: float, rng: np.random.Generator,
+                   block: int) -> Iterator[list[int]]:
+    first = draw_residual(law, here, cv, rng, 1).tolist()
+    yield first + draw_holding(law, np.array([there, here] * (block // 2)), cv, rng, block).tolist()
+    while True:
+        yield draw_holding(law, np.array([there, here] * (block // 2)), cv, rng, block).tolist()

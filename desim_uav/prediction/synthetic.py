@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from desim_uav.model.holding import GEOMETRIC, draw_holding, draw_residual
+from desim_uav.model.holding import GEOMETRIC, alternating_periods
 from desim_uav.model.traffic import activation_probability, stationary_on
 from desim_uav.streams import stream
 
@@ -55,14 +55,10 @@ def sample_activity(
 
 def _renewal_trace(on: bool, m_on: float, m_off: float, law: str, cv: float, slots: int, rng) -> np.ndarray:
     """(slots,) bool: one stationary alternating renewal path starting in state ``on``."""
-    means = (m_off, m_on)
-    lengths = [draw_residual(law, means[on], cv, rng, 1)]
-    total, state = int(lengths[0][0]), not on  # state of the next period
-    block = 2 * max(8, int(slots / (m_on + m_off)) + 8)  # enough periods for the horizon, usually
-    while total < slots:
-        m = np.array([means[state], means[not state]] * (block // 2))
-        lengths.append(draw_holding(law, m, cv, rng, block))
-        total += int(lengths[-1].sum())
-    runs = np.concatenate(lengths)
-    states = (np.arange(runs.size) % 2 == 0) == on  # on, off, on, ... if it starts on
-    return np.repeat(states, runs)[:slots]
+    lengths: list[int] = []
+    for block in alternating_periods(law, on, m_on, m_off, cv, rng):
+        lengths += block
+        if sum(lengths) >= slots:
+            break
+    states = (np.arange(len(lengths)) % 2 == 0) == on  # on, off, on, ... if it starts on
+    return np.repeat(states, lengths)[:slots]

@@ -7,13 +7,7 @@ from collections.abc import Callable, Generator
 import numpy as np
 from simpy.core import Environment
 
-from desim_uav.model.holding import (
-    GEOMETRIC,
-    HOLDING_LAWS,
-    draw_holding,
-    draw_residual,
-    whole_period,
-)
+from desim_uav.model.holding import GEOMETRIC, HOLDING_LAWS, alternating_periods
 from desim_uav.processes.boundary import BoundaryTimeout
 
 
@@ -68,37 +62,23 @@ class EventChain:
             raise ValueError(f"holding = {holding!r} needs eps_on and eps_off > 0, got {eps_on}, {eps_off}")
         self.holding = holding
         self.holding_cv = float(holding_cv)
-        # mean period of the off and of the on state; whole numbers for "deterministic"
-        self._mean = (1.0 / self.eps_on, 1.0 / self.eps_off) if holding != GEOMETRIC else None
-        if holding == "deterministic":
-            whole = (whole_period(self.eps_on), whole_period(self.eps_off))
-            if None in whole:
-                raise ValueError(f'holding = "deterministic" needs whole 1/eps, got 1/{eps_on}, 1/{eps_off}')
-            self._mean = (float(whole[0]), float(whole[1]))
-        self._started = False
         self.state = bool(rng.random() < self.eps_on / (self.eps_on + self.eps_off))
+        self._periods = None  # non-geometric laws: the path's blocks of periods
+        if holding != GEOMETRIC:
+            self._periods = alternating_periods(holding, self.state, 1.0 / self.eps_off, 1.0 / self.eps_on,
+                                                self.holding_cv, rng, self.BLOCK)
         self.toggles = 0
         self.process = env.process(self.run())
 
     def _holding_times(self) -> list[int]:
         """The next holding times, starting with that of the current state."""
-        if self.holding != GEOMETRIC:
-            return self._renewal_times()
+        if self._periods is not None:
+            return next(self._periods)
         here = self.eps_off if self.state else self.eps_on
         there = self.eps_on if self.state else self.eps_off
         if there <= 0.0:  # the next state is absorbing: one holding time is all there is
             return [int(self.rng.geometric(here))]
         return self.rng.geometric(np.array([here, there] * (self.BLOCK // 2))).tolist()
-
-    def _renewal_times(self) -> list[int]:
-        """Non-geometric laws: the first call starts with the stationary residual, then fresh periods."""
-        here, there = self._mean[self.state], self._mean[not self.state]
-        law, cv, rng = self.holding, self.holding_cv, self.rng
-        if self._started:
-            return draw_holding(law, np.array([here, there] * (self.BLOCK // 2)), cv, rng, self.BLOCK).tolist()
-        self._started = True
-        first = draw_residual(law, here, cv, rng, 1).tolist()
-        return first + draw_holding(law, np.array([there, here] * (self.BLOCK // 2)), cv, rng, self.BLOCK).tolist()
 
     def run(self) -> Generator:
         env, k, on_toggle = self.env, self.k, self.on_toggle
