@@ -32,11 +32,7 @@ import numpy as np
 
 from desim_uav.prediction.forward import predict
 from desim_uav.prediction.joint import JointChain
-from desim_uav.prediction.kpi import (
-    mse_over_time,
-    truth_given_current_state,
-    truth_given_previous_state,
-)
+from desim_uav.prediction.kpi import mse_over_time, truths
 from desim_uav.prediction.synthetic import sample_activity
 from desim_uav.scenario import load_scenario
 from desim_uav.world import build_world
@@ -71,9 +67,10 @@ def mse_curves(profile: Profile, n_devices: int, progress: Progress | None = Non
     out: dict[str, list] = {"vs S(t-1)": [], "vs S(t)": [], "prior vs S(t)": []}
     for r in range(profile.fa_traces):
         w, s = sample_activity(eps_on, eps_off, p, profile.fa_trace_slots, profile.eval_seed + r)
-        now = truth_given_current_state(s, p)
+        truth = truths(s, p, eps_on, eps_off)
+        now = truth["vs_current_state"]
         prob = predict(chain, w, "fa")
-        out["vs S(t-1)"].append(mse_over_time(truth_given_previous_state(s, p, eps_on, eps_off), prob))
+        out["vs S(t-1)"].append(mse_over_time(truth["vs_previous_state"], prob))
         out["vs S(t)"].append(mse_over_time(now, prob))
         out["prior vs S(t)"].append(mse_over_time(now, np.broadcast_to(prior, now.shape)))
         if progress and (r + 1) % 50 == 0:

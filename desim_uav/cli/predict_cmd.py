@@ -36,13 +36,7 @@ def add_parser(sub) -> None:
 
 def cmd_predict(args) -> int:
     from desim_uav.prediction.joint import JointChain
-    from desim_uav.prediction.kpi import (
-        both_mse,
-        classification,
-        mse_over_time,
-        truth_given_current_state,
-        truth_given_previous_state,
-    )
+    from desim_uav.prediction.kpi import classification, mse, mse_over_time, truths
     from desim_uav.recorder import atomic_savez, load_trace
 
     tr = load_trace(args.trace, keys=("S", "W", "eps_on", "eps_off", "activation"))
@@ -100,17 +94,16 @@ def cmd_predict(args) -> int:
 
     held = slice(n_train, T)
     decision = (prob > 0.5).astype(np.int8)
-    info.update(both_mse(tr["S"], act, eps_on, eps_off, prob, held))
-    info.update({f"{k}_all_rows": v for k, v in both_mse(tr["S"], act, eps_on, eps_off, prob).items()})
+    truth = truths(tr["S"], act, eps_on, eps_off)  # both MSE readings (docs/MODEL.md P2)
+    info.update({f"mse_{k}": mse(v[held], prob[held]) for k, v in truth.items()})
+    info.update({f"mse_{k}_all_rows": mse(v, prob) for k, v in truth.items()})
     info.update(classification(W[held], decision[held]))
     info["peak_rss_mb"] = peak_rss_mb()
     out_prob = decision.astype(float) if args.binary else prob
     try:
         path = atomic_savez(args.out, {
             "prob": out_prob, "decision": decision,
-            "mse_t_vs_current_state": mse_over_time(truth_given_current_state(tr["S"], act), prob),
-            "mse_t_vs_previous_state": mse_over_time(truth_given_previous_state(tr["S"], act, eps_on, eps_off), prob),
-            **extra},
+            **{f"mse_t_{k}": mse_over_time(v, prob) for k, v in truth.items()}, **extra},
                             compress=False)
     except OSError as exc:
         raise DesimError(f"cannot write {args.out!r}: {exc.strerror}; choose a writable path") from None

@@ -46,15 +46,18 @@ def mse_over_time(true_prob, pred_prob) -> np.ndarray:
     return np.mean((np.asarray(true_prob, dtype=float) - np.asarray(pred_prob, dtype=float)) ** 2, axis=1)
 
 
+def truths(S, activation, eps_on, eps_off) -> dict[str, np.ndarray]:
+    """Both readings' true activation probabilities along the event path, keyed by what they compare."""
+    return {
+        "vs_current_state": truth_given_current_state(S, activation),
+        "vs_previous_state": truth_given_previous_state(S, activation, eps_on, eps_off),
+    }
+
+
 def both_mse(S, activation, eps_on, eps_off, prob, rows=slice(None)) -> dict[str, float]:
     """``{"mse_vs_current_state": ..., "mse_vs_previous_state": ...}`` of ``prob`` on ``rows``."""
-    now = truth_given_current_state(S, activation)
-    prev = truth_given_previous_state(S, activation, eps_on, eps_off)
     prob = np.asarray(prob, dtype=float)
-    return {
-        "mse_vs_current_state": mse(now[rows], prob[rows]),
-        "mse_vs_previous_state": mse(prev[rows], prob[rows]),
-    }
+    return {f"mse_{k}": mse(v[rows], prob[rows]) for k, v in truths(S, activation, eps_on, eps_off).items()}
 
 
 def classification(w, decision) -> dict:
