@@ -66,17 +66,12 @@ class LstmConfig:
     """windows per Adam step"""
     lr: float = 3e-3
     """Adam learning rate"""
-    weight_decay: float = 0.0
-    """Adam's L2 penalty"""
     clip_norm: float = 1.0
     """gradient-norm clip per step (0: none)"""
     ema: float = 0.995
     """cap on the decay of the moving average of the weights that is validated and kept (0: the raw
     weights); the decay ramps up as (1 + n) / (10 + n) after n steps and stays below the cap in
     runs of ~1 000 steps, so the average spans the last ~10 % of the steps"""
-    lr_patience: int = 0
-    """epochs without improvement before the learning rate is multiplied by ``lr_factor`` (0: constant)"""
-    lr_factor: float = 0.5
     reverse_augment: bool = True
     """also train on the time-reversed rows (the traffic law is time-reversible)"""
     max_epochs: int = 400
@@ -183,9 +178,7 @@ class LstmModel:
             m = np.clip(fwd.mean(axis=0), 1e-3, 1 - 1e-3)
             self.net.head.bias.copy_(torch.from_numpy(np.log(m / (1 - m)).astype(np.float32)))
         gen = torch.Generator().manual_seed(cfg.seed)
-        opt = torch.optim.Adam(self.net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-        sched = (torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=cfg.lr_factor, patience=cfg.lr_patience)
-                 if cfg.lr_patience else None)
+        opt = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
         avg = torch.optim.swa_utils.AveragedModel(self.net, avg_fn=_ema_fn(cfg.ema)) if cfg.ema else None
         evaluated = avg.module if avg is not None else self.net
         loss_fn = nn.BCEWithLogitsLoss()
@@ -221,8 +214,6 @@ class LstmModel:
             rep.val_loss.append(vloss)
             if progress:
                 progress(epoch + 1, cfg.max_epochs)
-            if sched is not None:
-                sched.step(vloss)
             if vloss < best - cfg.min_delta:
                 best, stale, rep.best_epoch = vloss, 0, epoch
                 best_state = {k: v.clone() for k, v in evaluated.state_dict().items()}
