@@ -127,7 +127,10 @@ def solve(scenario: Any, gamma: float = 0.99, tol: float = 1e-8, max_sweeps: int
                 if deliver:
                     a_next[:, dev] = 1
                 p = float(power_w[dev, nx, ny]) if deliver else 0.0
-                omega = 1 if (dev >= 0 and not w[dev]) else 0
+                if r.idle_regret:
+                    omega = 0 if deliver else 1  # the one UAV is the one resource (docs/MODEL.md row 10)
+                else:
+                    omega = 1 if (dev >= 0 and not w[dev]) else 0
                 eta = int(w.sum()) - (1 if deliver else 0)
                 regret = min(omega, eta)
                 p_unit = power_in_reward_unit(p / d, r.power_unit, world.power_ref_w)

@@ -139,17 +139,20 @@ class SlotLog:
         self.S: list[tuple] = []
         self.tx: list[tuple[int, list[int], list[float]]] = []
 
-    def slot(self, t, A, w, S, taken, delivered, powers, n_active, uav_rows) -> None:
+    def slot(self, t, A, w, S, taken, delivered, powers, n_active, uav_rows, resources) -> None:
         """Log slot ``t``: AoI after the update, W(t), S(t), schedules, deliveries and UAV rows.
+
+        ``resources`` is omega_t's pool: U, or the devices scheduled when idle
+        UAVs are not regret (``reward.idle_regret``, docs/MODEL.md row 10).
 
         ``A`` and ``w`` are kept by reference: the caller hands over fresh
         lists every slot and never modifies them afterwards.
         """
         n_taken = len(taken)
         n_deliv = len(delivered)
-        # regret R(t) = min(omega, eta): resources on silent devices vs active devices unserved
+        # regret R(t) = min(omega, eta): resources that carried no packet vs active devices unserved
         self.scalars.append(
-            (sum(A), sum(powers), min(n_taken - n_deliv, n_active - n_deliv), n_deliv, n_taken, n_active)
+            (sum(A), sum(powers), min(resources - n_deliv, n_active - n_deliv), n_deliv, n_taken, n_active)
         )
         self.uav_rows.append(uav_rows)
         if self.full:

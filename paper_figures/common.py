@@ -41,6 +41,9 @@ Progress = Callable[[str, int, int], None]
 #: the label of the whole set's bar (``desim-uav figures``)
 OVERALL = "figures"
 
+#: the baselines of Figs. 8 and 9, RW first (the paired reference)
+BASELINES = ("random", "tdma", "greedy@fa", "genie")
+
 #: display names: the paper's where it has one
 LABELS = {
     "random": "RW",

@@ -24,11 +24,10 @@ import numpy as np
 from analysis.confidence import paired_differences
 from analysis.figure_data import running_mean
 from paper_figures import common
-from paper_figures.common import COLORS, LABELS, Progress
+from paper_figures.common import BASELINES, COLORS, LABELS, Progress
 from paper_figures.plotting import band, figure, finish
 from paper_figures.profiles import Profile
 
-BASELINES = ("random", "tdma", "greedy@fa", "genie")
 METRICS = ("ergodic_age", "ergodic_power_w", "accumulative_regret", "mean_reward", "delivery_ratio")
 PANELS = (
     ("fig8a", "avg_age", "Fig. 8a: average age", "average age $\\frac{1}{t}\\sum_{s\\leq t}\\bar A(s)$ (slots)", 1.0),

@@ -8,8 +8,15 @@ random numbers). A_e = (1/T) sum_t A-bar(t) and P_e = (1/T) sum_t P-bar(t)
 as a reference line. Settings are ordered by zeta_1, then zeta_2, as the
 paper sweeps zeta_1 on its x-axis.
 
-Writes fig9a.{png,pdf}, fig9b.{png,pdf}, fig9.csv (A_e, P_e and R_c with 95%
-CIs per setting and predictor) and fig9_summary.json.
+Fig. 9c draws the trade-off the weights buy: every agent and the baselines
+(RW, TDMA, greedy-AoI (FA), greedy-genie) as points of ergodic age against
+ergodic power and against accumulative regret; filled markers are Pareto
+efficient in the three metrics together (no other point is at least as good in
+all three and better in one), hollow ones are dominated.
+
+Writes fig9a/b/c.{png,pdf}, fig9.csv (A_e, P_e and R_c with 95% CIs per
+setting and predictor, and the baselines, with a ``pareto`` column) and
+fig9_summary.json.
 """
 
 from __future__ import annotations
@@ -18,8 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.metrics import pareto_efficient
 from paper_figures import common
-from paper_figures.common import COLORS, LABELS, Progress
+from paper_figures.common import BASELINES, COLORS, LABELS, Progress
 from paper_figures.plotting import figure, finish
 from paper_figures.profiles import Profile
 
@@ -46,7 +54,10 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
             run_dir = common.agent(profile, sc, pred, out_dir, progress, label="fig9: ")
             results[pred].append(common.evaluate(out_dir, sc, str(run_dir), n, seed, reps, progress,
                                                  label="fig9: ", key=run_dir.name))
-    rw = common.evaluate(out_dir, common.scenario_for(profile), "random", n, seed, reps, progress, label="fig9: ")
+    base_sc = common.scenario_for(profile)
+    baselines = {LABELS[b]: common.evaluate(out_dir, base_sc, b, n, seed, reps, progress, label="fig9: ")
+                 for b in BASELINES}
+    rw = baselines["RW"]
     x = np.arange(len(grid))
     ticks = [f"({a:g}, {b:g})" for a, b in grid]
     cap = common.caption(profile, reps, n, f"{profile.scenario}; RW: dashed line")
@@ -65,14 +76,22 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
         ax.set_xlabel("reward weights $(\\zeta_1, \\zeta_2)$")
         ax.set_ylabel(ylabel)
         written += finish(fig, [ax], out_dir / name, title, cap)
-    header = ["zeta1", "zeta2", "predictor"] + [c for m in METRICS for c in (m, f"{m} ci95")]
+    points = [(LABELS[p], z, r) for p in predictors for z, r in zip(grid, results[p], strict=True)]
+    points += [(label, None, r) for label, r in baselines.items()]
+    efficient = pareto_efficient([[r[m] for m in METRICS] for _, _, r in points])
+    written += _tradeoff(points, efficient, out_dir, cap.replace("RW: dashed line", "filled: Pareto efficient"))
+    header = ["zeta1", "zeta2", "predictor"] + [c for m in METRICS for c in (m, f"{m} ci95")] + ["pareto"]
     rows = []
     summary: dict = {"profile": profile.name, "slots": n, "replications": reps, "settings": grid, "points": {}}
-    for pred in predictors:
-        for z, r in zip(grid, results[pred], strict=True):
-            rows.append([z[0], z[1], LABELS[pred], *[v for m in METRICS for v in (r[m], r["ci95"][m]["half_width"])]])
-            summary["points"][f"{LABELS[pred]} ({z[0]:g}, {z[1]:g})"] = {m: {"mean": r[m], "ci95": r["ci95"][m]} for m in METRICS}
-    rows.append(["", "", "RW", *[v for m in METRICS for v in (rw[m], rw["ci95"][m]["half_width"])]])
+    for (label, z, r), eff in zip(points, efficient, strict=True):
+        rows.append([*(z if z else ("", "")), label, *[v for m in METRICS for v in (r[m], r["ci95"][m]["half_width"])],
+                     bool(eff)])
+        if z:
+            summary["points"][f"{label} ({z[0]:g}, {z[1]:g})"] = {m: {"mean": r[m], "ci95": r["ci95"][m]} for m in METRICS}
+    summary["baselines"] = {label: {m: {"mean": r[m], "ci95": r["ci95"][m]} for m in METRICS}
+                            for label, r in baselines.items()}
+    summary["pareto_efficient"] = [label if z is None else f"{label} ({z[0]:g}, {z[1]:g})"
+                                   for (label, z, _), eff in zip(points, efficient, strict=True) if eff]
     summary["rw"] = {m: {"mean": rw[m], "ci95": rw["ci95"][m]} for m in METRICS}
     summary["best_aoi_setting"] = {LABELS[p]: grid[int(np.argmin([r["ergodic_age"] for r in results[p]]))] for p in predictors}
     summary["lowest_power_setting"] = {LABELS[p]: grid[int(np.argmin([r["ergodic_power_w"] for r in results[p]]))]
@@ -82,6 +101,30 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     written.append(common.write_rows(out_dir / "fig9.csv", header, rows))
     written.append(common.write_json(out_dir / "fig9_summary.json", summary))
     return written
+
+
+def _tradeoff(points, efficient, out_dir: Path, cap: str) -> list[Path]:
+    """Fig. 9c: ergodic age against ergodic power (left) and accumulative regret (right)."""
+    fig, axes = figure(width=11.0, height=4.6, ncols=2)
+    for ax, key, xlabel, scale in ((axes[0], "ergodic_power_w", "ergodic power $P_e$ (nW)", 1e9),
+                                   (axes[1], "accumulative_regret", "accumulative regret $R_c$ (resources)", 1.0)):
+        seen = set()
+        for (label, z, r), eff in zip(points, efficient, strict=True):
+            color = COLORS.get(label, "black")
+            marker = "o" if z else "s"
+            x, y = r[key] * scale, r["ergodic_age"]
+            ax.scatter([x], [y], s=46, marker=marker, edgecolors=color, linewidths=1.6,
+                       facecolors=color if eff else "none", label=None if label in seen else label, zorder=3)
+            seen.add(label)
+            ax.annotate(f"({z[0]:g}, {z[1]:g})" if z else label, (x, y), textcoords="offset points", xytext=(4, 4),
+                        fontsize=6.5, color=color)
+        if key == "accumulative_regret":
+            ax.set_xscale("symlog", linthresh=10.0)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("ergodic age $A_e$ (slots)")
+    axes[1].grid(alpha=0.3)  # finish() grids and legends the first panel; one legend serves both
+    return finish(fig, axes[:1], out_dir / "fig9c", "Fig. 9c: what the reward weights trade, with the baselines",
+                  cap, legend_below=True)
 
 
 if __name__ == "__main__":

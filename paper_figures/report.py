@@ -14,7 +14,7 @@ from pathlib import Path
 
 from desim_uav.atomic import atomic_path
 
-IMAGES = ("fig4a", "fig4b", "fig8a", "fig8b", "fig8c", "fig9a", "fig9b", "table3")
+IMAGES = ("fig4a", "fig4b", "fig8a", "fig8b", "fig8c", "fig9a", "fig9b", "fig9c", "table3")
 
 
 def _load(out: Path, name: str) -> dict:

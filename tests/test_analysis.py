@@ -68,3 +68,14 @@ def test_aggregate_and_paired():
     # the paired interval is far tighter than either marginal one
     assert d["half_width"] < res[0]["ci95"]["x"]["half_width"] / 5
     assert res[1]["paired"]["baseline"] == "a" and "paired" not in res[0]
+
+
+def test_pareto_efficient_by_hand():
+    from analysis.metrics import pareto_efficient
+
+    # (AoI, power, regret): row 1 is dominated by row 0; rows 2 and 3 trade off; row 4 equals row 0
+    costs = [[10, 1.0, 5], [11, 1.0, 6], [8, 2.0, 5], [12, 0.5, 9], [10, 1.0, 5]]
+    assert pareto_efficient(costs).tolist() == [True, False, True, True, True]
+    assert pareto_efficient([[1.0, 2.0]]).tolist() == [True]
+    with pytest.raises(ValueError, match="shape"):
+        pareto_efficient([1.0, 2.0])

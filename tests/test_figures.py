@@ -19,7 +19,8 @@ EXPECTED = {
     "fig4a": ["fig4a.png", "fig4a.pdf", "fig4a_mse.csv", "fig4a_lstm.csv", "fig4a_summary.json"],
     "fig4b": ["fig4b.png", "fig4b.pdf", "fig4b.npz", "fig4b_summary.json"],
     "fig8": [f"fig8{p}.{e}" for p in "abc" for e in ("png", "pdf", "csv")] + ["fig8_ergodic.csv", "fig8_summary.json"],
-    "fig9": ["fig9a.png", "fig9a.pdf", "fig9b.png", "fig9b.pdf", "fig9.csv", "fig9_summary.json"],
+    "fig9": ["fig9a.png", "fig9a.pdf", "fig9b.png", "fig9b.pdf", "fig9c.png", "fig9c.pdf", "fig9.csv",
+             "fig9_summary.json"],
     "table2": ["table2.csv", "table2.md", "table2_regimes.csv", "table2_regimes.md", "table2_summary.json"],
     "table3": ["table3.csv", "table3.md", "table3.png", "table3.pdf", "table3_summary.json"],
 }
@@ -73,8 +74,16 @@ def test_csv_columns_and_finite_values(smoke):
             assert np.all(c[p + " lo"] <= c[p] + 1e-12) and np.all(c[p] <= c[p + " hi"] + 1e-12)
     header, rows = read_csv(out / "fig9.csv")
     assert header[:5] == ["zeta1", "zeta2", "predictor", "ergodic_age", "ergodic_age ci95"]
-    assert len(rows) == len(SMOKE.zeta_grid) * len(SMOKE.fig9_predictors) + 1  # + the RW reference
-    assert all(np.isfinite(float(v)) for r in rows for v in r[3:])
+    assert header[-1] == "pareto"
+    # one row per setting and predictor, then the four baselines (RW, TDMA, greedy-AoI (FA), greedy-genie)
+    assert len(rows) == len(SMOKE.zeta_grid) * len(SMOKE.fig9_predictors) + 4
+    assert [r[2] for r in rows[-4:]] == ["RW", "TDMA", "greedy-AoI (FA)", "greedy-genie"]
+    assert all(np.isfinite(float(v)) for r in rows for v in r[3:-1])
+    # the pareto column: no efficient row is dominated in (A_e, P_e, R_c), every dominated row is
+    costs = np.array([[float(r[3]), float(r[5]), float(r[7])] for r in rows])
+    for i, r in enumerate(rows):
+        dominated = any(np.all(costs[j] <= costs[i]) and np.any(costs[j] < costs[i]) for j in range(len(rows)))
+        assert r[-1] == str(not dominated), r
     t3 = columns(out / "table3.csv")
     assert t3["episode"].tolist() == checkpoints(SMOKE.train_episodes, SMOKE.table3_rows)
     assert set(t3) == {"episode", "FA-DRL", "LSTM-DRL", "genie-DRL", "Bayes-DRL"}

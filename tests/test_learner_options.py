@@ -90,13 +90,11 @@ def test_demonstrator_returns_none_for_a_masked_action():
 
 
 def test_removed_options_are_unknown_and_shaping_settings_are_checked():
-    for gone in ("credit", "n_step", "guide", "guide_fraction"):
+    for gone in ("credit", "n_step", "guide", "guide_fraction", "shaping_position", "shaping_target"):
         with pytest.raises(DesimError, match="unknown DQN settings"):
             DqnConfig.from_dict({gone: 1})
     with pytest.raises(DesimError, match="shaping: expected a number"):
         DqnConfig(shaping="abc")  # as `--set shaping=abc` gives it
-    with pytest.raises(DesimError, match="shaping_target"):
-        DqnConfig(shaping_target="top")  # unused without shaping_position
 
 
 # -- held-out evaluation and best weights (DqnConfig.eval_every, policies/dqn/selection.py) -----------
@@ -192,58 +190,6 @@ def test_best_weights_are_asked_for_clearly(tmp_path):
     train("scenarios/tiny.toml", "genie", DqnConfig(**{**plain, "total_timesteps": 300}), tmp_path / "q")
     assert not (tmp_path / "q" / "best.pt").exists()
     DqnPolicy.load(tmp_path / "q")
-
-
-# -- the position potential (DqnConfig.shaping_position) ------------------------------------------
-
-def test_position_potential_by_hand():
-    """D = 2, U = 2 on an 11-cell grid: UAV 0 in service at (0, 0), UAV 1 away; devices at (3, 4) and (10, 0)."""
-    from policies.dqn.shaping import Shaping
-
-    sh = Shaping(0.0, 2, 10, position=2.0, n_uavs=2, device_cells=np.array([[0.3, 0.4], [1.0, 0.0]]), cells=11)
-    x = np.zeros(3 * 2 + 5 * 2, np.float32)
-    x[0:2] = [0.5, 0.2]  # A / A_max
-    x[2:4] = [1.0, 0.5]  # predicted activity: weights w = A p = 0.5, 0.1
-    x[4:8] = [0.0, 0.0, 0.7, 0.7]  # UAV cells (0, 0) and (7, 7)
-    x[2 * 2 + 3 * 2 + 1] = 1.0  # UAV 1 away (after AoI, activity, cells, Delta): not counted
-    # distances from (0, 0): 7 and 10 cells; weighted mean (0.5 * 7 + 0.1 * 10) / 0.6 = 7.5
-    assert sh.spread(x) == pytest.approx(7.5, rel=1e-6)
-    assert sh.potential(x) == pytest.approx(-15.0, rel=1e-6)
-    y = x.copy()
-    y[4] = 0.1  # UAV 0 one cell east: distances 6 and 9 -> (3.0 + 0.9) / 0.6 = 6.5
-    assert sh(1.0, x, y, 0.9) == pytest.approx(1.0 + 0.9 * -13.0 + 15.0, rel=1e-6)
-    x[0:2] = 0.0  # nobody worth serving: no pull
-    assert sh.spread(x) == 0.0
-
-
-def test_position_potential_top_target_by_hand():
-    """'top': each UAV in service is matched to one of the devices with the largest A p (least total distance)."""
-    from policies.dqn.shaping import Shaping
-
-    sh = Shaping(0.0, 2, 10, position=1.0, n_uavs=2, device_cells=np.array([[0.3, 0.4], [1.0, 0.0]]), cells=11,
-                 target="top")
-    x = np.zeros(3 * 2 + 5 * 2, np.float32)
-    x[0:2], x[2:4] = [0.5, 0.2], [1.0, 0.5]
-    x[4:8] = [0.0, 0.0, 1.0, 0.1]  # UAV 0 at (0, 0), UAV 1 at (10, 1), both in service
-    # U0 -> device 0: 7, U0 -> device 1: 10, U1 -> device 0: 10, U1 -> device 1: 1; best matching 7 + 1
-    assert sh.spread(x) == pytest.approx(8.0, rel=1e-6)
-    x[2 * 2 + 3 * 2 + 1] = 1.0  # UAV 1 away: UAV 0 goes to the top device alone (device 0, w = 0.5)
-    assert sh.spread(x) == pytest.approx(7.0, rel=1e-6)
-    x[2:4] = [0.0, 1.0]  # only device 1 worth serving
-    assert sh.spread(x) == pytest.approx(10.0, rel=1e-6)
-    with pytest.raises(DesimError, match="shaping_target"):
-        DqnConfig(shaping_target="nearest")
-
-
-def test_position_potential_needs_a_fixed_layout(tmp_path):
-    from desim_uav.scenario import load_scenario
-    from policies.dqn.train import train
-
-    sc = load_scenario("scenarios/tiny.toml").override({"sim.fixed_world": False})
-    with pytest.raises(DesimError, match="fixed_world"):
-        train(sc, "genie", DqnConfig(total_timesteps=100, shaping_position=1.0), tmp_path / "x")
-    with pytest.raises(DesimError, match="shaping_position"):
-        DqnConfig(shaping_position=-1.0)
 
 
 # -- demonstrations (DqnConfig.demo, policies/dqn/demo.py) ---------------------------------------------

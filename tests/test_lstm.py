@@ -130,3 +130,30 @@ def test_simulation_lstm_trains_on_the_scenarios_holding_law(monkeypatch):
         lstm_mod.LstmPredictor(train_slots=400, config=cfg).reset(world)
     assert seen == [("geometric", 0.3), ("deterministic", 0.3), ("lognormal", 0.3)]
     assert len(lstm_mod._CACHE) == 3
+
+
+def test_simulation_lstm_hands_on_the_predicted_activity_vector(monkeypatch):
+    """Default: W(t) = 1{p > 0.5}, the paper's LSTM-DRL state; "probability": p itself. Same model, same p."""
+    from desim_uav.prediction import lstm as lstm_mod
+    from desim_uav.scenario import preset
+    from desim_uav.world import build_world
+
+    monkeypatch.setattr(lstm_mod, "_CACHE", {})
+    cfg = lstm_mod.LstmConfig(max_epochs=2)
+    sc = preset("paper")
+    rng = np.random.default_rng(0)
+    w = rng.random((30, sc.devices.count)) < 0.5
+    seen = rng.random((30, sc.devices.count)) < 0.5
+    outs = {}
+    for mode in ("binary", "probability"):
+        pred = lstm_mod.LstmPredictor(train_slots=400, config=cfg)
+        pred.reset(build_world(sc.override({"observation.lstm_output": mode})))
+        rows = [pred.prob().copy()]
+        for t in range(30):
+            pred.update(w[t], seen[t])  # served-only feedback: unseen devices enter as the model's belief
+            rows.append(pred.prob().copy())
+        outs[mode] = np.array(rows)
+    assert len(lstm_mod._CACHE) == 1  # one trained model serves both
+    p = outs["probability"]
+    assert np.all((p > 0) & (p < 1))
+    np.testing.assert_array_equal(outs["binary"], (p > 0.5).astype(float))

@@ -153,6 +153,17 @@ def test_regret():
     assert regret([False, True, True], [True, False, False]) == 1
 
 
+def test_regret_counts_idle_resources():
+    # two UAVs, one idle, one serving active d1, while d2 is active too: the idle UAV is a wasted
+    # resource (omega = 2 - 1 = 1), d2 is missed (eta = 1) -> 1; without idle counting, 0
+    assert regret([True, False, False], [True, True, False], resources=2) == 1
+    assert regret([True, False, False], [True, True, False]) == 0
+    # idle while nobody is active: no device missed, no regret
+    assert regret([False, False], [False, False], resources=2) == 0
+    # both serve silent devices while one is active: min(2, 1) either way
+    assert regret([False, True, True], [True, False, False], resources=2) == 1
+
+
 def test_reward():
     # r = -(A + zeta1 P) - zeta2 R = -(5 + 25 * 0.1) - 500 * 1
     assert immediate_reward(5.0, 0.1, 1, 25.0, 500.0) == pytest.approx(-507.5)

@@ -174,6 +174,18 @@ def test_aoi_reset_rules():
     assert lit.arrays["regret"].tolist() == [1] * 5
 
 
+def test_an_idle_uav_is_regret_while_an_active_device_waits():
+    # device 1 always active (p = 1), the one UAV idles: a wasted resource and a missed device each slot
+    base = trip_scenario().override({"events.activation": [[0.0], [1.0]]})
+    idle = simulate(base, Scripted(devices=(-1,)), slots=5, full=True)
+    assert idle.arrays["regret"].tolist() == [1] * 5
+    literal = simulate(base.override({"reward.idle_regret": False}), Scripted(devices=(-1,)), slots=5, full=True)
+    assert literal.arrays["regret"].tolist() == [0] * 5
+    # the records differ only there
+    for key in ("A", "served", "battery", "uav_cell", "power_sum_w"):
+        np.testing.assert_array_equal(idle.arrays[key], literal.arrays[key])
+
+
 def test_records_are_consistent():
     rec = simulate("paper", make_policy("greedy"), slots=2000, seed=5, full=True)
     a = rec.arrays

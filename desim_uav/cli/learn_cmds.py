@@ -56,8 +56,8 @@ def add_parsers(sub) -> None:
     u.add_argument("--episodes", "-e", type=positive_int, default=30, help="outer DQN episodes (arm pulls)")
     u.add_argument("--eval-slots", type=positive_int, default=500, help="slots per evaluation")
     u.add_argument("--seed", type=nonneg_int, default=0)
-    u.add_argument("--recipe", choices=tuple(RECIPES), default="table1",
-                   help="settings of the inner DQNs, as in `train --recipe` (default table1)")
+    u.add_argument("--recipe", choices=tuple(RECIPES), default="tuned",
+                   help="settings of the inner DQNs, as in `train --recipe` (default tuned)")
     u.add_argument("--out", "-o", required=True, help="output folder")
     u.add_argument("--json", action="store_true", help="print tune.json")
     u.add_argument("--no-progress", action="store_true")

@@ -16,14 +16,21 @@ def aoi_update(a_prev, reset, a_max: int) -> np.ndarray:
     return np.where(np.asarray(reset, dtype=bool), 1, a)
 
 
-def regret(scheduled, active) -> int:
+def regret(scheduled, active, resources: int | None = None) -> int:
     """R(t) = min(omega_t, eta_t), Sec. II-C.2.
 
-    omega_t counts resources given to inactive devices, eta_t active devices
-    left unserved. ``scheduled`` and ``active`` are (D,) booleans.
+    eta_t counts active devices left unserved. omega_t counts the resources
+    that carried no packet: with ``resources`` (the U UAVs, ``reward.idle_regret
+    = true``, docs/MODEL.md row 10) every resource not given to an active
+    device, idle ones included; without it, only resources given to silent
+    devices. ``scheduled`` and ``active`` are (D,) booleans.
     """
     scheduled = np.asarray(scheduled, dtype=bool)
     active = np.asarray(active, dtype=bool)
-    omega = int(np.count_nonzero(scheduled & ~active))
-    eta = int(np.count_nonzero(active & ~scheduled))
+    delivered = int(np.count_nonzero(scheduled & active))
+    if resources is None:
+        omega = int(np.count_nonzero(scheduled & ~active))
+    else:
+        omega = resources - delivered
+    eta = int(np.count_nonzero(active)) - delivered
     return min(omega, eta)

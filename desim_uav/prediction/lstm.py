@@ -320,20 +320,25 @@ class LstmPredictor:
     At :meth:`reset` it trains (once per distinct traffic model, cached in the
     process) on ``train_slots`` slots of activity drawn from the world's own
     model with the ``predictor`` stream, so the simulated trace itself is never
-    used for training.
+    used for training. It hands on the predicted activity vector W(t), 1 where
+    P(w_d(t) = 1) > 0.5 (the paper's LSTM-DRL state, Sec. V-A.1), or with
+    ``observation.lstm_output = "probability"`` the probabilities themselves.
+    The model's own recurrence always runs on probabilities.
     """
 
     name = "lstm"
     needs_truth = False
 
-    def __init__(self, train_slots: int | None = None, config: LstmConfig | None = None, binary: bool = False):
+    def __init__(self, train_slots: int | None = None, config: LstmConfig | None = None):
         #: None: the scenario's ``observation.lstm_train_slots``
         self.train_slots = train_slots
         self.config = config or LstmConfig()
-        self.binary = binary
+        self.binary = True
 
     def reset(self, world) -> None:
         n = self.train_slots or world.scenario.observation.lstm_train_slots
+        # the paper's LSTM-DRL state is the predicted activity vector W(t); probabilities are the option
+        self.binary = world.scenario.observation.lstm_output == "binary"
         ev = world.scenario.events
         key = (world.eps_on.tobytes(), world.eps_off.tobytes(), world.activation.tobytes(), ev.holding,
                ev.holding_cv, n, self.config.seed)
@@ -347,7 +352,8 @@ class LstmPredictor:
             model.fit(w)
             _CACHE[key] = model
         self.model = model
-        self._p = self._out(model.start())
+        self._raw = model.start()
+        self._p = self._out(self._raw)
 
     def _out(self, p: np.ndarray) -> np.ndarray:
         return (p > self.config.threshold).astype(float) if self.binary else p
@@ -357,6 +363,7 @@ class LstmPredictor:
 
     def update(self, w, seen) -> None:
         x = np.asarray(w, dtype=np.float32)
-        if seen is not None:  # unseen devices enter as the model's own belief
-            x = np.where(seen, x, self._p).astype(np.float32)
-        self._p = self._out(self.model.step(x))
+        if seen is not None:  # unseen devices enter as the model's own belief (a probability)
+            x = np.where(seen, x, self._raw).astype(np.float32)
+        self._raw = self.model.step(x)
+        self._p = self._out(self._raw)

@@ -57,6 +57,7 @@ class Controller:
         self.cells = w.cells
         self.a_max = sc.aoi.a_max
         self.reset_on_schedule = sc.aoi.reset == "schedule"
+        self.idle_regret = sc.reward.idle_regret
         self.dup_error = sc.conflicts.duplicate_device == "error"
         self.offgrid_error = sc.conflicts.off_grid_move == "error"
         self.seen_only_served = sc.observation.history == "served"
@@ -227,7 +228,8 @@ class Controller:
         self.A = A = [a + 1 if a < a_max else a_max for a in self.A]
         for d in taken if self.reset_on_schedule else delivered:
             A[d] = 1
-        self.log.slot(t, A, w, self.traffic.S, taken, delivered, powers, n_active, uav_rows)
+        resources = U if self.idle_regret else len(taken)
+        self.log.slot(t, A, w, self.traffic.S, taken, delivered, powers, n_active, uav_rows, resources)
         if self.feed_predictor:
             wa = np.array(w, dtype=bool)
             if self.seen_only_served:

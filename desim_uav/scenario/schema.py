@@ -144,6 +144,11 @@ class RewardSpec:
         "",
         ("W", "nW", "normalized"),
     )
+    idle_regret: bool = _f(
+        True,
+        "an idle UAV counts in omega_t as a wasted resource; false: only resources given to silent devices",
+        "omega_t",
+    )
 
 
 @dataclass(frozen=True)
@@ -178,6 +183,13 @@ class ObservationSpec:
         "slots of activity drawn from the scenario's own model (predictor stream) to train the lstm "
         "predictor, once per traffic model and process",
         "Sec. IV-B",
+    )
+    lstm_output: str = _f(
+        "binary",
+        'what the lstm predictor hands on: "binary", the predicted activity vector W(t) (p > 0.5), '
+        'or "probability", its P(w_d(t) = 1)',
+        "Sec. V-A.1",
+        ("binary", "probability"),
     )
 
 

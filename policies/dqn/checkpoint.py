@@ -17,7 +17,7 @@ from desim_uav.atomic import atomic_path
 from desim_uav.errors import DesimError
 
 FORMAT = "desim-uav-dqn"
-VERSION = 1
+VERSION = 2
 FILENAME = "checkpoint.pt"
 #: the trained weights alone (no replay memory, no optimiser): what a policy loads
 POLICY_FILENAME = "policy.pt"
@@ -46,5 +46,6 @@ def load(run_dir: Path, filename: str = FILENAME) -> dict[str, Any]:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise DesimError(f"{path}: not a desim-uav DQN checkpoint (format {data.get('format') if isinstance(data, dict) else type(data).__name__!r})")
     if data.get("version") != VERSION:
-        raise DesimError(f"{path}: checkpoint version {data.get('version')} but this desim-uav reads version {VERSION}")
+        raise DesimError(f"{path}: checkpoint version {data.get('version')}, but this desim-uav reads version {VERSION} "
+                         f"only; retrain it with `desim-uav train --out NEW_FOLDER`")
     return data

@@ -68,13 +68,6 @@ class DqnConfig:
     """DQfD's margin l(a_E, a), in the units of Q (rewards x reward_scale)"""
     demo_weight: float = 1.0
     """weight of the large-margin loss beside the TD loss"""
-    shaping_position: float = 0.0
-    """c2 of a second potential, -c2 x the (A_d p_d)-weighted Manhattan distance in cells from each UAV in
-    service to the devices (policies/dqn/shaping.py, docs/MODEL.md L21; not in the paper; 0: off; needs
-    sim.fixed_world = true)"""
-    shaping_target: str = "mean"
-    """what shaping_position pulls the UAVs toward: 'mean' (the weighted mean distance to all devices) or
-    'top' (one device per UAV: the largest A_d p_d, matched by least total distance)"""
     double_q: bool = False
     """Double DQN targets: the estimate network picks argmax a', the target network values it
     (not in the paper; off by default)"""
@@ -117,19 +110,13 @@ class DqnConfig:
             errors.append(f"exploration_fraction: expected a value in (0, 1], got {self.exploration_fraction!r}")
         if self.network not in ("mlp", "device"):
             errors.append(f"network: expected 'mlp' or 'device', got {self.network!r}")
-        for f in ("shaping", "shaping_position", "demo_margin", "demo_weight"):
+        for f in ("shaping", "demo_margin", "demo_weight"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 errors.append(f"{f}: expected a number, got {v!r}")
                 object.__setattr__(self, f, _default(f))  # so the checks below neither raise nor repeat it
         if not (0 <= self.shaping < float("inf")):
             errors.append(f"shaping: expected a finite value >= 0, got {self.shaping!r}")
-        if not (0 <= self.shaping_position < float("inf")):
-            errors.append(f"shaping_position: expected a finite value >= 0, got {self.shaping_position!r}")
-        if self.shaping_target not in ("mean", "top"):
-            errors.append(f"shaping_target: expected 'mean' or 'top', got {self.shaping_target!r}")
-        elif self.shaping_target != "mean" and not self.shaping_position:
-            errors.append("shaping_target: only used with shaping_position > 0; set shaping_position or drop shaping_target")
         default = _default
         if not self.eval_every and (self.eval_episodes, self.eval_slots) != (default("eval_episodes"), default("eval_slots")):
             errors.append("eval_episodes, eval_slots: only used with eval_every > 0; set eval_every or drop them")

@@ -92,10 +92,6 @@ def train(
     n_act = int(env.action_space.n)
     torch.manual_seed(cfg.seed)
     cells = _device_cells(sc, env, "network=device", "--set network=mlp") if cfg.network == "device" else None
-    shaping_cells = None
-    if cfg.shaping_position:  # checked here, before anything is written
-        shaping_cells = cells if cells is not None else _device_cells(sc, env, "shaping_position > 0",
-                                                                      "--set shaping_position=0")
     net = (cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells, cfg.move_features, sc.grid.cells)
     q = build_q_network(*net)  # estimate network, theta_1
     target = build_q_network(*net)  # target network, theta_2
@@ -157,9 +153,8 @@ def train(
 
     linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
     shape = None
-    if cfg.shaping or cfg.shaping_position:
-        shape = Shaping(cfg.shaping, env.core.n_devices, sc.aoi.a_max, cfg.shaping_position,
-                        env.core.n_uavs, shaping_cells, sc.grid.cells, cfg.shaping_target)
+    if cfg.shaping:
+        shape = Shaping(cfg.shaping, env.core.n_devices, sc.aoi.a_max)
     demonstrator = Demonstrator(cfg.demo, env.core) if demo_steps else None  # demo.py (option)
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
@@ -274,8 +269,8 @@ def train(
 
 
 def _device_cells(sc, env, setting: str, fix: str) -> np.ndarray:
-    """The devices' grid cells as the state scales them: constants of the per-device network and of
-    the position potential, so ``setting`` needs a fixed layout (``fix``: how to do without it)."""
+    """The devices' grid cells as the state scales them: constants of the per-device network, so
+    ``setting`` needs a fixed layout (``fix``: how to do without it)."""
     from desim_uav.envs.features import cell_fraction
 
     if not sc.sim.fixed_world:

@@ -94,7 +94,7 @@ def tune(
     eval_slots: int = 500,
     seed: int = 0,
     progress=None,
-    recipe: str = "table1",
+    recipe: str = "tuned",
 ) -> TuneResult:
     """Run the grid search and the outer DQN of Algorithm 3 (see the module docstring).
 
