@@ -34,7 +34,7 @@ import numpy as np
 
 from desim_uav.errors import DesimError
 from desim_uav.model.grid import MOVES
-from desim_uav.model.reward import power_in_reward_unit
+from desim_uav.model.reward import power_in_reward_unit, regret_weight
 from desim_uav.model.traffic import activation_probability, state_bits, stationary_on
 from desim_uav.observation import Observation
 from desim_uav.world import build_world
@@ -108,6 +108,7 @@ def solve(scenario: Any, gamma: float = 0.99, tol: float = 1e-8, max_sweeps: int
     radix = amax ** np.arange(d - 1, -1, -1)
     wbits = state_bits(d).astype(bool)  # (n_w, d)
     r = sc.reward
+    regret_w = regret_weight(r.zeta2, r.regret_per_device, d)
     power_w = world.power_uav  # (d, n, n)
 
     # next (A, cell) index and reward for every (A, cell, W, action)
@@ -134,7 +135,7 @@ def solve(scenario: Any, gamma: float = 0.99, tol: float = 1e-8, max_sweeps: int
                 eta = int(w.sum()) - (1 if deliver else 0)
                 regret = min(omega, eta)
                 p_unit = power_in_reward_unit(p / d, r.power_unit, world.power_ref_w)
-                reward[:, ci, wi, ai] = -(a_next.mean(axis=1) + r.zeta1 * p_unit) - r.zeta2 * regret
+                reward[:, ci, wi, ai] = -(a_next.mean(axis=1) + r.zeta1 * p_unit) - regret_w * regret
                 next_ac[:, ci, wi, ai] = (a_next - 1) @ radix * n_cell + nci
     p_w = _joint_w(world)
     V = np.zeros((n_a, n_cell, n_w))

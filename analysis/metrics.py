@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from desim_uav.model.reward import power_in_reward_unit
+from desim_uav.model.reward import power_in_reward_unit, regret_weight
 from desim_uav.recorder import trips_started
 
 #: Summary keys, in the order tables print them.
@@ -53,8 +53,8 @@ def series(record: Any, warmup: int | None = None) -> dict[str, np.ndarray]:
     regret = a["regret"][w0:].astype(float)
     zeta1, zeta2, unit = record.meta["reward"]
     p_unit = power_in_reward_unit(avg_power, unit, record.meta["power_ref_w"])
-    # r(t) = -(1/D) sum_d (A_d + zeta1 P_d) - zeta2 R(t), eq. (reward_function)
-    reward = -(avg_age + zeta1 * p_unit) - zeta2 * regret
+    # r(t) = -(1/D) sum_d (A_d + zeta1 P_d) - zeta2 R(t), eq. (reward_function) (zeta2 / D per device)
+    reward = -(avg_age + zeta1 * p_unit) - regret_weight(zeta2, record.meta["regret_per_device"], d) * regret
     return {
         "avg_age": avg_age,
         "avg_power_w": avg_power,

@@ -10,7 +10,7 @@ Data flows one way: scenario -> world -> SimPy processes -> recorder ->
 
 from __future__ import annotations
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 from desim_uav.errors import DesimError, PolicyError, ScenarioError
 from desim_uav.scenario import Scenario, load_scenario, preset_names

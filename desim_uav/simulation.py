@@ -71,6 +71,7 @@ def record_meta(world: World, policy: Any, predictor: Any) -> dict[str, Any]:
         a_max=sc.aoi.a_max,
         warmup=sc.sim.warmup,
         reward=(sc.reward.zeta1, sc.reward.zeta2, sc.reward.power_unit),
+        regret_per_device=sc.reward.regret_per_device,
         device_xy=world.device_xy,
         eps_on=world.eps_on,
         eps_off=world.eps_off,
@@ -187,6 +188,11 @@ class Simulation:
         aoi_sum, power_sum, regret = self.controller.log.scalars[-1][:3]
         d = self.world.n_devices
         return aoi_sum / d, power_sum / d, regret
+
+    def last_slot_devices(self) -> tuple[list[int], list[int], list[float]]:
+        """The last slot's A_d(t) (after the update), the devices that delivered, and their P_d in W."""
+        ctl = self.controller
+        return ctl.A, ctl.last_delivered, ctl.last_powers
 
     @property
     def done(self) -> bool:

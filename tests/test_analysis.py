@@ -21,7 +21,8 @@ def hand_record():
     a["active_count"][:] = [1, 2, 1, 2]
     a["mode"][:, 0] = [0, 1, 2, 0]
     a["cost"][:, 0] = [3, 3, 0, 5]
-    rec.meta.update(reward=(25.0, 500.0, "nW"), power_ref_w=3.1e-11, battery_j=10000.0, battery_quanta=200, warmup=0)
+    rec.meta.update(reward=(25.0, 500.0, "nW"), regret_per_device=False, power_ref_w=3.1e-11, battery_j=10000.0,
+                    battery_quanta=200, warmup=0)
     return rec
 
 
@@ -37,6 +38,10 @@ def test_summary_by_hand():
     r = series(hand_record())["reward"]
     np.testing.assert_allclose(r, [-26, -502, -51.5, -1002.5])
     assert s["mean_reward"] == pytest.approx(np.mean([-26, -502, -51.5, -1002.5]))
+    # R(t) per device (D = 2): 250 per unit of regret
+    rec = hand_record()
+    rec.meta["regret_per_device"] = True
+    np.testing.assert_allclose(series(rec)["reward"], [-26, -252, -51.5, -502.5])
 
 
 def test_warmup_cut():

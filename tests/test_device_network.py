@@ -32,15 +32,15 @@ def _state(rng, d=D, u=U, turn=0, taken=()):
     return x
 
 
-def _net(seed=0, move_features=False):
+def _net(seed=0, move_features=False, decomposed=False):
     torch.manual_seed(seed)
     cells = np.random.default_rng(seed).integers(0, 11, size=(D, 2)) / 10.0
-    return DeviceQNetwork(D, U, 32, cells, move_features=move_features, grid_cells=11)
+    return DeviceQNetwork(D, U, 32, cells, move_features=move_features, grid_cells=11, decomposed=decomposed)
 
 
-@pytest.mark.parametrize("move_features", [False, True])
-def test_numpy_forward_equals_the_torch_module(move_features):
-    net, rng = _net(move_features=move_features), np.random.default_rng(1)
+@pytest.mark.parametrize("move_features, decomposed", [(False, False), (True, False), (False, True), (True, True)])
+def test_numpy_forward_equals_the_torch_module(move_features, decomposed):
+    net, rng = _net(move_features=move_features, decomposed=decomposed), np.random.default_rng(1)
     f = device_numpy_forward(net)
     for turn, taken in [(0, ()), (1, (2,)), (None, ())]:
         x = _state(rng, turn=turn, taken=taken)
@@ -135,9 +135,9 @@ def test_relabelling_devices_permutes_their_q_rows():
 TINY = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=3, network="device", device_width=16)
 
 
-@pytest.mark.parametrize("move_features", [False, True])
-def test_device_run_saves_loads_and_resumes_bit_identically(tmp_path, move_features):
-    cfg = DqnConfig(**TINY, move_features=move_features)
+@pytest.mark.parametrize("move_features, decompose", [(False, False), (True, False), (False, True)])
+def test_device_run_saves_loads_and_resumes_bit_identically(tmp_path, move_features, decompose):
+    cfg = DqnConfig(**TINY, move_features=move_features, decompose=decompose)
     train("scenarios/tiny.toml", "genie", cfg, tmp_path / "a")
     train("scenarios/tiny.toml", "genie", cfg, tmp_path / "b", stop_after=470)
     assert checkpoint.load(tmp_path / "b")["step"] == 360  # the last episode end past a tenth of the run
@@ -231,3 +231,81 @@ def test_dqfd_recipe_is_tuned_plus_demonstrations_and_short_runs_are_told_why(tm
     assert (cfg["network"], cfg["gamma"], cfg["demo"], cfg["demo_steps"], cfg["demo_margin"]) == ("device", 0.9, "greedy", 300, 0.1)
     assert cfg["move_features"] and cfg["shaping"] == 10.0 and cfg["eval_every"] == 20_000 and cfg["start_e"] == 0.05
     assert (out / "best.pt").exists()  # the final held-out evaluation of a run shorter than eval_every
+
+
+# -- reward decomposition (DqnConfig.decompose) ------------------------------------------------------
+
+def test_decomposed_parts_sum_to_q_and_follow_the_served_device():
+    net, rng = _net(decomposed=True), np.random.default_rng(2)
+    s = torch.from_numpy(np.stack([_state(rng, turn=t % U) for t in range(8)]))
+    a = torch.tensor([0, 4, 5, 9, 12, 5 * D, 5 * D + 4, 17])
+    q = net(s)
+    parts = net.parts(s, a)
+    assert parts.shape == (8, D + 1)
+    torch.testing.assert_close(parts.sum(1), q.gather(1, a[:, None])[:, 0], rtol=1e-5, atol=1e-5)
+    # a device's part depends only on whether a serves it (and the move): two actions that serve other
+    # devices with the same move give it the same part; serving it changes only its own part and the regret part
+    _, rows = net._rows(s)
+    m = 2
+    other1, other2, mine = 5 * (1 + 1) + m, 5 * (1 + 3) + m, 5 * (1 + 0) + m  # serve device 1, device 3, device 0
+    p1, p2, p0 = (net.parts(s, torch.full((8,), x)) for x in (other1, other2, mine))
+    torch.testing.assert_close(p1[:, 0], p2[:, 0])
+    torch.testing.assert_close(p0[:, 0], rows[:, 1, m])  # serve_0(m)
+    torch.testing.assert_close(p1[:, 0], rows[:, 1, 5 + m])  # skip_0(m)
+    torch.testing.assert_close(p0[:, 2:D], p1[:, 2:D])  # devices 2.. are skipped by both
+    torch.testing.assert_close(p0[:, D], rows[:, 1, 10 + m])  # the regret part: glob of the served row
+
+
+def test_env_reward_parts_sum_to_the_reward(tmp_path):
+    from desim_uav.envs import UavAoIEnv
+
+    env = UavAoIEnv(scenario="paper", predictor="fa", horizon=60)
+    env.core.decompose = True
+    obs, info = env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    slots = 0
+    for _ in range(120):
+        valid = np.flatnonzero(info["action_mask"])
+        obs, reward, _, truncated, info = env.step(int(valid[rng.integers(len(valid))]))
+        if "mean_aoi" in info:
+            slots += 1
+            parts = info["reward_parts"]
+            assert parts.shape == (env.core.n_devices + 1,)
+            assert parts.sum() == pytest.approx(reward, rel=1e-9, abs=1e-9)
+            assert parts[-1] == pytest.approx(-env.core.scenario.reward.zeta2 / env.core.n_devices * info["regret"])
+        else:
+            assert "reward_parts" not in info
+        if truncated:
+            break
+    assert slots == 60
+
+
+def test_decomposed_targets_sum_to_the_plain_target():
+    from policies.dqn.update import td_loss_decomposed
+
+    q, tgt = _net(0, decomposed=True), _net(1, decomposed=True)
+    rng = np.random.default_rng(4)
+    b = 16
+    s = torch.from_numpy(np.stack([_state(rng) for _ in range(b)]))
+    s2 = torch.from_numpy(np.stack([_state(rng, turn=1) for _ in range(b)]))
+    a = torch.from_numpy(rng.integers(0, 5 * (D + 1), b))
+    m2 = torch.from_numpy(rng.random((b, 5 * (D + 1))) < 0.7)
+    disc = torch.full((b,), 0.9)
+    parts_r = torch.from_numpy(rng.normal(size=(b, D + 1)).astype(np.float32))
+    batch = (s, a, parts_r.sum(1), s2, disc, m2, parts_r)
+    loss = td_loss_decomposed(q, tgt, batch)
+    # by hand: a* from the target's whole Q, then the parts' targets
+    with torch.no_grad():
+        pick = torch.where(m2, tgt(s2), -torch.inf).argmax(1)
+        y = parts_r + 0.9 * tgt.parts(s2, pick)
+        torch.testing.assert_close(y.sum(1), parts_r.sum(1) + 0.9 * tgt(s2).gather(1, pick[:, None])[:, 0],
+                                   rtol=1e-5, atol=1e-5)
+        want = ((q.parts(s, a) - y) ** 2).sum(1).mean()
+    torch.testing.assert_close(loss.detach(), want)
+
+
+def test_decompose_settings_are_checked():
+    with pytest.raises(DesimError, match="decompose: needs network = 'device'"):
+        DqnConfig(decompose=True)
+    with pytest.raises(DesimError, match="decompose: expected true or false"):
+        DqnConfig(network="device", decompose="yes")

@@ -151,14 +151,14 @@ def test_policy_refuses_another_problem_size(tmp_path):
 
 @pytest.mark.slow
 def test_dqn_learns_on_a_tiny_scenario(tmp_path):
-    """8 000 steps of genie-DRL beat random walk in reward, paired over evaluation seeds."""
+    """8 000 steps of genie-DRL (the default recipe) beat random walk in reward, paired over evaluation seeds."""
     from pathlib import Path
 
     from analysis.confidence import t_interval
     from analysis.metrics import summarize
 
     tiny = str(Path(__file__).resolve().parents[1] / "scenarios" / "tiny.toml")
-    train(tiny, "genie", DqnConfig(total_timesteps=8000, horizon=100, seed=0), tmp_path / "run")
+    train(tiny, "genie", DqnConfig.from_recipe("tuned", total_timesteps=8000, horizon=100, seed=0), tmp_path / "run")
     dqn = make_policy(str(tmp_path / "run"))
 
     def reward(policy, seed):

@@ -22,6 +22,10 @@ def test_potential_shaping_by_hand():
     # Phi(s) = -10 * 20 = -200, Phi(s') = -10 * 6 = -60: F = 0.9 * -60 + 200 = 146 (discount 0.9)
     assert sh(-6.0, s, s2, 0.9) == pytest.approx(-6.0 + 146.0, rel=1e-5)
     assert sh(0.0, s, s, 1.0) == 0.0  # inside a slot (discount 1, same ages): no shaping
+    # split per device (reward decomposition): F_d = -c A_max / D (0.9 x_d(s') - x_d(s)), c A_max / D = 250
+    np.testing.assert_allclose(sh.device_terms(s, s2, 0.9), [-250 * (0.9 * 11 / 50 - 10 / 50),
+                                                             -250 * (0.9 * 1 / 50 - 30 / 50)], rtol=1e-5)
+    assert sh.device_terms(s, s2, 0.9).sum() == pytest.approx(146.0, rel=1e-5)
     with pytest.raises(DesimError, match="shaping"):
         DqnConfig(shaping=-1.0)
 

@@ -18,6 +18,7 @@ from desim_uav.model import (
     device_tx_power_w,
     immediate_reward,
     regret,
+    regret_weight,
     relay_energy_quanta,
     rotor_power_w,
     slot_costs,
@@ -167,3 +168,6 @@ def test_regret_counts_idle_resources():
 def test_reward():
     # r = -(A + zeta1 P) - zeta2 R = -(5 + 25 * 0.1) - 500 * 1
     assert immediate_reward(5.0, 0.1, 1, 25.0, 500.0) == pytest.approx(-507.5)
+    # with R(t) per device (reward.regret_per_device, D = 10): -(5 + 2.5) - 50 * 1
+    assert immediate_reward(5.0, 0.1, 1, 25.0, regret_weight(500.0, True, 10)) == pytest.approx(-57.5)
+    assert regret_weight(500.0, False, 10) == 500.0

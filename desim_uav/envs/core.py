@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from desim_uav.envs.features import action_mask, encode_shared, moved_positions, with_turn
-from desim_uav.model.reward import immediate_reward, power_in_reward_unit
+from desim_uav.model.reward import immediate_reward, power_in_reward_unit, regret_weight
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import Simulation
 from desim_uav.world import build_world
@@ -36,8 +36,12 @@ class EnvCore:
         self.horizon = int(horizon or sc.sim.slots)
         world = build_world(sc)
         self.n_devices, self.n_uavs = world.n_devices, world.n_uavs
+        r = sc.reward
+        self._regret_w = regret_weight(r.zeta2, r.regret_per_device, world.n_devices)
         self.device_cell = world.device_cell  # the layout of sim.fixed_world (per-device networks read it)
         self.sim: Simulation | None = None
+        #: also return r(t)'s per-device terms (``reward_parts``; reward decomposition, policies/dqn)
+        self.decompose = False
         self.obs = None
         self._shared_key = None
         self._shared = None
@@ -61,8 +65,25 @@ class EnvCore:
         mean_age, mean_power_w, regret = self.sim.act(np.asarray(actions, dtype=np.int64).reshape(self.n_uavs, 2))
         r = self.scenario.reward
         p = power_in_reward_unit(mean_power_w, r.power_unit, self._ref_w)
-        reward = immediate_reward(mean_age, p, regret, r.zeta1, r.zeta2)
-        return reward, {"mean_aoi": mean_age, "mean_power_w": mean_power_w, "regret": regret}
+        reward = immediate_reward(mean_age, p, regret, r.zeta1, self._regret_w)
+        info = {"mean_aoi": mean_age, "mean_power_w": mean_power_w, "regret": regret}
+        if self.decompose:
+            info["reward_parts"] = self.reward_parts(regret)
+        return reward, info
+
+    def reward_parts(self, regret: int) -> np.ndarray:
+        """r(t) split into D + 1 terms that sum to it: -(A_d(t) + zeta1 P_d(t)) / D for each device d,
+        then the regret term (eq. (reward_function); P_d in the reward's power unit, 0 if d did not send)."""
+        r = self.scenario.reward
+        aoi, delivered, powers = self.sim.last_slot_devices()
+        d = self.n_devices
+        parts = np.zeros(d + 1)
+        parts[:d] = aoi
+        if delivered:
+            parts[delivered] += r.zeta1 * power_in_reward_unit(np.asarray(powers), r.power_unit, self._ref_w)
+        parts[:d] /= -d
+        parts[d] = -self._regret_w * regret
+        return parts
 
     def encode(self, turn: int | None, taken, moves=()) -> np.ndarray:
         """The state for UAV ``turn`` (None: the global view); the slot's shared part is cached.

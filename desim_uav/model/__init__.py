@@ -16,6 +16,7 @@ stationary pi_k             :func:`stationary_on`                        ``traff
 eq. (AoI_update)            :func:`aoi_update`                           ``aoi``
 R(t) = min(omega, eta)      :func:`regret`                               ``aoi``
 eq. (reward_function)       :func:`immediate_reward`                     ``reward``
+zeta2 (per device)          :func:`regret_weight`                        ``reward``
 ==========================  ===========================================  =====================
 """
 
@@ -31,7 +32,7 @@ from desim_uav.model.channel import (
 )
 from desim_uav.model.energy import SlotCosts, battery_step, delta_u, rotor_power_w, slot_costs
 from desim_uav.model.grid import MOVES, apply_move, slot_duration_s
-from desim_uav.model.reward import immediate_reward
+from desim_uav.model.reward import immediate_reward, regret_weight
 from desim_uav.model.traffic import activation_probability, stationary_activity, stationary_on
 
 __all__ = [
@@ -47,6 +48,7 @@ __all__ = [
     "delta_u",
     "device_tx_power_w",
     "immediate_reward",
+    "regret_weight",
     "regret",
     "relay_energy_quanta",
     "rotor_power_w",

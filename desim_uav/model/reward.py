@@ -21,6 +21,13 @@ def immediate_reward(mean_aoi: float, mean_power: float, regret: float, zeta1: f
 
     ``mean_aoi`` is (1/D) sum_d A_d(t), ``mean_power`` is (1/D) sum_d P_d(t)
     already in the reward's power unit; zeta1 weighs power and zeta2 regret, as
-    in P1 (the prose of Sec. VI swaps the names in places).
+    in P1 (the prose of Sec. VI swaps the names in places). The simulator passes
+    :func:`regret_weight` as ``zeta2``.
     """
     return -(mean_aoi + zeta1 * mean_power) - zeta2 * regret
+
+
+def regret_weight(zeta2: float, per_device: bool, n_devices: int) -> float:
+    """The weight of R(t) in r(t): zeta2 / D with ``reward.regret_per_device`` (R(t) averaged over the
+    devices as A_d and P_d are, docs/MODEL.md row 3b), else zeta2 as eq. (reward_function) prints it."""
+    return zeta2 / n_devices if per_device else zeta2

@@ -144,6 +144,11 @@ class RewardSpec:
         "",
         ("W", "nW", "normalized"),
     )
+    regret_per_device: bool = _f(
+        True,
+        "R(t) enters r(t) averaged over the D devices, as A_d and P_d do: zeta2 R(t) / D; false: zeta2 R(t)",
+        "eq. (reward_function)",
+    )
     idle_regret: bool = _f(
         True,
         "an idle UAV counts in omega_t as a wasted resource; false: only resources given to silent devices",

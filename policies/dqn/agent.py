@@ -73,7 +73,7 @@ class DqnPolicy(Policy):
         ck = checkpoint.load(run_dir, name)
         cfg = DqnConfig.from_dict(ck["config"])
         q = build_q_network(cfg.network, ck["n_inputs"], ck["n_actions"], cfg.hidden, cfg.device_width,
-                            move_features=cfg.move_features)  # the buffers (device cells, move steps) load below
+                            move_features=cfg.move_features, decomposed=cfg.decompose)  # the buffers (device cells, move steps) load below
         q.load_state_dict(ck["q"])
         return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir))
 

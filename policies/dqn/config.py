@@ -34,6 +34,9 @@ class DqnConfig:
     move_features: bool = False
     """'device' network only: add a term in each (device, move) pair's post-move distances
     (policies/dqn/device_network.py, docs/MODEL.md L18; not in the paper)"""
+    decompose: bool = False
+    """'device' network only: Q as a sum of one part per term of r(t), each trained on its own term
+    (reward decomposition; policies/dqn/device_network.py, docs/MODEL.md L23; not in the paper)"""
     buffer_size: int = 100_000
     """replay memory (Table I)"""
     batch_size: int = 64
@@ -145,6 +148,10 @@ class DqnConfig:
             errors.append(f"move_features: expected true or false, got {self.move_features!r}")
         elif self.move_features and self.network != "device":
             errors.append("move_features: needs network = 'device'; set network = 'device' or move_features = false")
+        if not isinstance(self.decompose, bool):
+            errors.append(f"decompose: expected true or false, got {self.decompose!r}")
+        elif self.decompose and self.network != "device":
+            errors.append("decompose: needs network = 'device'; set network = 'device' or decompose = false")
         if not isinstance(self.double_q, bool):
             errors.append(f"double_q: expected true or false, got {self.double_q!r}")
         if not 0 < self.e_decay <= 1:

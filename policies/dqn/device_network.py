@@ -18,7 +18,7 @@ the shared head its value is "a device worth nothing" from the start.
 
 With ``move_features`` (``DqnConfig.move_features``) the device rows also get a
 term linear in two features of the (device, move) pair, with weights that the
-device's embedding sets:
+device's embedding sets (decomposed: on the serve values, the part a service's power enters):
 
     Q(s, (d, m)) += k(e_d) . [L1_dm, L2_dm]
 
@@ -28,6 +28,20 @@ the device's cell to the UAV's cell *after* move m, / (cells - 1) and
 distance from the UAV's post-move cell (Sec. II-C.3: P_d ~ L_du^2 + h^2), so
 this puts the move-dependent part of the immediate cost within one linear
 layer instead of asking the head to learn |dx - m_x| from dx.
+
+With ``decomposed`` (``DqnConfig.decompose``, reward decomposition) the head
+gives 15 values per row instead of 5, and Q is a sum of D + 1 parts, one per
+term of r(t) (the device terms -(A_d + zeta1 P_d)/D, then -zeta2 R(t)):
+
+    Q_d(s, (d', m)) = serve_d(m) if d' = d, else skip_d(m)      (device d's part)
+    Q_R(s, (d', m)) = glob_d'(m)                                 (the regret part; d' may be nobody)
+    Q(s, a) = sum_d Q_d(s, a) + Q_R(s, a)
+
+where serve, skip and glob are the three 5-vectors of a row. Each part is
+trained on its own term (:func:`policies.dqn.update.td_loss_decomposed`), so a
+device's value is learned from that device's own age and power instead of
+from the sum over all devices (van Seijen et al. 2017, Hybrid Reward
+Architecture). :meth:`DeviceQNetwork.parts` gives the parts of chosen actions.
 
 It reads the same state vector and gives the same 5 (D + 1) outputs in the
 same order (``a = 5 (d + 1) + m``) as :class:`policies.dqn.network.QNetwork`,
@@ -66,8 +80,9 @@ _OTHER_CAP = 2.0
 
 class DeviceQNetwork(nn.Module):
     def __init__(self, n_devices: int, n_uavs: int, width: int = 64, device_cells: np.ndarray | None = None,
-                 move_features: bool = False, grid_cells: int = 11):
+                 move_features: bool = False, grid_cells: int = 11, decomposed: bool = False):
         super().__init__()
+        self.decomposed = bool(decomposed)
         self.n_devices, self.n_uavs = int(n_devices), int(n_uavs)
         cells = np.zeros((n_devices, 2)) if device_cells is None else np.asarray(device_cells, dtype=float)
         self.register_buffer("device_cells", torch.as_tensor(cells, dtype=torch.float32).reshape(n_devices, 2))
@@ -79,7 +94,8 @@ class DeviceQNetwork(nn.Module):
         n_in = 3 * n_devices + 5 * n_uavs
         self.ctx = nn.Sequential(nn.Linear(n_in, h), nn.ReLU(), nn.Linear(h, h))
         self.enc = nn.Linear(N_FEATURES, h)
-        self.head = nn.Sequential(nn.Linear(h, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 5))
+        self.head = nn.Sequential(nn.Linear(h, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(),
+                                  nn.Linear(h, 15 if self.decomposed else 5))
         if self.move_features:
             self.move_coef = nn.Linear(h, 2)
 
@@ -112,19 +128,51 @@ class DeviceQNetwork(nn.Module):
         off = self.device_cells[None, :, None, :] - after[:, None]  # (B, D, 5, 2)
         return torch.stack([off.abs().sum(-1), (off * off).sum(-1)], -1)
 
-    def forward(self, s: torch.Tensor) -> torch.Tensor:
-        if s.dim() == 1:  # one state, as QNetwork accepts
-            return self.forward(s[None])[0]
+    def _rows(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The embeddings e (B, D + 1, h), row 0 'nobody', and the head's outputs for every row."""
         c = self.ctx(s)
         phi = self.features(s)
         none = torch.zeros_like(phi[:, :1])  # the virtual device 'nobody': only the deciding UAV's Delta, away
         none[..., 8:10] = phi[:, :1, 8:10]
         e = torch.relu(self.enc(torch.cat([none, phi], 1)) + c[:, None, :])  # (B, D + 1, h)
         q = self.head(e)
-        if self.move_features:  # the device rows only: 'nobody' serves no one
-            q_dev = q[:, 1:] + (self.move_coef(e[:, 1:])[:, :, None, :] * self.move_distances(s)).sum(-1)
-            q = torch.cat([q[:, :1], q_dev], 1)
+        if self.move_features:  # on the device rows' serve values only: 'nobody' serves no one
+            move = (self.move_coef(e[:, 1:])[:, :, None, :] * self.move_distances(s)).sum(-1)  # (B, D, 5)
+            q = torch.cat([q[:, :1], torch.cat([q[:, 1:, :5] + move, q[:, 1:, 5:]], 2)], 1)
+        return e, q
+
+    def forward(self, s: torch.Tensor) -> torch.Tensor:
+        if s.dim() == 1:  # one state, as QNetwork accepts
+            return self.forward(s[None])[0]
+        _, q = self._rows(s)
+        if self.decomposed:
+            return self.total(q)
         return q.reshape(s.shape[0], 5 * (self.n_devices + 1))
+
+    def rows(self, s: torch.Tensor) -> torch.Tensor:
+        """The head's (B, D + 1, 15) rows [serve | skip | glob] (``decomposed`` only)."""
+        return self._rows(s)[1]
+
+    def total(self, q: torch.Tensor) -> torch.Tensor:
+        """Q(s, .) (B, 5 (D + 1)) from :meth:`rows`: Q(s, (d', m)) = sum_d skip_d(m) + glob_d'(m), plus
+        serve_d'(m) - skip_d'(m) when d' is a device."""
+        serve, skip, glob = q[..., :5], q[..., 5:10], q[..., 10:]
+        total = glob + skip[:, 1:].sum(1, keepdim=True)
+        total = torch.cat([total[:, :1], total[:, 1:] + serve[:, 1:] - skip[:, 1:]], 1)
+        return total.reshape(q.shape[0], 5 * (self.n_devices + 1))
+
+    def parts(self, s: torch.Tensor, a: torch.Tensor, q: torch.Tensor | None = None) -> torch.Tensor:
+        """(B, D + 1): the parts Q_d(s, a), then Q_R(s, a), of actions ``a`` (``decomposed`` only);
+        ``q``: the rows of ``s`` if already computed."""
+        q = self.rows(s) if q is None else q
+        b, d = s.shape[0], self.n_devices
+        row, m = a // 5, a % 5
+        pick = m[:, None, None].expand(b, d, 1)
+        serve = q[:, 1:, :5].gather(2, pick)[..., 0]  # (B, D): serve_d(m)
+        skip = q[:, 1:, 5:10].gather(2, pick)[..., 0]
+        served = (row - 1)[:, None] == torch.arange(d)[None]  # the device a serves (none for 'nobody')
+        glob = q[torch.arange(b), row, 10 + m]
+        return torch.cat([torch.where(served, serve, skip), glob[:, None]], 1)
 
 
 def device_numpy_forward(net: DeviceQNetwork):
@@ -147,7 +195,7 @@ def device_numpy_forward(net: DeviceQNetwork):
     o_pos, o_delta, o_away, o_turn, o_taken = 2 * d, 2 * d + 2 * u, 2 * d + 3 * u, 2 * d + 4 * u, 2 * d + 5 * u
     phi = np.empty((8, d), dtype=np.float32)  # rows: the first 8 features of the module docstring
     pre = np.empty((d + 1, we.shape[1]), dtype=np.float32)  # encoder input of 'nobody' (row 0) and the devices
-    moves = net.move_features
+    moves, decomposed = net.move_features, net.decomposed
     if moves:
         mk, mkb = net.move_coef.weight.detach().numpy().T, net.move_coef.bias.detach().numpy()
         steps = net.move_steps.numpy()
@@ -171,11 +219,15 @@ def device_numpy_forward(net: DeviceQNetwork):
         pre[0] = shared  # 'nobody': all its features are 0 but Delta and away, which 'shared' holds
         pre[1:] = phi.T @ w_var + dev @ w_cells + shared
         e = relu(pre, 0.0)
-        q = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3  # (D + 1, 5)
+        q = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3  # (D + 1, 5), or (D + 1, 15) decomposed
         if moves:
             off = dev_m - turn @ pos  # (D, 5, 2)
             k = e[1:] @ mk + mkb  # (D, 2)
-            q[1:] += np.abs(off).sum(-1) * k[:, :1] + (off * off).sum(-1) * k[:, 1:]
+            q[1:, :5] += np.abs(off).sum(-1) * k[:, :1] + (off * off).sum(-1) * k[:, 1:]
+        if decomposed:  # DeviceQNetwork.total for one state
+            total = q[:, 10:] + q[1:, 5:10].sum(0)
+            total[1:] += q[1:, :5] - q[1:, 5:10]
+            return total.ravel()
         return q.ravel()
 
     return forward

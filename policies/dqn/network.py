@@ -56,7 +56,8 @@ def forward_numpy(layers: list[tuple], x):
 
 
 def build_q_network(network: str, n_inputs: int, n_actions: int, hidden=(64, 128, 128, 64), width: int = 64,
-                    device_cells=None, move_features: bool = False, grid_cells: int = 11) -> nn.Module:
+                    device_cells=None, move_features: bool = False, grid_cells: int = 11,
+                    decomposed: bool = False) -> nn.Module:
     """The estimate/target network of ``DqnConfig.network``: Table I's MLP, or the per-device
     network of :mod:`policies.dqn.device_network` (its D and U follow from the state and action sizes)."""
     if network == "mlp":
@@ -64,7 +65,7 @@ def build_q_network(network: str, n_inputs: int, n_actions: int, hidden=(64, 128
     from policies.dqn.device_network import DeviceQNetwork
 
     d = n_actions // 5 - 1
-    return DeviceQNetwork(d, (n_inputs - 3 * d) // 5, width, device_cells, move_features, grid_cells)
+    return DeviceQNetwork(d, (n_inputs - 3 * d) // 5, width, device_cells, move_features, grid_cells, decomposed)
 
 
 def numpy_forward(q: nn.Module):

@@ -13,6 +13,10 @@ also stores each transition's expert action (-1: none), the first k
 transitions are never overwritten (the ring wraps to k, not 0: DQfD keeps its
 demonstrations for the whole run), and :meth:`ReplayBuffer.sample` returns the
 expert actions as a seventh tensor.
+
+With ``n_parts = C > 0`` (reward decomposition, ``DqnConfig.decompose``) each
+transition also stores the C terms its reward is the sum of, and
+:meth:`ReplayBuffer.sample` returns them as its last tensor, (B, C).
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import torch
 
 
 class ReplayBuffer:
-    def __init__(self, capacity: int, n_inputs: int, n_actions: int, keep: int = 0):
+    def __init__(self, capacity: int, n_inputs: int, n_actions: int, keep: int = 0, n_parts: int = 0):
         if not 0 <= keep < capacity:
             raise ValueError(f"keep must be in [0, capacity), got {keep} for capacity {capacity}")
         self.capacity, self.keep = capacity, keep
@@ -36,15 +40,22 @@ class ReplayBuffer:
         if keep:
             self.experts = torch.full((capacity,), -1, dtype=torch.int64)
             self._keys += ("experts",)
+        self.n_parts = n_parts
+        if n_parts:
+            self.parts = torch.zeros((capacity, n_parts), dtype=torch.float32)
+            self._keys += ("parts",)
         self.pos = 0
         self.size = 0
         # numpy views of the same memory: cheap single-row writes
         self._np = {k: getattr(self, k).numpy() for k in self._keys}
 
-    def add(self, obs, action: int, reward: float, next_obs, discount: float, next_mask, expert: int = -1) -> None:
+    def add(self, obs, action: int, reward: float, next_obs, discount: float, next_mask, expert: int = -1,
+            parts=None) -> None:
         i, v = self.pos, self._np
         if self.keep:
             v["experts"][i] = expert
+        if self.n_parts:
+            v["parts"][i] = 0.0 if parts is None else parts
         v["obs"][i] = obs
         v["next_obs"][i] = next_obs
         v["actions"][i] = action
@@ -57,7 +68,9 @@ class ReplayBuffer:
     def sample(self, batch_size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...]:
         idx = torch.from_numpy(rng.integers(0, self.size, size=batch_size))
         batch = (self.obs[idx], self.actions[idx], self.rewards[idx], self.next_obs[idx], self.discounts[idx], self.next_masks[idx])
-        return batch + (self.experts[idx],) if self.keep else batch
+        if self.keep:
+            batch += (self.experts[idx],)
+        return batch + (self.parts[idx],) if self.n_parts else batch
 
     def state_dict(self) -> dict:
         n = self.size

@@ -29,3 +29,8 @@ class Shaping:
     def __call__(self, reward: float, obs: np.ndarray, next_obs: np.ndarray, discount: float) -> float:
         """r + discount Phi(s') - Phi(s)."""
         return reward + discount * self.potential(next_obs) - self.potential(obs)
+
+    def device_terms(self, obs: np.ndarray, next_obs: np.ndarray, discount: float) -> np.ndarray:
+        """F split over the devices (Phi is a sum over them): (D,), summing to F (reward decomposition)."""
+        d = self.d
+        return self.scale * (discount * next_obs[:d].astype(np.float64) - obs[:d])

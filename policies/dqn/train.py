@@ -40,7 +40,7 @@ from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
 from policies.dqn.selection import BEST_FILENAME, EVAL_LOG, BestSelector
 from policies.dqn.shaping import Shaping
-from policies.dqn.update import linear_layers, td_loss_autograd, td_update
+from policies.dqn.update import linear_layers, td_loss_autograd, td_loss_decomposed, td_update
 
 LOG_FIELDS = ("step", "episode", "episode_reward", "mean_aoi", "epsilon", "loss", "steps_per_s")
 
@@ -92,13 +92,16 @@ def train(
     n_act = int(env.action_space.n)
     torch.manual_seed(cfg.seed)
     cells = _device_cells(sc, env, "network=device", "--set network=mlp") if cfg.network == "device" else None
-    net = (cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells, cfg.move_features, sc.grid.cells)
+    net = (cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells, cfg.move_features, sc.grid.cells,
+           cfg.decompose)
     q = build_q_network(*net)  # estimate network, theta_1
     target = build_q_network(*net)  # target network, theta_2
     target.load_state_dict(q.state_dict())
     optimizer = FlatAdam(q, cfg.learning_rate)  # Adam (Table I), over one flat buffer: optim.py
     demo_steps = cfg.demo_steps if cfg.demo != "none" else 0  # demonstrations (demo.py, option)
-    memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act, keep=demo_steps)
+    n_parts = env.core.n_devices + 1 if cfg.decompose else 0  # r(t)'s terms (reward decomposition, option)
+    env.core.decompose = bool(n_parts)
+    memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act, keep=demo_steps, n_parts=n_parts)
     rng = np.random.default_rng(cfg.seed)
     step, episode, epsilon, log_rows = 0, 0, cfg.start_e, 0
     scenario_toml = dump_toml(sc, with_docs=False)
@@ -141,12 +144,13 @@ def train(
 
         def gradient_step(batch) -> float:
             return td_update(q_layers, target_layers, optimizer, batch, cfg.loss, cfg.double_q, demo_loss)
-    else:  # any other network: the same loss through autograd
+    else:  # any other network: the same loss through autograd, per part of r(t) when decomposed
+        loss_fn = td_loss_decomposed if cfg.decompose else td_loss_autograd
 
         def gradient_step(batch) -> float:
             optimizer.zero_grad()
             with torch.enable_grad():
-                value = td_loss_autograd(q, target, batch, cfg.loss, cfg.double_q, demo_loss)
+                value = loss_fn(q, target, batch, cfg.loss, cfg.double_q, demo_loss)
                 value.backward()
             optimizer.step()
             return float(value.detach())
@@ -217,7 +221,14 @@ def train(
             # gamma on the step that completes the slot, 1 between the UAVs of a slot (0 after a termination)
             discount = 0.0 if terminated else cfg.gamma if "mean_aoi" in next_info else 1.0
             learn_r = reward if shape is None else shape(reward, obs, next_obs, discount)  # shaping.py (option)
-            memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, discount, next_info["action_mask"], expert)
+            parts = None
+            if n_parts:  # r(t)'s terms on the step that completes the slot, 0 inside it; shaping per device
+                parts = np.zeros(n_parts) if "reward_parts" not in next_info else next_info["reward_parts"].copy()
+                if shape is not None:
+                    parts[:-1] += shape.device_terms(obs, next_obs, discount)
+                parts *= cfg.reward_scale
+            memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, discount, next_info["action_mask"], expert,
+                       parts)
             episode_reward += reward
             if "mean_aoi" in next_info:
                 episode_aoi += next_info["mean_aoi"]

@@ -125,3 +125,29 @@ def td_loss_autograd(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor,
     if demo is not None:
         value = value + demo[1] * margin_loss(q_s, batch[6], demo[0])
     return value
+
+
+def td_loss_decomposed(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor, ...], loss: str = "mse",
+                       double_q: bool = False, demo: tuple[float, float] | None = None):
+    """The TD loss of a reward-decomposed network (``DqnConfig.decompose``, policies/dqn/device_network.py).
+
+    Every part c has its own target, y_c = r_c + discount Q_c(s', a* | theta_2), all at one a* =
+    argmax over the valid a' of the whole Q(s', a' | theta_2) (of theta_1 with ``double_q``), so the
+    parts sum to the plain target; L = mean_b sum_c l(Q_c(s_b, a_b | theta_1) - y_bc). The batch's
+    last column holds the r_c (already times reward_scale).
+    """
+    s, a, _, s2, discount, m2 = batch[:6]
+    r_parts = batch[-1]
+    with torch.no_grad():
+        rows2 = target.rows(s2)
+        pick = masked_argmax(q(s2) if double_q else target.total(rows2), m2)
+        y = r_parts + discount[:, None] * target.parts(s2, pick, rows2)
+    rows = q.rows(s)
+    pred = q.parts(s, a, rows)
+    if loss == "mse":
+        value = ((pred - y) ** 2).sum(1).mean()
+    else:
+        value = nn.functional.smooth_l1_loss(pred, y, reduction="none").sum(1).mean()
+    if demo is not None:
+        value = value + demo[1] * margin_loss(q.total(rows), batch[6], demo[0])
+    return value

@@ -1,0 +1,114 @@
+"""Does the default DQN recipe learn? Paired comparisons on cases with known answers, as a Markdown table.
+
+    python benchmarks/learning_ladder.py [--cases small,zeta0,paper-genie,paper-fa] [--seeds 0,1,2]
+                                         [--set decompose=false] [--jobs 2] [--out runs/ladder]
+
+Each case trains one agent per training seed with ``tuned`` (``desim-uav train``'s default;
+``--set`` overrides settings as in ``train --set``) and evaluates it, random walk (RW) and greedy
+fed by the same predictor on 10 evaluation seeds (common random numbers). It reports the
+agent's ergodic AoI and mean reward r(t), each as a ratio to greedy's and RW's, and the paired
+reward difference agent - greedy with its 95 % t-interval over the evaluation seeds (positive:
+the agent earns more than greedy on its own objective).
+
+Cases (D devices, U UAVs, grid, zeta, predictor, steps):
+
+* ``small``: D = 5, U = 1, 7 x 7, zeta = 0, genie, 40 000 steps
+* ``zeta0``: ``paper`` (D = 10, U = 2), zeta = 0, genie, 100 000 steps
+* ``paper-genie``: ``paper``, zeta = (25, 500), genie, 60 000 steps (the quick profile's budget)
+* ``paper-fa``: ``paper``, zeta = (25, 500), FA, 60 000 steps
+
+Training runs are folders under ``--out`` (reused when rerun: training resumes or returns at once).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from analysis.confidence import t_interval
+from analysis.metrics import summarize
+from desim_uav.scenario import preset
+from desim_uav.simulation import simulate
+from policies import make_policy
+
+CASES = {
+    "small": ({"grid.cells": 7, "uav.count": 1, "devices.count": 5, "reward.zeta1": 0.0, "reward.zeta2": 0.0},
+              "genie", 40_000),
+    "zeta0": ({"reward.zeta1": 0.0, "reward.zeta2": 0.0}, "genie", 100_000),
+    "paper-genie": ({}, "genie", 60_000),
+    "paper-fa": ({}, "fa", 60_000),
+}
+EVAL_SEEDS = tuple(range(1000, 1010))
+EVAL_SLOTS = 4000
+
+
+def _value(text: str):
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return {"true": True, "false": False}.get(text.lower(), text)
+
+
+def _train(job: tuple) -> tuple[str, int, Path, float]:
+    from policies.dqn.config import DqnConfig
+    from policies.dqn.train import train
+
+    case, seed, settings, out = job
+    over, predictor, steps = CASES[case]
+    cfg = DqnConfig.from_recipe("tuned", total_timesteps=steps, seed=seed, **settings)
+    run = Path(out) / f"{case}_s{seed}"
+    t0 = time.perf_counter()
+    res = train(preset("paper").override(over), predictor, cfg, run)
+    rate = (res.steps - res.resumed_from) / max(time.perf_counter() - t0, 1e-9)
+    return case, seed, run, rate
+
+
+def _scores(sc, policy: str, predictor: str) -> tuple[np.ndarray, np.ndarray]:
+    pol = make_policy(policy)
+    rows = [summarize(simulate(sc, pol, EVAL_SLOTS, seed=s, predictor=predictor)) for s in EVAL_SEEDS]
+    return np.array([r["ergodic_age"] for r in rows]), np.array([r["mean_reward"] for r in rows])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--seeds", default="0,1,2", help="training seeds")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a DQN setting over tuned")
+    ap.add_argument("--jobs", type=int, default=2, help="trainings at once")
+    ap.add_argument("--out", default="runs/ladder")
+    args = ap.parse_args(argv)
+    cases = [c for c in args.cases.split(",") if c]
+    unknown = [c for c in cases if c not in CASES]
+    if unknown:
+        ap.error(f"--cases: unknown {unknown}; known: {', '.join(CASES)}")
+    settings = dict(kv.split("=", 1) for kv in args.set)
+    settings = {k: _value(v) for k, v in settings.items()}
+    seeds = [int(s) for s in args.seeds.split(",")]
+    jobs = [(c, s, settings, args.out) for c in cases for s in seeds]
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        trained = list(pool.map(_train, jobs))
+    print("| case | seed | steps/s | AoI | AoI / greedy | AoI / RW | reward | greedy's reward | agent − greedy reward [95 % CI] |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
+    base: dict[str, tuple] = {}
+    for case, seed, run, rate in trained:
+        over, predictor, _ = CASES[case]
+        sc = preset("paper").override(over)
+        if case not in base:
+            base[case] = (_scores(sc, "random", predictor), _scores(sc, f"greedy@{predictor}", predictor))
+        (rw_a, _), (g_a, g_r) = base[case]
+        a, r = _scores(sc, str(run), predictor)
+        ci = t_interval(r - g_r)
+        print(f"| {case} | {seed} | {rate:.0f} | {a.mean():.2f} | {a.mean() / g_a.mean():.3f} | "
+              f"{a.mean() / rw_a.mean():.3f} | {r.mean():.2f} | {g_r.mean():.2f} | "
+              f"{ci.mean:+.2f} [{ci.low:+.2f}, {ci.high:+.2f}] |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
