@@ -318,3 +318,47 @@ def test_demo_settings_are_checked():
     # every setting enters the digest, at its default or not
     assert DqnConfig().digest() != DqnConfig(learning_rate=4.0001e-4).digest()
     assert DqnConfig().digest() == DqnConfig.from_recipe("table1").digest() != DqnConfig.from_recipe("tuned").digest()
+
+
+# -- the options as callbacks (policies/dqn/callbacks.py) ---------------------------------------------
+
+def test_tensorboard_callback_logs_the_csv_rows_and_purges_on_resume(tmp_path, monkeypatch):
+    """With a stand-in SummaryWriter: one scalar per log.csv field and row, closed at the end; a resumed
+    run opens the writer at its checkpoint's step (purge_step), as log.csv is cut back there."""
+    import csv
+    import sys
+    import types
+
+    from policies.dqn.train import LOG_FIELDS, train
+
+    calls = []
+
+    class Writer:
+        def __init__(self, folder, purge_step=None):
+            calls.append(("open", folder, purge_step))
+
+        def add_scalar(self, tag, value, step):
+            calls.append(("scalar", tag, step))
+
+        def close(self):
+            calls.append(("close",))
+
+    fake = types.ModuleType("torch.utils.tensorboard")
+    fake.SummaryWriter = Writer
+    monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", fake)
+    cfg = DqnConfig(total_timesteps=600, horizon=40, learning_starts=100, buffer_size=1000, seed=2)
+    train("scenarios/tiny.toml", "genie", cfg, tmp_path / "r", tensorboard=tmp_path / "tb", stop_after=350)
+    assert calls[0] == ("open", str(tmp_path / "tb"), None)
+    from policies.dqn import checkpoint
+
+    resumed_at = checkpoint.load(tmp_path / "r")["step"]
+    assert 0 < resumed_at < 350
+    train("scenarios/tiny.toml", "genie", cfg, tmp_path / "r", tensorboard=tmp_path / "tb")
+    opens = [c for c in calls if c[0] == "open"]
+    assert opens[1][2] == resumed_at
+    assert calls[-1] == ("close",)
+    with open(tmp_path / "r" / "log.csv") as fh:
+        steps = [int(r["step"]) for r in csv.DictReader(fh)]
+    after = [c for c in calls[calls.index(opens[1]):] if c[0] == "scalar"]
+    assert [c[2] for c in after[:: len(LOG_FIELDS) - 2]] == [s for s in steps if s > resumed_at]
+    assert {c[1] for c in after} == {f"train/{f}" for f in LOG_FIELDS[2:]}

@@ -38,6 +38,7 @@ import torch
 
 from desim_uav.envs.features import encode_action
 from desim_uav.simulation import policy_context
+from policies.dqn.callbacks import Callback
 from policies.registry import make_policy
 
 
@@ -66,6 +67,21 @@ class Demonstrator:
             mv = 0
         a = encode_action(dev, mv)
         return a if mask[a] else None
+
+
+class Demonstrations(Callback):
+    """The first ``steps`` steps are acted by the demonstrator, its action the expert label (step 1 above)."""
+
+    def __init__(self, name: str, core, steps: int) -> None:
+        self.demonstrator = Demonstrator(name, core)
+        self.steps = int(steps)
+
+    def propose(self, step: int, info: dict, uniform):
+        if step >= self.steps:
+            return None
+        mask = info["action_mask"]
+        action = self.demonstrator.action(info["uav"], mask)
+        return (uniform(mask), -1) if action is None else (action, action)
 
 
 def margin_terms(q_s: torch.Tensor, expert: torch.Tensor, margin: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

@@ -30,6 +30,7 @@ from typing import Any
 
 from desim_uav.atomic import atomic_write_text
 from policies.dqn import checkpoint
+from policies.dqn.callbacks import Callback
 
 #: the first held-out seed; evaluation i of a set uses EVAL_SEED + i
 EVAL_SEED = 7_000_000
@@ -37,8 +38,10 @@ BEST_FILENAME = "best.pt"
 EVAL_LOG = "eval.csv"
 
 
-class BestSelector:
+class BestSelector(Callback):
     """Periodic held-out evaluations of a training run and its best weights."""
+
+    key = "selection"
 
     def __init__(self, scenario: Any, predictor: str, every: int, episodes: int, slots: int, run_dir: Path, n_inputs: int):
         self.scenario, self.predictor = scenario, predictor
@@ -54,6 +57,14 @@ class BestSelector:
         if final:
             return last != step
         return step >= (last // self.every + 1) * self.every
+
+    def on_episode_end(self, step: int, q, meta, total: int) -> None:
+        if self.due(step) and step < total:
+            self.evaluate(q, step, meta(False))
+
+    def on_finish(self, step: int, q, meta) -> None:
+        if self.due(step, final=True):
+            self.evaluate(q, step, meta(True))
 
     def evaluate(self, q, step: int, meta: dict) -> float:
         """Score the current weights of ``q``; keep them in ``best.pt`` if they are the best so far."""

@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from policies.dqn.callbacks import Callback
 
-class Shaping:
+
+class Shaping(Callback):
     def __init__(self, coef: float, n_devices: int, a_max: int):
         self.scale = -float(coef) * float(a_max) / float(n_devices)  # the state holds A_d / A_max
         self.d = int(n_devices)
@@ -34,3 +36,9 @@ class Shaping:
         """F split over the devices (Phi is a sum over them): (D,), summing to F (reward decomposition)."""
         d = self.d
         return self.scale * (discount * next_obs[:d].astype(np.float64) - obs[:d])
+
+    def learner_reward(self, reward, parts, obs, next_obs, discount):
+        if parts is not None:
+            parts = parts.copy()
+            parts[:-1] += self.device_terms(obs, next_obs, discount)
+        return self(reward, obs, next_obs, discount), parts

@@ -8,6 +8,12 @@ that completes the slot. Discounting is per slot: a transition between two
 UAVs of the same slot has discount 1, the one that completes the slot gamma
 (the paper's MDP has one step per slot; docs/MODEL.md L1).
 
+The options that are not Algorithm 1 (demonstrations, reward shaping, held-out
+selection, TensorBoard) are callbacks (``policies/dqn/callbacks.py``): the loop
+calls their hooks and knows nothing else about them. Reward decomposition
+(``decompose``) changes what the replay memory stores and the loss
+(``update.td_loss_decomposed``), not the loop's order.
+
 Checkpoints are taken at episode boundaries, where the environment's whole
 state is its random generator (a running SimPy episode holds generator frames,
 which cannot be saved): the first boundary after every 1/``checkpoints`` of the
@@ -33,8 +39,9 @@ from desim_uav.atomic import atomic_write_text
 from desim_uav.errors import DesimError
 from desim_uav.scenario import dump_toml, load_scenario
 from policies.dqn import checkpoint
+from policies.dqn.callbacks import Callback, TensorBoard
 from policies.dqn.config import DqnConfig
-from policies.dqn.demo import Demonstrator
+from policies.dqn.demo import Demonstrations
 from policies.dqn.network import QNetwork, build_q_network, numpy_forward
 from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
@@ -81,7 +88,7 @@ def train(
     its checkpoint, as log.csv does).
     """
     run_dir = Path(run_dir)
-    writer = _board_writer(tensorboard)  # before anything is written: a missing package fails first
+    board = TensorBoard(tensorboard, LOG_FIELDS[2:]) if tensorboard else None  # a missing package fails first
     sc = load_scenario(scenario)
     torch.set_num_threads(1)
     cfg = config
@@ -106,8 +113,16 @@ def train(
     step, episode, epsilon, log_rows = 0, 0, cfg.start_e, 0
     scenario_toml = dump_toml(sc, with_docs=False)
 
-    selector = (BestSelector(sc, predictor, cfg.eval_every, cfg.eval_episodes, cfg.eval_slots, run_dir, n_in)
-                if cfg.eval_every else None)  # held-out evaluations and best.pt (selection.py, option)
+    # -- the options, as callbacks (callbacks.py): each hooks into the loop below only where it is on
+    callbacks: list[Callback] = []
+    if demo_steps:  # the first demo_steps steps acted by greedy (demo.py)
+        callbacks.append(Demonstrations(cfg.demo, env.core, demo_steps))
+    if cfg.shaping:  # potential-based shaping of the learner's rewards (shaping.py)
+        callbacks.append(Shaping(cfg.shaping, env.core.n_devices, sc.aoi.a_max))
+    if cfg.eval_every:  # held-out evaluations and best.pt (selection.py)
+        callbacks.append(BestSelector(sc, predictor, cfg.eval_every, cfg.eval_episodes, cfg.eval_slots, run_dir, n_in))
+    if board is not None:
+        callbacks.append(board)
     resumed_from = 0
     if (run_dir / checkpoint.FILENAME).exists():
         ck = checkpoint.load(run_dir)
@@ -119,8 +134,9 @@ def train(
         rng.bit_generator.state = ck["rng"]["numpy"]
         torch.set_rng_state(ck["rng"]["torch"])
         step, episode, epsilon, log_rows = ck["step"], ck["episode"], ck["epsilon"], ck["log_rows"]
-        if selector is not None:
-            selector.load_state_dict(ck["selection"])
+        for cb in callbacks:
+            if cb.key:
+                cb.load_state_dict(ck[cb.key])
         resumed_from = step
         if ck.get("finished"):
             return TrainResult(run_dir, step, episode, resumed_from)
@@ -136,7 +152,8 @@ def train(
         obs, info = env.reset(seed=cfg.seed)
     log_path = run_dir / "log.csv"
     _truncate_log(log_path, log_rows)
-    board = None if writer is None else writer(str(tensorboard), purge_step=step if step else None)
+    if board is not None:
+        board.open(step)
     q_forward = numpy_forward(q)
     demo_loss = (cfg.demo_margin, cfg.demo_weight) if demo_steps else None
     if isinstance(q, QNetwork):  # Table I's MLP: the gradient by hand (update.py)
@@ -156,10 +173,6 @@ def train(
             return float(value.detach())
 
     linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
-    shape = None
-    if cfg.shaping:
-        shape = Shaping(cfg.shaping, env.core.n_devices, sc.aoi.a_max)
-    demonstrator = Demonstrator(cfg.demo, env.core) if demo_steps else None  # demo.py (option)
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
     next_checkpoint = (step // every + 1) * every
     loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
@@ -180,7 +193,7 @@ def train(
 
     def snapshot(finished: bool) -> None:
         meta = run_meta(finished)
-        extra = {} if selector is None else {"selection": selector.state_dict()}
+        extra = {cb.key: cb.state_dict() for cb in callbacks if cb.key}
         checkpoint.save(run_dir, {
             **meta, **extra, "q": q.state_dict(), "target": target.state_dict(), "optimizer": optimizer.state_dict(),
             "replay": memory.state_dict(),
@@ -202,12 +215,9 @@ def train(
                 epsilon = max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * step / linear_e)
             mask = info["action_mask"]
             expert = -1
-            if step < demo_steps:  # the demonstrator acts (demo.py); a masked choice explores instead
-                action = demonstrator.action(info["uav"], mask)
-                if action is None:
-                    action = uniform(mask)
-                else:
-                    expert = action
+            proposal = next((p for cb in callbacks if (p := cb.propose(step, info, uniform)) is not None), None)
+            if proposal is not None:  # an option acts instead (demonstrations)
+                action, expert = proposal
             elif rng.random() < epsilon:
                 action = uniform(mask)
             else:  # the estimate network's current weights, read through numpy views
@@ -220,15 +230,12 @@ def train(
             # line 13: save <s, a, r, s'> in the replay memory, with the discount of its TD target:
             # gamma on the step that completes the slot, 1 between the UAVs of a slot (0 after a termination)
             discount = 0.0 if terminated else cfg.gamma if "mean_aoi" in next_info else 1.0
-            learn_r = reward if shape is None else shape(reward, obs, next_obs, discount)  # shaping.py (option)
-            parts = None
-            if n_parts:  # r(t)'s terms on the step that completes the slot, 0 inside it; shaping per device
-                parts = np.zeros(n_parts) if "reward_parts" not in next_info else next_info["reward_parts"].copy()
-                if shape is not None:
-                    parts[:-1] += shape.device_terms(obs, next_obs, discount)
-                parts *= cfg.reward_scale
+            learn_r = reward
+            parts = next_info.get("reward_parts", np.zeros(n_parts)) if n_parts else None  # r(t)'s terms, 0 mid-slot
+            for cb in callbacks:  # what the learner sees (shaping)
+                learn_r, parts = cb.learner_reward(learn_r, parts, obs, next_obs, discount)
             memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, discount, next_info["action_mask"], expert,
-                       parts)
+                       None if parts is None else parts * cfg.reward_scale)
             episode_reward += reward
             if "mean_aoi" in next_info:
                 episode_aoi += next_info["mean_aoi"]
@@ -255,25 +262,21 @@ def train(
                 rate = (step - s_start) / max(time.perf_counter() - t_start, 1e-9)
                 row = [step, episode, episode_reward, episode_aoi / max(n_slots, 1), epsilon, loss_value, round(rate, 1)]
                 log.writerow(row)
-                if board is not None:
-                    for name, value in zip(LOG_FIELDS[2:], row[2:], strict=True):
-                        board.add_scalar(f"train/{name}", value, step)
                 fh.flush()
                 log_rows += 1
                 episode_reward, episode_aoi, n_slots = 0.0, 0.0, 0
-                if selector is not None and selector.due(step) and step < cfg.total_timesteps:
-                    selector.evaluate(q, step, run_meta(False))  # held-out score; best.pt (selection.py)
+                for cb in callbacks:
+                    cb.on_log(row[2:], step)
+                    cb.on_episode_end(step, q, run_meta, cfg.total_timesteps)
                 if step >= next_checkpoint and step < cfg.total_timesteps:
                     snapshot(finished=False)
                     next_checkpoint = (step // every + 1) * every
                 obs, info = env.reset()
             if stop_after is not None and ran >= stop_after:
                 return TrainResult(run_dir, step, episode, resumed_from)
-    if selector is not None and selector.due(step, final=True):
-        selector.evaluate(q, step, run_meta(True))
+    for cb in callbacks:
+        cb.on_finish(step, q, run_meta)
     snapshot(finished=True)
-    if board is not None:
-        board.close()
     if progress is not None:
         progress(step, cfg.total_timesteps)
     return TrainResult(run_dir, step, episode, resumed_from)
@@ -288,17 +291,6 @@ def _device_cells(sc, env, setting: str, fix: str) -> np.ndarray:
         raise DesimError(f"{setting} needs sim.fixed_world = true: the device positions are part of it; "
                          f"set it in the scenario or use {fix}")
     return cell_fraction(env.core.device_cell, sc.grid.cells)
-
-
-def _board_writer(folder: str | Path | None):
-    """TensorBoard's SummaryWriter class when ``folder`` is given (None: no TensorBoard)."""
-    if folder is None:
-        return None
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-    except ImportError:
-        raise DesimError("--tensorboard needs the tensorboard package: pip install tensorboard (or leave the option out)") from None
-    return SummaryWriter
 
 
 def _check_same_run(ck: dict, cfg: DqnConfig, scenario_toml: str, predictor: str, run_dir: Path) -> None:
