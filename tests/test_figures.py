@@ -151,6 +151,14 @@ def test_rerun_reuses_agents_and_evaluations(smoke, capsys):
     assert (out / "fig8a.csv").read_bytes() == before
 
 
+def test_scenario_option_replaces_the_profiles(tmp_path, capsys):
+    import json
+
+    assert main(["figures", "--profile", "smoke", "--scenario", "paper-slow", "--out", str(tmp_path),
+                 "--only", "fig8", "--no-progress"]) == 0
+    assert json.loads((tmp_path / "fig8_summary.json").read_text())["scenario"] == "paper-slow"
+
+
 @pytest.mark.slow
 def test_a_script_runs_alone(smoke):
     out, _ = smoke
@@ -165,6 +173,7 @@ def test_a_script_runs_alone(smoke):
     (["--profile", "huge"], "invalid choice: 'huge'"),
     (["--only", ","], "argument --only: expected comma-separated figure names"),
     (["--out", "/proc/forbidden/figs"], "--out /proc/forbidden/figs: cannot create it"),
+    (["--scenario", "no-such-preset"], "no-such-preset"),
 ])
 def test_bad_arguments_exit_2_with_one_line(tmp_path, argv, words):
     res = subprocess.run([sys.executable, "-m", "desim_uav.cli.main", "figures", "--out", str(tmp_path), *argv],

@@ -33,6 +33,9 @@ def add_parser(sub) -> None:
     )
     f.add_argument("--profile", choices=tuple(PROFILES), default="quick", help="smoke, quick or paper (default quick)")
     f.add_argument("--out", "-o", required=True, help="output folder")
+    f.add_argument("--scenario", "-s", default=None,
+                   help="preset or .toml file of Figs. 8, 9 and Tables II, III (default: the profile's, paper); "
+                   "e.g. paper-slow")
     f.add_argument("--only", type=_names, default=None,
                    help=f"comma-separated subset of {','.join(FIGURES)} (default: all)")
     f.add_argument("--no-progress", action="store_true", help="never draw progress bars")
@@ -50,6 +53,13 @@ def cmd_figures(args) -> int:
     if args.only:
         check_names(args.only)  # fail before any work
     profile = get_profile(args.profile)
+    if args.scenario is not None:
+        from dataclasses import replace
+
+        from desim_uav.scenario import load_scenario
+
+        load_scenario(args.scenario)  # a bad name or file fails here, in one line
+        profile = replace(profile, scenario=args.scenario)
     try:
         Path(args.out).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
