@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from desim_uav.errors import DesimError, ScenarioError
 from desim_uav.scenario import Scenario, dump_toml, load_scenario, preset, preset_names
@@ -61,6 +63,21 @@ def test_dump_roundtrip(tmp_path):
         f.write_text(dump_toml(sc))
         back = load_scenario(f)
         assert back == sc
+
+
+@settings(max_examples=60, deadline=None)
+@given(name=st.text(max_size=24), seed=st.integers(0, 2**31 - 1),
+       zeta=st.tuples(st.floats(0, 1e6, allow_nan=False), st.floats(0, 1e6, allow_nan=False)),
+       eps=st.lists(st.floats(1e-6, 1.0, allow_nan=False), min_size=3, max_size=3))
+def test_dump_then_load_is_the_identity(name, seed, zeta, eps):
+    """load(dump(x)) == x over names (newlines, quotes, control characters, any text) and values."""
+    import dataclasses
+    import tomllib
+
+    sc = preset("paper").override({"reward.zeta1": zeta[0], "reward.zeta2": zeta[1], "events.eps_on": eps})
+    sc = dataclasses.replace(sc, name=name, seed=seed)
+    text = dump_toml(sc)
+    assert load_scenario(tomllib.loads(text)) == sc
 
 
 def test_override_python():
