@@ -18,22 +18,23 @@ Cases (D devices, U UAVs, grid, zeta, predictor, steps):
 * ``paper-fa``: ``paper``, zeta = (25, 500), FA, 60 000 steps
 
 Training runs are folders under ``--out`` (reused when rerun: training resumes or returns at once).
+steps/s is the training's own rate from its log.csv, with ``--jobs`` trainings sharing the cores.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
+import csv
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from analysis.confidence import t_interval
+from analysis.experiment import resolve_policy
 from analysis.metrics import summarize
 from desim_uav.scenario import preset
 from desim_uav.simulation import simulate
-from policies import make_policy
 
 CASES = {
     "small": ({"grid.cells": 7, "uav.count": 1, "devices.count": 5, "reward.zeta1": 0.0, "reward.zeta2": 0.0},
@@ -63,16 +64,17 @@ def _train(job: tuple) -> tuple[str, int, Path, float]:
     over, predictor, steps = CASES[case]
     cfg = DqnConfig.from_recipe("tuned", total_timesteps=steps, seed=seed, **settings)
     run = Path(out) / f"{case}_s{seed}"
-    t0 = time.perf_counter()
-    res = train(preset("paper").override(over), predictor, cfg, run)
-    rate = (res.steps - res.resumed_from) / max(time.perf_counter() - t0, 1e-9)
+    train(preset("paper").override(over), predictor, cfg, run)
+    with open(run / "log.csv") as fh:  # the training's own rate (its last row), also for a run trained before
+        rate = float(list(csv.DictReader(fh))[-1]["steps_per_s"])
     return case, seed, run, rate
 
 
-def _scores(sc, policy: str, predictor: str) -> tuple[np.ndarray, np.ndarray]:
-    pol = make_policy(policy)
+def _scores(sc, policy: str, predictor: str) -> dict[str, np.ndarray]:
+    pol, _ = resolve_policy(policy)
     rows = [summarize(simulate(sc, pol, EVAL_SLOTS, seed=s, predictor=predictor)) for s in EVAL_SEEDS]
-    return np.array([r["ergodic_age"] for r in rows]), np.array([r["mean_reward"] for r in rows])
+    return {k: np.array([r[k] for r in rows], dtype=float)
+            for k in ("ergodic_age", "mean_reward", "accumulative_regret", "ergodic_power_w")}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,20 +95,24 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(c, s, settings, args.out) for c in cases for s in seeds]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         trained = list(pool.map(_train, jobs))
-    print("| case | seed | steps/s | AoI | AoI / greedy | AoI / RW | reward | greedy's reward | agent − greedy reward [95 % CI] |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
+    print("| case | seed | steps/s | AoI | AoI / greedy | AoI / RW | regret / RW | power / RW | reward "
+          "| greedy's reward | agent − greedy reward [95 % CI] |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     base: dict[str, tuple] = {}
     for case, seed, run, rate in trained:
         over, predictor, _ = CASES[case]
         sc = preset("paper").override(over)
         if case not in base:
             base[case] = (_scores(sc, "random", predictor), _scores(sc, f"greedy@{predictor}", predictor))
-        (rw_a, _), (g_a, g_r) = base[case]
-        a, r = _scores(sc, str(run), predictor)
-        ci = t_interval(r - g_r)
-        print(f"| {case} | {seed} | {rate:.0f} | {a.mean():.2f} | {a.mean() / g_a.mean():.3f} | "
-              f"{a.mean() / rw_a.mean():.3f} | {r.mean():.2f} | {g_r.mean():.2f} | "
-              f"{ci.mean:+.2f} [{ci.low:+.2f}, {ci.high:+.2f}] |")
+        rw, g = base[case]
+        m = _scores(sc, str(run), predictor)
+        ci = t_interval(m["mean_reward"] - g["mean_reward"])
+        a = m["ergodic_age"].mean()
+        print(f"| {case} | {seed} | {rate:.0f} | {a:.2f} | {a / g['ergodic_age'].mean():.3f} | "
+              f"{a / rw['ergodic_age'].mean():.3f} | "
+              f"{m['accumulative_regret'].mean() / max(rw['accumulative_regret'].mean(), 1e-9):.3f} | "
+              f"{m['ergodic_power_w'].mean() / rw['ergodic_power_w'].mean():.3f} | {m['mean_reward'].mean():.2f} | "
+              f"{g['mean_reward'].mean():.2f} | {ci.mean:+.2f} [{ci.low:+.2f}, {ci.high:+.2f}] |")
     return 0
 
 

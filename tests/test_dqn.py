@@ -273,14 +273,9 @@ def test_linear_epsilon_schedule_and_double_q_are_part_of_the_run(tmp_path):
     assert DqnConfig(**TINY).digest() != DqnConfig(**{**TINY, "double_q": True}).digest()
 
 
-def test_a_run_written_before_a_schema_key_existed_still_resumes(tmp_path):
-    """The stored scenario is compared as a scenario: a key added later (at its default) is no change."""
+def test_a_run_of_another_scenario_is_refused(tmp_path):
     run = tmp_path / "run"
     train("paper", "fa", DqnConfig(**TINY), run)
-    ck = checkpoint.load(run)
-    old = "\n".join(ln for ln in ck["scenario_toml"].splitlines() if not ln.startswith("lstm_train_slots"))
-    assert old != ck["scenario_toml"]
-    checkpoint.save(run, {k: v for k, v in {**ck, "scenario_toml": old}.items() if k not in ("format", "version")})
     assert train("paper", "fa", DqnConfig(**TINY), run).steps == TINY["total_timesteps"]  # finished: returned
     with pytest.raises(DesimError, match="another scenario"):
         train(load_paper_with({"observation.lstm_train_slots": 500}), "fa", DqnConfig(**TINY), run)

@@ -25,8 +25,9 @@ def add_parsers(sub) -> None:
     t.add_argument("--seed", type=nonneg_int, default=0, help="seed (network, exploration, replay, environment)")
     t.add_argument("--recipe", choices=tuple(RECIPES), default="tuned",
                    help="starting settings: tuned (default) = rewards scaled by 0.01, gamma 0.9 per slot, the "
-                   "per-device network, linear epsilon over the first 30%% of the steps, MSE, an update every 8 "
-                   "steps on 128 transitions: what learns on our model (docs/MODEL.md L14); table1 = the paper's "
+                   "per-device network with Q split into one part per term of the reward, linear epsilon over "
+                   "the first 30%% of the steps, MSE, an update every 8 steps on 128 transitions: what learns on "
+                   "our model (docs/MODEL.md L15, L23); table1 = the paper's "
                    "Table I settings, literally; dqfd = tuned plus 20k steps of greedy-AoI demonstrations "
                    "(DQfD, not the paper's method), post-move distances, shaping and held-out selection "
                    "(docs/MODEL.md L22). Flags and --set override any of them")

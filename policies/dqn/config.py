@@ -200,13 +200,14 @@ def _default(name: str) -> Any:
 
 #: Named starting points (``desim-uav train --recipe``; ``tuned`` when none is given); explicit
 #: settings override them. 'table1' is the paper's Table I, literally (the field defaults).
-#: 'tuned' is what learns on our model (docs/MODEL.md L14-L16): rewards scaled by 0.01 (the optimal
+#: 'tuned' is what learns on our model (docs/MODEL.md L14-L16, L23): rewards scaled by 0.01 (the optimal
 #: policy is unchanged; Q of order 1 instead of 10^3 under MSE), gamma 0.9 per slot, the per-device
-#: network with 'nobody' scored by the same head, CleanRL's per-step epsilon over the first 30 % of
-#: the steps, MSE, no Double DQN, an update every 8 steps on 128 transitions.
+#: network with 'nobody' scored by the same head and Q decomposed into one part per term of r(t),
+#: CleanRL's per-step epsilon over the first 30 % of the steps, MSE, no Double DQN, an update every
+#: 8 steps on 128 transitions.
 RECIPES: dict[str, dict[str, Any]] = {
     "table1": {},
-    "tuned": {"reward_scale": 0.01, "gamma": 0.9, "network": "device", "epsilon_schedule": "linear",
+    "tuned": {"reward_scale": 0.01, "gamma": 0.9, "network": "device", "decompose": True, "epsilon_schedule": "linear",
               "exploration_fraction": 0.3, "loss": "mse", "double_q": False, "train_frequency": 8, "batch_size": 128},
 }
 #: 'dqfd': 'tuned' plus post-move distances, shaping c = 10 (= 1/(1 - gamma) per slot, the role c = 50

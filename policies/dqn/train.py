@@ -296,22 +296,8 @@ def _device_cells(sc, env, setting: str, fix: str) -> np.ndarray:
 def _check_same_run(ck: dict, cfg: DqnConfig, scenario_toml: str, predictor: str, run_dir: Path) -> None:
     if ck.get("config_digest") != cfg.digest():
         raise DesimError(f"{run_dir} holds a run with other settings; give a new --out folder or the same settings to resume")
-    if ck.get("predictor") != predictor or not _same_scenario(ck.get("scenario_toml"), scenario_toml):
+    if ck.get("predictor") != predictor or ck.get("scenario_toml") != scenario_toml:
         raise DesimError(f"{run_dir} holds a run of another scenario or predictor; give a new --out folder")
-
-
-def _same_scenario(old_toml: str | None, new_toml: str) -> bool:
-    """Equal TOML, or equal scenarios once parsed (a key added to the schema later takes its default)."""
-    if old_toml == new_toml:
-        return True
-    if not old_toml:
-        return False
-    import tomllib
-
-    try:
-        return load_scenario(tomllib.loads(old_toml)) == load_scenario(tomllib.loads(new_toml))
-    except (tomllib.TOMLDecodeError, DesimError):
-        return False
 
 
 def _truncate_log(path: Path, rows: int) -> None:
