@@ -84,6 +84,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a DQN setting over tuned")
     ap.add_argument("--jobs", type=int, default=2, help="trainings at once")
     ap.add_argument("--out", default="runs/ladder")
+    ap.add_argument("--plots", default=None, metavar="DIR",
+                    help="also draw each case's learning curves (training-episode AoI and reward against steps, "
+                    "beside RW and greedy) to DIR/<case>.png")
     args = ap.parse_args(argv)
     cases = [c for c in args.cases.split(",") if c]
     unknown = [c for c in cases if c not in CASES]
@@ -113,7 +116,42 @@ def main(argv: list[str] | None = None) -> int:
               f"{m['accumulative_regret'].mean() / max(rw['accumulative_regret'].mean(), 1e-9):.3f} | "
               f"{m['ergodic_power_w'].mean() / rw['ergodic_power_w'].mean():.3f} | {m['mean_reward'].mean():.2f} | "
               f"{g['mean_reward'].mean():.2f} | {ci.mean:+.2f} [{ci.low:+.2f}, {ci.high:+.2f}] |")
+    if args.plots:
+        for case in dict.fromkeys(c for c, *_ in trained):
+            runs = [(seed, run) for c, seed, run, _ in trained if c == case]
+            _plot(case, runs, *base[case], Path(args.plots) / f"{case}.png")
     return 0
+
+
+def _plot(case: str, runs, rw: dict, greedy: dict, path: Path) -> None:
+    """Training-episode mean AoI and mean reward per slot (exploration included, 10-episode running mean)
+    against steps, one line per training seed, with RW's and greedy's evaluation means as references."""
+    from analysis.plots import plt, save_figure
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for seed, run in runs:
+        with open(run / "log.csv") as fh:
+            rows = list(csv.DictReader(fh))
+        step = np.array([float(r["step"]) for r in rows])
+        slots = np.diff(np.concatenate([[0.0], step])) / max(1, CASES[case][0].get("uav.count", 2))
+        for ax, key in zip(axes, ("mean_aoi", "episode_reward"), strict=True):
+            y = np.array([float(r[key]) for r in rows])
+            if key == "episode_reward":
+                y = y / slots  # per slot, comparable with the evaluations' mean r(t)
+            k = min(10, len(y))
+            ax.plot(step[k - 1:], np.convolve(y, np.ones(k) / k, mode="valid"), lw=1.2, label=f"DQN, seed {seed}")
+    for ax, key, label in zip(axes, ("ergodic_age", "mean_reward"), ("ergodic AoI", "mean reward r(t)"), strict=True):
+        ax.axhline(rw[key].mean(), color="tab:gray", ls="--", label="RW")
+        ax.axhline(greedy[key].mean(), color="tab:pink", ls="--", label="greedy")
+        ax.set_xlabel("training step (one UAV decision)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"{case}: training episodes (with exploration) against RW and greedy on 10 evaluation seeds",
+                 fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_figure(fig, path.with_suffix(""), ("png",))
 
 
 if __name__ == "__main__":
