@@ -16,6 +16,8 @@ Cases (D devices, U UAVs, grid, zeta, predictor, steps):
 * ``zeta0``: ``paper`` (D = 10, U = 2), zeta = 0, genie, 100 000 steps
 * ``paper-genie``: ``paper``, zeta = (25, 500), genie, 60 000 steps (the quick profile's budget)
 * ``paper-fa``: ``paper``, zeta = (25, 500), FA, 60 000 steps
+* ``paper-lstm``, ``paper-lstm-prob`` (not run by default): LSTM-DRL as ``paper-fa``, its state the predicted
+  activity vector (the paper's) or the LSTM's probabilities (``observation.lstm_output``)
 
 Training runs are folders under ``--out`` (reused when rerun: training resumes or returns at once).
 steps/s is the training's own rate from its log.csv, with ``--jobs`` trainings sharing the cores.
@@ -42,7 +44,10 @@ CASES = {
     "zeta0": ({"reward.zeta1": 0.0, "reward.zeta2": 0.0}, "genie", 100_000),
     "paper-genie": ({}, "genie", 60_000),
     "paper-fa": ({}, "fa", 60_000),
+    "paper-lstm": ({}, "lstm", 60_000),
+    "paper-lstm-prob": ({"observation.lstm_output": "probability"}, "lstm", 60_000),
 }
+DEFAULT_CASES = ("small", "zeta0", "paper-genie", "paper-fa")
 EVAL_SEEDS = tuple(range(1000, 1010))
 EVAL_SLOTS = 4000
 
@@ -79,7 +84,7 @@ def _scores(sc, policy: str, predictor: str) -> dict[str, np.ndarray]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--cases", default=",".join(DEFAULT_CASES), help=f"any of {', '.join(CASES)}")
     ap.add_argument("--seeds", default="0,1,2", help="training seeds")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a DQN setting over tuned")
     ap.add_argument("--jobs", type=int, default=2, help="trainings at once")
