@@ -178,7 +178,7 @@ def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):
     assert (cfg["network"], cfg["loss"], cfg["double_q"], cfg["epsilon_schedule"], cfg["decompose"]) == (
         "device", "mse", False, "linear", True)
     assert (cfg["reward_scale"], cfg["gamma"], cfg["train_frequency"], cfg["batch_size"]) == (0.01, 0.9, 8, 128)
-    assert (cfg["exploration_fraction"], cfg["horizon"], cfg["learning_starts"]) == (0.3, 50, 100)
+    assert (cfg["exploration_fraction"], cfg["horizon"], cfg["learning_starts"], cfg["eval_every"]) == (0.3, 50, 100, 5000)
     plain = tmp_path / "p"  # no --recipe: tuned
     assert main(["train", "-s", "scenarios/tiny.toml", "-n", "200", "--no-progress", "--out", str(plain),
                  "--set", "learning_starts=100", "--reward-scale", "0.1"]) == 0
@@ -230,7 +230,7 @@ def test_dqfd_recipe_is_tuned_plus_demonstrations_and_short_runs_are_told_why(tm
     assert main(short + ["--set", "demo_steps=300", "--out", str(out)]) == 0
     cfg = json.loads((out / "config.json").read_text())
     assert (cfg["network"], cfg["gamma"], cfg["demo"], cfg["demo_steps"], cfg["demo_margin"]) == ("device", 0.9, "greedy", 300, 0.1)
-    assert cfg["move_features"] and cfg["shaping"] == 10.0 and cfg["eval_every"] == 20_000 and cfg["start_e"] == 0.05
+    assert cfg["move_features"] and cfg["shaping"] == 10.0 and cfg["eval_every"] == 5_000 and cfg["start_e"] == 0.05
     assert (out / "best.pt").exists()  # the final held-out evaluation of a run shorter than eval_every
 
 

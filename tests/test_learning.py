@@ -2,10 +2,10 @@
 
 On a small AoI-only genie case (paper preset cut to a 7 x 7 grid, one UAV, five devices, zeta1 =
 zeta2 = 0) the default recipe, ``tuned``, trained for 20 000 steps must beat random walk clearly and
-come near greedy-genie, measured here on the same evaluation seeds. Measured with this code
-(5 seeds x 2000 slots): tuned 15.05-15.45 mean AoI after 20k steps (3 training seeds; 15.0-15.3
-after 40k), greedy-genie 14.26, random walk 19.21; ``table1`` (the paper's literal settings)
-34.5 after 20k steps, worse than random walk, so the bounds below fail for it.
+come near greedy-genie, measured here on the same evaluation seeds. At 40 000 steps the same case
+is 1.01-1.04x greedy-genie over three training seeds (docs/PERFORMANCE.md, the ladder's "small"
+rows); ``table1`` (the paper's literal settings) is worse than random walk at this budget, so the
+bounds below fail for it.
 """
 
 from __future__ import annotations

@@ -26,10 +26,11 @@ def add_parsers(sub) -> None:
     t.add_argument("--recipe", choices=tuple(RECIPES), default="tuned",
                    help="starting settings: tuned (default) = rewards scaled by 0.01, gamma 0.9 per slot, the "
                    "per-device network with Q split into one part per term of the reward, linear epsilon over "
-                   "the first 30%% of the steps, MSE, an update every 8 steps on 128 transitions: what learns on "
-                   "our model (docs/MODEL.md L15, L23); table1 = the paper's "
+                   "the first 30%% of the steps, MSE, an update every 8 steps on 128 transitions, acting with the "
+                   "best of held-out evaluations every 5000 steps: what learns on "
+                   "our model (docs/MODEL.md L15, L20, L23); table1 = the paper's "
                    "Table I settings, literally; dqfd = tuned plus 20k steps of greedy-AoI demonstrations "
-                   "(DQfD, not the paper's method), post-move distances, shaping and held-out selection "
+                   "(DQfD, not the paper's method), post-move distances and shaping "
                    "(docs/MODEL.md L22). Flags and --set override any of them")
     t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (default 200)")
     t.add_argument("--loss", choices=("mse", "huber"), default=None, help="TD loss (Table I: mse)")

@@ -204,15 +204,16 @@ def _default(name: str) -> Any:
 #: policy is unchanged; Q of order 1 instead of 10^3 under MSE), gamma 0.9 per slot, the per-device
 #: network with 'nobody' scored by the same head and Q decomposed into one part per term of r(t),
 #: CleanRL's per-step epsilon over the first 30 % of the steps, MSE, no Double DQN, an update every
-#: 8 steps on 128 transitions.
+#: 8 steps on 128 transitions, and the best of held-out evaluations every 5 000 steps (L20).
 RECIPES: dict[str, dict[str, Any]] = {
     "table1": {},
     "tuned": {"reward_scale": 0.01, "gamma": 0.9, "network": "device", "decompose": True, "epsilon_schedule": "linear",
-              "exploration_fraction": 0.3, "loss": "mse", "double_q": False, "train_frequency": 8, "batch_size": 128},
+              "exploration_fraction": 0.3, "loss": "mse", "double_q": False, "train_frequency": 8, "batch_size": 128,
+              "eval_every": 5_000},
 }
 #: 'dqfd': 'tuned' plus post-move distances, shaping c = 10 (= 1/(1 - gamma) per slot, the role c = 50
-#: had under gamma 0.99 per UAV step), held-out selection every 20k steps, and 20k steps of greedy-AoI
+#: had under gamma 0.99 per UAV step), and 20k steps of greedy-AoI
 #: demonstrations with margin 0.1, then epsilon 0.05 (docs/MODEL.md L17-L22). Not the paper's method:
 #: the learner starts from greedy's schedule.
-RECIPES["dqfd"] = {**RECIPES["tuned"], "move_features": True, "shaping": 10.0, "eval_every": 20_000, "demo": "greedy",
+RECIPES["dqfd"] = {**RECIPES["tuned"], "move_features": True, "shaping": 10.0, "demo": "greedy",
                    "demo_margin": 0.1, "start_e": 0.05}
