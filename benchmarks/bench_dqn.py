@@ -6,8 +6,8 @@ Both train on ``desim_uav/UavAoI-v0`` with the FA predictor, an MLP
 (64, 128, 128, 64), batch 64, one gradient step every ``--train-frequency``
 environment steps after 1 000 learning-starts steps, one torch thread (our ``table1`` recipe; its gamma
 is per slot, SB3's per step, which changes the targets, not the cost). Reports environment steps per
-second of each and the ratio, and ours with the ``tuned`` recipe (the per-device network, an update
-every 8 steps on 128 transitions: what ``desim-uav train`` runs by default). SB3 is a benchmark-only
+second of each and the ratio, and ours with the ``tuned`` recipe (what ``desim-uav train`` runs by
+default) with and without its held-out evaluations and its decomposed Q. SB3 is a benchmark-only
 dependency.
 """
 
@@ -21,14 +21,14 @@ import time
 import torch
 
 
-def ours(scenario: str, steps: int, freq: int | None, recipe: str = "table1") -> float:
+def ours(scenario: str, steps: int, freq: int | None, recipe: str = "table1", **settings) -> float:
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
     d = tempfile.mkdtemp()
     try:
         t = time.perf_counter()
-        extra = {} if freq is None else {"train_frequency": freq}
+        extra = ({} if freq is None else {"train_frequency": freq}) | settings
         cfg = DqnConfig.from_recipe(recipe, total_timesteps=steps, learning_starts=1000, horizon=200, **extra)
         train(scenario, "fa", cfg, d)
         return steps / (time.perf_counter() - t)
@@ -63,8 +63,13 @@ def main() -> None:
     b = sb3(args.scenario, args.steps, args.train_frequency)
     print(f"| trainer | env steps/s |\n| --- | ---: |\n| desim-uav DQN | {a:,.0f} |\n| Stable-Baselines3 DQN | {b:,.0f} |")
     print(f"\nratio {a / b:.2f}x ({args.steps} steps, {args.scenario}, train_frequency {args.train_frequency})")
-    c = ours(args.scenario, args.steps, None, "tuned")
-    print(f"desim-uav DQN, tuned recipe (per-device network, train_frequency 8, batch 128): {c:,.0f} env steps/s")
+    print("\n| desim-uav DQN, `tuned` recipe (per-device network, train_frequency 8, batch 128) | env steps/s |")
+    print("| --- | ---: |")
+    for label, settings in (("as `desim-uav train` runs it (decomposed Q, held-out evaluations)", {}),
+                            ("without the held-out evaluations (`eval_every=0`)", {"eval_every": 0}),
+                            ("without the decomposition either (`decompose=false`)", {"eval_every": 0, "decompose": False})):
+        c = ours(args.scenario, args.steps, None, "tuned", **settings)
+        print(f"| {label} | {c:,.0f} |")
 
 
 if __name__ == "__main__":
