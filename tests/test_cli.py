@@ -183,7 +183,13 @@ def test_train_evaluate_tune_end_to_end(tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["predictor"] == "genie" and len(out["replications"]) == 2 and "ergodic_age" in out
-    r = cli("evaluate", str(run), "--episodes", "1", "--weights", "best")  # trained without eval_every
+    r = cli("evaluate", str(run), "--episodes", "1", "--weights", "best")  # tuned: held-out selection, best.pt
+    assert r.returncode == 0, r.stderr
+    last = tmp_path / "last"
+    r = cli("train", "-s", tiny, "--predictor", "genie", "-n", "300", "--horizon", "30", "--out", str(last),
+            "--no-progress", "--set", "eval_every=0")
+    assert r.returncode == 0, r.stderr
+    r = cli("evaluate", str(last), "--episodes", "1", "--weights", "best")  # trained without eval_every
     assert r.returncode == 2 and "eval_every" in r.stderr and "Traceback" not in r.stderr
     r = cli("tune", "-s", tiny, "--predictor", "genie", "--grid", "0x0,500", "-n", "300", "-e", "3",
             "--eval-slots", "60", "--out", str(tmp_path / "tune"), "--json", "--no-progress")

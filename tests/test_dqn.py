@@ -216,9 +216,8 @@ def test_numpy_inference_matches_torch(tmp_path):
     assert len(set(a.arrays["served"].ravel().tolist())) > 3
 
 
-@pytest.mark.parametrize("loss, double_q, demo", [("mse", False, None), ("huber", False, None), ("mse", True, None),
-                                                   ("huber", True, (0.8, 2.0))])
-def test_hand_written_td_gradient_equals_autograd(loss, double_q, demo):
+@pytest.mark.parametrize("demo", [None, (0.8, 2.0)])
+def test_hand_written_td_gradient_equals_autograd(demo):
     """td_update's back-propagation by hand gives autograd's gradient and the same Adam step
     (with demo: plus DQfD's large-margin loss on the rows that have an expert action)."""
     import torch
@@ -235,7 +234,7 @@ def test_hand_written_td_gradient_equals_autograd(loss, double_q, demo):
     batch = (
         torch.rand(b, n_in, generator=gen),
         torch.randint(0, n_act, (b,), generator=gen),
-        torch.randn(b, generator=gen) * 3.0,  # |TD error| above 1 too, so Huber's two branches both occur
+        torch.randn(b, generator=gen) * 3.0,
         torch.rand(b, n_in, generator=gen),
         torch.where(torch.rand(b, generator=gen) < 0.5, 0.9, 1.0),  # per-transition discounts: slot ends and mid-slot
         torch.rand(b, n_act, generator=gen) < 0.6,
@@ -245,17 +244,17 @@ def test_hand_written_td_gradient_equals_autograd(loss, double_q, demo):
         expert = torch.where(torch.rand(b, generator=gen) < 0.5, torch.randint(0, n_act, (b,), generator=gen), -1)
         expert[:4] = batch[1][:4]
         batch = batch + (expert,)
-    ref = td_loss_autograd(q2, target, batch, loss, double_q, demo)
+    ref = td_loss_autograd(q2, target, batch, demo)
     ref.backward()
     opt = torch.optim.SGD(q.parameters(), lr=0.0)  # no step: compare the raw gradients
-    value = td_update(linear_layers(q), linear_layers(target), opt, batch, loss, double_q, demo)
+    value = td_update(linear_layers(q), linear_layers(target), opt, batch, demo)
     assert value == pytest.approx(ref.item(), rel=1e-5)
     for p, p2 in zip(q.parameters(), q2.parameters(), strict=True):
         assert p.grad is not None and float(p2.grad.abs().max()) > 0
         torch.testing.assert_close(p.grad, p2.grad, rtol=1e-4, atol=1e-6)
 
 
-def test_linear_epsilon_schedule_and_double_q_are_part_of_the_run(tmp_path):
+def test_linear_epsilon_schedule_is_part_of_the_run(tmp_path):
     import csv
 
     cfg = DqnConfig(**{**TINY, "epsilon_schedule": "linear", "exploration_fraction": 0.5})
@@ -269,8 +268,8 @@ def test_linear_epsilon_schedule_and_double_q_are_part_of_the_run(tmp_path):
     assert eps[-1] == cfg.end_e and eps[0] < 1.0
     # other settings: refused on the same folder
     with pytest.raises(DesimError, match="other settings"):
-        train("paper", "fa", DqnConfig(**{**TINY, "epsilon_schedule": "linear", "double_q": True}), tmp_path / "lin")
-    assert DqnConfig(**TINY).digest() != DqnConfig(**{**TINY, "double_q": True}).digest()
+        train("paper", "fa", DqnConfig(**{**TINY, "epsilon_schedule": "linear", "end_e": 0.1}), tmp_path / "lin")
+    assert DqnConfig(**TINY).digest() != DqnConfig(**{**TINY, "end_e": 0.1}).digest()
 
 
 def test_a_run_of_another_scenario_is_refused(tmp_path):

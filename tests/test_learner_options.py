@@ -94,7 +94,8 @@ def test_demonstrator_returns_none_for_a_masked_action():
 
 
 def test_removed_options_are_unknown_and_shaping_settings_are_checked():
-    for gone in ("credit", "n_step", "guide", "guide_fraction", "shaping_position", "shaping_target"):
+    for gone in ("credit", "n_step", "guide", "guide_fraction", "shaping_position", "shaping_target", "double_q",
+                 "loss"):
         with pytest.raises(DesimError, match="unknown DQN settings"):
             DqnConfig.from_dict({gone: 1})
     with pytest.raises(DesimError, match="shaping: expected a number"):

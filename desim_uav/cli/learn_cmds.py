@@ -33,7 +33,6 @@ def add_parsers(sub) -> None:
                    "(DQfD, not the paper's method), post-move distances and shaping "
                    "(docs/MODEL.md L22). Flags and --set override any of them")
     t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (default 200)")
-    t.add_argument("--loss", choices=("mse", "huber"), default=None, help="TD loss (Table I: mse)")
     t.add_argument("--reward-scale", type=float, default=None, help="multiply rewards in the TD targets (tuned: 0.01, table1: 1)")
     t.add_argument("--out", "-o", required=True, help="run folder")
     t.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
@@ -88,7 +87,7 @@ def cmd_train(args) -> int:
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
-    flags = {"horizon": args.horizon, "loss": args.loss, "reward_scale": args.reward_scale}
+    flags = {"horizon": args.horizon, "reward_scale": args.reward_scale}
     cfg = DqnConfig.from_recipe(args.recipe, **{
         "total_timesteps": args.steps, "seed": args.seed, **{k: v for k, v in flags.items() if v is not None},
         **_settings(args.settings),
@@ -113,7 +112,7 @@ def _settings(items: list[str]) -> dict:
         try:
             value = json.loads(f"[{text}]") if key == "hidden" else json.loads(text)
         except ValueError:
-            value = text  # a bare word such as huber
+            value = text  # a bare word such as linear
         out[key.strip()] = value
     return out
 

@@ -71,11 +71,6 @@ class DqnConfig:
     """DQfD's margin l(a_E, a), in the units of Q (rewards x reward_scale)"""
     demo_weight: float = 1.0
     """weight of the large-margin loss beside the TD loss"""
-    double_q: bool = False
-    """Double DQN targets: the estimate network picks argmax a', the target network values it
-    (not in the paper; off by default)"""
-    loss: str = "mse"
-    """'mse' (Table I) or 'huber'"""
     reward_scale: float = 1.0
     """rewards are multiplied by this in the TD targets (the optimal policy does not change)"""
     horizon: int = 200
@@ -105,8 +100,6 @@ class DqnConfig:
             errors.append(f"gamma: expected a value in [0, 1], got {self.gamma!r}")
         if not (self.reward_scale > 0 and self.reward_scale < float("inf")):
             errors.append(f"reward_scale: expected a finite value > 0, got {self.reward_scale!r}")
-        if self.loss not in ("mse", "huber"):
-            errors.append(f"loss: expected 'mse' or 'huber', got {self.loss!r}")
         if self.epsilon_schedule not in ("episode", "linear"):
             errors.append(f"epsilon_schedule: expected 'episode' or 'linear', got {self.epsilon_schedule!r}")
         if not 0 < self.exploration_fraction <= 1:
@@ -152,8 +145,6 @@ class DqnConfig:
             errors.append(f"decompose: expected true or false, got {self.decompose!r}")
         elif self.decompose and self.network != "device":
             errors.append("decompose: needs network = 'device'; set network = 'device' or decompose = false")
-        if not isinstance(self.double_q, bool):
-            errors.append(f"double_q: expected true or false, got {self.double_q!r}")
         if not 0 < self.e_decay <= 1:
             errors.append(f"e_decay: expected a value in (0, 1], got {self.e_decay!r}")
         if not (isinstance(self.learning_starts, int) and self.learning_starts >= 0):
@@ -203,12 +194,12 @@ def _default(name: str) -> Any:
 #: 'tuned' is what learns on our model (docs/MODEL.md L14-L16, L23): rewards scaled by 0.01 (the optimal
 #: policy is unchanged; Q of order 1 instead of 10^3 under MSE), gamma 0.9 per slot, the per-device
 #: network with 'nobody' scored by the same head and Q decomposed into one part per term of r(t),
-#: CleanRL's per-step epsilon over the first 30 % of the steps, MSE, no Double DQN, an update every
+#: CleanRL's per-step epsilon over the first 30 % of the steps, an update every
 #: 8 steps on 128 transitions, and the best of held-out evaluations every 5 000 steps (L20).
 RECIPES: dict[str, dict[str, Any]] = {
     "table1": {},
     "tuned": {"reward_scale": 0.01, "gamma": 0.9, "network": "device", "decompose": True, "epsilon_schedule": "linear",
-              "exploration_fraction": 0.3, "loss": "mse", "double_q": False, "train_frequency": 8, "batch_size": 128,
+              "exploration_fraction": 0.3, "train_frequency": 8, "batch_size": 128,
               "eval_every": 5_000},
 }
 #: 'dqfd': 'tuned' plus post-move distances, shaping c = 10 (= 1/(1 - gamma) per slot, the role c = 50

@@ -160,14 +160,14 @@ def train(
         q_layers, target_layers = linear_layers(q), linear_layers(target)
 
         def gradient_step(batch) -> float:
-            return td_update(q_layers, target_layers, optimizer, batch, cfg.loss, cfg.double_q, demo_loss)
+            return td_update(q_layers, target_layers, optimizer, batch, demo_loss)
     else:  # any other network: the same loss through autograd, per part of r(t) when decomposed
         loss_fn = td_loss_decomposed if cfg.decompose else td_loss_autograd
 
         def gradient_step(batch) -> float:
             optimizer.zero_grad()
             with torch.enable_grad():
-                value = loss_fn(q, target, batch, cfg.loss, cfg.double_q, demo_loss)
+                value = loss_fn(q, target, batch, demo_loss)
                 value.backward()
             optimizer.step()
             return float(value.detach())

@@ -3,7 +3,7 @@
 For a mini-batch (s, a, r, s', discount, mask(s')) and the target network theta_2,
 
     y   = r + discount max_{a' valid in s'} Q(s', a' | theta_2)
-    L   = mean_b l(Q(s_b, a_b | theta_1) - y_b)      l: squared error (Table I) or Huber
+    L   = mean_b (Q(s_b, a_b | theta_1) - y_b)^2      (Table I: MSE)
 
 and Adam takes one step on theta_1. ``discount`` is the transition's own (the replay memory's
 column, ``policies/dqn/replay.py``): gamma once per slot, on the step that completes it, and 1 on
@@ -43,19 +43,9 @@ def _forward(layers: list[nn.Linear], x: torch.Tensor) -> torch.Tensor:
 
 
 @torch.no_grad()
-def td_targets(target: list[nn.Linear], r, s2, discount, m2, estimate: list[nn.Linear] | None = None):
-    """y = r + discount max over the valid a' of Q(s', a' | theta_2).
-
-    With ``estimate`` (Double DQN, van Hasselt et al. 2016): y = r + discount
-    Q(s', argmax_a' Q(s', a' | theta_1) | theta_2), over the valid a'.
-    """
-    q_next = _forward(target, s2)
-    if estimate is None:
-        best = torch.where(m2, q_next, _NEG).amax(dim=1)
-    else:
-        pick = torch.where(m2, _forward(estimate, s2), _NEG).argmax(dim=1)
-        best = q_next.gather(1, pick[:, None]).squeeze(1)
-    return r + discount * best
+def td_targets(target: list[nn.Linear], r, s2, discount, m2):
+    """y = r + discount max over the valid a' of Q(s', a' | theta_2)."""
+    return r + discount * torch.where(m2, _forward(target, s2), _NEG).amax(dim=1)
 
 
 @torch.no_grad()
@@ -64,8 +54,6 @@ def td_update(
     target: list[nn.Linear],
     optimizer: torch.optim.Optimizer,
     batch: tuple[torch.Tensor, ...],
-    loss: str = "mse",
-    double_q: bool = False,
     demo: tuple[float, float] | None = None,
 ) -> float:
     """Set the gradients of ``estimate``'s layers to dL/dtheta_1, step ``optimizer``; return L.
@@ -73,7 +61,7 @@ def td_update(
     With ``demo = (margin, weight)`` and a seventh batch column of expert actions, L adds
     weight x DQfD's large-margin loss (``policies/dqn/demo.py``)."""
     s, a, r, s2, discount, m2 = batch[:6]
-    y = td_targets(target, r, s2, discount, m2, estimate if double_q else None)
+    y = td_targets(target, r, s2, discount, m2)
     # forward pass of theta_1, keeping each layer's input for the backward pass
     inputs = [s]
     x = s
@@ -84,13 +72,8 @@ def td_update(
     rows = torch.arange(out.shape[0])
     diff = out[rows, a] - y
     n = diff.shape[0]
-    if loss == "mse":
-        value = float(diff.dot(diff)) / n
-        d_q = diff * (2.0 / n)
-    else:  # Huber with delta 1, torch's smooth_l1_loss
-        absd = diff.abs()
-        value = float(torch.where(absd < 1.0, 0.5 * diff * diff, absd - 0.5).sum()) / n
-        d_q = diff.clamp(-1.0, 1.0) / n
+    value = float(diff.dot(diff)) / n
+    d_q = diff * (2.0 / n)
     # backward pass: only Q(s_b, a_b) enters the loss
     g = torch.zeros_like(out)
     g[rows, a] = d_q
@@ -109,45 +92,38 @@ def td_update(
     return value
 
 
-def td_loss_autograd(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor, ...], loss: str = "mse",
-                     double_q: bool = False, demo: tuple[float, float] | None = None):
+def td_loss_autograd(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor, ...],
+                     demo: tuple[float, float] | None = None):
     """The same loss through autograd (any network; the reference the hand-written gradient is tested against)."""
     s, a, r, s2, discount, m2 = batch[:6]
     with torch.no_grad():
-        if double_q:
-            pick = masked_argmax(q(s2), m2)
-            y = r + discount * target(s2).gather(1, pick[:, None]).squeeze(1)
-        else:
-            y = r + discount * masked_max(target(s2), m2)
+        y = r + discount * masked_max(target(s2), m2)
     q_s = q(s)
     q_sa = q_s.gather(1, a[:, None]).squeeze(1)
-    value = nn.functional.mse_loss(q_sa, y) if loss == "mse" else nn.functional.smooth_l1_loss(q_sa, y)
+    value = nn.functional.mse_loss(q_sa, y)
     if demo is not None:
         value = value + demo[1] * margin_loss(q_s, batch[6], demo[0])
     return value
 
 
-def td_loss_decomposed(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor, ...], loss: str = "mse",
-                       double_q: bool = False, demo: tuple[float, float] | None = None):
+def td_loss_decomposed(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor, ...],
+                       demo: tuple[float, float] | None = None):
     """The TD loss of a reward-decomposed network (``DqnConfig.decompose``, policies/dqn/device_network.py).
 
     Every part c has its own target, y_c = r_c + discount Q_c(s', a* | theta_2), all at one a* =
-    argmax over the valid a' of the whole Q(s', a' | theta_2) (of theta_1 with ``double_q``), so the
-    parts sum to the plain target; L = mean_b sum_c l(Q_c(s_b, a_b | theta_1) - y_bc). The batch's
+    argmax over the valid a' of the whole Q(s', a' | theta_2), so the parts sum to the plain target;
+    L = mean_b sum_c (Q_c(s_b, a_b | theta_1) - y_bc)^2. The batch's
     last column holds the r_c (already times reward_scale).
     """
     s, a, _, s2, discount, m2 = batch[:6]
     r_parts = batch[-1]
     with torch.no_grad():
         rows2 = target.rows(s2)
-        pick = masked_argmax(q(s2) if double_q else target.total(rows2), m2)
+        pick = masked_argmax(target.total(rows2), m2)
         y = r_parts + discount[:, None] * target.parts(s2, pick, rows2)
     rows = q.rows(s)
     pred = q.parts(s, a, rows)
-    if loss == "mse":
-        value = ((pred - y) ** 2).sum(1).mean()
-    else:
-        value = nn.functional.smooth_l1_loss(pred, y, reduction="none").sum(1).mean()
+    value = ((pred - y) ** 2).sum(1).mean()
     if demo is not None:
         value = value + demo[1] * margin_loss(q.total(rows), batch[6], demo[0])
     return value
