@@ -86,8 +86,11 @@ def digest(scenario) -> str:
 def dqn_config(profile: Profile, n_uavs: int):
     from policies.dqn.config import DqnConfig
 
-    return DqnConfig.from_recipe(profile.recipe, total_timesteps=profile.train_steps(n_uavs), horizon=profile.horizon,
-                                 seed=profile.seed, learning_starts=profile.learning_starts)
+    settings = dict(total_timesteps=profile.train_steps(n_uavs), horizon=profile.horizon, seed=profile.seed,
+                    learning_starts=profile.learning_starts)
+    if DqnConfig.from_recipe(profile.recipe, **settings).eval_every:  # the recipe selects held-out best weights
+        settings["eval_slots"] = profile.selection_slots
+    return DqnConfig.from_recipe(profile.recipe, **settings)
 
 
 def agent(profile: Profile, scenario, predictor: str, out_dir: Path, progress: Progress | None = None,

@@ -42,6 +42,8 @@ class Profile:
     """slots per training episode, and per DQN test episode in Table II"""
     learning_starts: int = 1000
     """DQN steps of pure exploration before the first update"""
+    selection_slots: int = 2000
+    """slots per held-out evaluation of the recipe's best-weights selection (``eval_slots``; docs/MODEL.md L20)"""
     eval_slots: int = 2000
     """slots per evaluation run (Figs. 8, 9)"""
     eval_seed: int = 1000
@@ -83,7 +85,7 @@ class Profile:
 #: smoke's online LSTM (LSTM-DRL) trains on lstm_train_slots = 1024 slots (the scenario's
 #: observation.lstm_train_slots), so every predictor runs in seconds.
 SMOKE = Profile(
-    name="smoke", train_episodes=4, horizon=50, learning_starts=100, eval_slots=200, replications=2,
+    name="smoke", train_episodes=4, horizon=50, learning_starts=100, eval_slots=200, selection_slots=100, replications=2,
     zeta_grid=((0.0, 0.0), (25.0, 500.0)), fig9_replications=2, fa_traces=8, fa_trace_slots=30,
     lstm_train_slots=1024, lstm_max_epochs=2, table2_slots=1600, dqn_test_episodes=2, fig4b_slots=50, table3_rows=3,
 )
