@@ -258,7 +258,10 @@ def test_failing_run_is_recorded_retried_a_bounded_number_of_times_and_resumed(t
 
 @pytest.mark.slow
 def test_killed_or_interrupted_sweep_resumes_to_the_same_results(tmp_path):
-    spec = write_spec(tmp_path, policies=("greedy@fa",), seeds=tuple(range(5)), slots=2500, vary={})
+    # enough runs that a test process descheduled for a second on a loaded machine still signals
+    # the sweep before its last run (5 runs of 2 500 slots once finished in that window)
+    n_runs = 12
+    spec = write_spec(tmp_path, policies=("greedy@fa",), seeds=tuple(range(n_runs)), slots=4000, vary={})
     sweep(spec, tmp_path / "ref")
     reference = (tmp_path / "ref" / "results.csv").read_bytes()
     for sig, out in ((signal.SIGKILL, tmp_path / "killed"), (signal.SIGINT, tmp_path / "interrupted")):
@@ -271,7 +274,7 @@ def test_killed_or_interrupted_sweep_resumes_to_the_same_results(tmp_path):
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
         done = len(SweepStore(out).status().done)
-        assert 1 <= done < 5, f"the sweep should have been stopped mid-way ({done} done)"
+        assert 1 <= done < n_runs, f"the sweep should have been stopped mid-way ({done} done)"
         leftover = [f.name for f in (out / "runs").iterdir() if not f.name.endswith(".npz")]
         # only whole .npz files count as runs; SIGKILL mid-write may leave a hidden temporary of the
         # atomic writer (desim_uav/atomic.py), which the resumed sweep ignores; SIGINT cleans up
@@ -282,7 +285,7 @@ def test_killed_or_interrupted_sweep_resumes_to_the_same_results(tmp_path):
             with open(out / "results.csv", newline="") as fh:  # written on the way out
                 assert len(list(csv.DictReader(fh))) == done
         res, _ = sweep(spec, out)
-        assert res.skipped == done and res.done == 5 - done
+        assert res.skipped == done and res.done == n_runs - done
         assert (out / "results.csv").read_bytes() == reference
 
 
