@@ -12,6 +12,7 @@ from typing import Any
 
 from analysis.confidence import aggregate
 from analysis.metrics import series, summarize
+from desim_uav.errors import DesimError
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import simulate
 from policies import make_policy
@@ -60,6 +61,9 @@ def resolve_policy(spec: Any, predictor: str | None = None) -> tuple[Any, str | 
     if not isinstance(spec, str):
         return spec, predictor or getattr(spec, "predictor", None)
     name, spec_pred = parse_policy_spec(spec)
+    if spec_pred and predictor and spec_pred != predictor:
+        raise DesimError(f"policy {spec!r} names the predictor {spec_pred!r} but --predictor is {predictor!r}; "
+                         f"drop one of them")
     pol = make_policy(name)
     return pol, spec_pred or predictor or getattr(pol, "predictor", None)
 

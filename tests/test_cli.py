@@ -60,6 +60,9 @@ BAD = [
     (lambda t: ["tune", "-s", "paper", "--grid", "1,2", "--out", str(t / "r")], "--grid: expected"),
     (lambda t: ["tune", "-s", "paper", "--grid=-1x0", "--out", str(t / "r")], "--grid: weights must be finite and >= 0"),
     (lambda t: ["simulate", "-s", "paper", "-p", "greedy", "--predictor", "nope"], "invalid choice: 'nope'"),
+    (lambda t: ["simulate", "-s", "paper", "-p", "greedy@fa", "--predictor", "bayes"], "names the predictor 'fa' but --predictor is 'bayes'"),
+    (lambda t: ["compare", "-s", "paper", "--policies", "random,greedy@fa", "--predictor", "lstm", "--out", str(t / "c")],
+     "names the predictor 'fa' but --predictor is 'lstm'"),
 ]
 
 

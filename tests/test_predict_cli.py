@@ -113,3 +113,14 @@ def test_missing_and_foreign_files(tmp_path):
     assert r.returncode == 2 and "missing trace arrays" in r.stderr
     r = run("predict", "--trace", str(make_trace(tmp_path / "t.npz")), "--predictor", "fa", "--train-slots", "3000", "--out", str(tmp_path / "p.npz"))
     assert r.returncode == 2 and "--train-slots" in r.stderr
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--predictor", "fa", "--fit", "--seed", "-1"], "--seed: expected a whole number >= 0"),
+    (["--predictor", "lstm", "--fit"], "--fit estimates the FA's eps and p_dk"),
+])
+def test_options_that_cannot_apply_are_one_line_errors(tmp_path, argv, words):
+    tr = make_trace(tmp_path / "t.npz", slots=400)
+    r = run("predict", "--trace", str(tr), *argv, "--out", str(tmp_path / "p.npz"))
+    assert r.returncode == 2 and words in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "p.npz").exists()

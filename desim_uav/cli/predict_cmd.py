@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from desim_uav.cli.args import positive_int
+from desim_uav.cli.args import nonneg_int, positive_int
 from desim_uav.errors import DesimError
 from desim_uav.resources import peak_rss_mb
 
@@ -27,7 +27,7 @@ def add_parser(sub) -> None:
     p.add_argument("--predictor", required=True, choices=("fa", "bayes", "lstm"), help="the predictor")
     p.add_argument("--fit", action="store_true", help="estimate eps and p_dk by Baum-Welch instead of using the trace's")
     p.add_argument("--train-slots", type=positive_int, help="rows used for training/fitting (default: half the trace)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the LSTM's weights and batches, and of EM's starts")
+    p.add_argument("--seed", type=nonneg_int, default=0, help="seed (>= 0) of the LSTM's weights and batches, and of EM's starts")
     p.add_argument("--binary", action="store_true", help="store 0/1 decisions in prob (the paper's LSTM output)")
     p.add_argument("--out", "-o", required=True, help="output .npz with prob and decision")
     p.add_argument("--json", action="store_true", help="print the KPIs as JSON")
@@ -51,6 +51,9 @@ def cmd_predict(args) -> int:
             f"{args.trace}: shapes disagree: W is {W.shape}, S is {tr['S'].shape}, activation is "
             f"{act.shape}, eps_on has {eps_on.size} values; expected S (T, K), activation (D, K)"
         )
+    if args.fit and args.predictor == "lstm":
+        raise DesimError("--fit estimates the FA's eps and p_dk; the lstm learns from the trace itself: drop --fit "
+                         "or use --predictor fa or bayes")
     n_train = args.train_slots if args.train_slots is not None else T // 2
     if not 0 < n_train < T:
         raise DesimError(f"--train-slots must be between 1 and {T - 1} for a {T}-slot trace, got {n_train}")
