@@ -384,3 +384,17 @@ def test_forced_spec_with_a_new_key_at_its_old_value_keeps_and_relabels_runs(tmp
     with open(tmp_path / "o" / "results.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["uav.count"] for r in rows] == ["2", "1"]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["status", "DIR", "--jobs", "3", "--force", "--backend", "ray"], "--jobs, --backend, --force: not used by sweep status"),
+    (["SPEC", "--out", "OUT", "--json"], "--json: not used by running a spec"),
+    (["plot", "DIR", "--retries", "0"], "--retries: not used by sweep plot"),
+])
+def test_options_of_another_mode_are_one_line_errors(tmp_path, capsys, argv, words):
+    spec = write_spec(tmp_path, policies=("tdma",), seeds=(0,), vary={})
+    argv = [{"SPEC": spec, "DIR": str(tmp_path), "OUT": str(tmp_path / "o")}.get(a, a) for a in argv]
+    assert main(["sweep", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not (tmp_path / "o").exists()

@@ -75,7 +75,24 @@ def add_parser(sub) -> None:
     p.set_defaults(func=cmd_sweep)
 
 
+#: the options each mode reads, with their defaults; any other given option is an error, not ignored
+_OPTIONS = {"out": None, "jobs": 1, "backend": "local", "address": None, "force": False, "retries": 1,
+            "metric": None, "json": False, "no_progress": False}
+_MODES = {"run": ("out", "jobs", "backend", "address", "force", "retries", "no_progress"),
+          "status": ("json",), "plot": ("out", "metric")}
+
+
+def _check_options(args, mode: str) -> None:
+    stray = [k for k, default in _OPTIONS.items() if k not in _MODES[mode] and getattr(args, k) != default]
+    if stray:
+        flags = ", ".join("--" + k.replace("_", "-") for k in stray)
+        what = "running a spec" if mode == "run" else f"sweep {mode}"
+        raise DesimError(f"{flags}: not used by {what}; drop {'it' if len(stray) == 1 else 'them'} "
+                         "(see desim-uav sweep --help)")
+
+
 def cmd_sweep(args) -> int:
+    _check_options(args, args.target if args.target in ("status", "plot") else "run")
     if args.target in ("status", "plot"):
         if args.dir is None:
             raise DesimError(f"sweep {args.target} needs the sweep folder: desim-uav sweep {args.target} DIR")
