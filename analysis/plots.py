@@ -57,12 +57,14 @@ def compare_figure(results: list[dict[str, Any]], title: str = ""):
         axes[1, 0].plot(t, np.cumsum(s["avg_age"]) / t, color=c, label=r["policy"])
         axes[1, 1].plot(t, s["cum_regret"], color=c, label=r["policy"])
         axes[1, 2].plot(t, s["cum_power_w"] * 1e9, color=c, label=r["policy"])
+    seed = next((r["replications"][0].get("seed") for r in results if r.get("replications")), None)
+    which = "first replication" + ("" if seed is None else f", seed {seed}")
     for ax, lab in zip(
         axes[1],
         ("running mean of $\\bar A(t)$", "accumulative regret $R_c(t)$", "accumulative power (nW)"),
         strict=True,
     ):
-        ax.set_xlabel("slot t")
+        ax.set_xlabel(f"slot t ({which})")
         ax.set_title(lab)
         ax.grid(alpha=0.3)
     axes[1, 0].legend()

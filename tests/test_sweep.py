@@ -323,12 +323,13 @@ def test_backends_give_byte_identical_results_csv(tmp_path, ray_local):
 # -- plots -----------------------------------------------------------------------------------
 
 
-def test_plot_writes_png_per_metric(tmp_path, capsys):
+def test_plot_writes_png_and_pdf_per_metric(tmp_path, capsys):
     spec = write_spec(tmp_path, vary={"devices.count": [5, 8], "uav.count": [1, 2]}, seeds=(0, 1), slots=150)
     sweep(spec, tmp_path / "o")
     assert main(["sweep", "plot", str(tmp_path / "o"), "--metric", "ergodic_age,mean_reward"]) == 0
     for m in ("ergodic_age", "mean_reward"):
         assert (tmp_path / "o" / "plots" / f"{m}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert (tmp_path / "o" / "plots" / f"{m}.pdf").read_bytes()[:5] == b"%PDF-"
     flat = write_spec(tmp_path, name="flat.toml", vary={}, slots=150)
     sweep(flat, tmp_path / "flat")
     assert main(["sweep", "plot", str(tmp_path / "flat"), "--out", str(tmp_path / "figs")]) == 0

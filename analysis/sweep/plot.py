@@ -48,7 +48,7 @@ def marginal(records: list[dict[str, Any]], metric: str, key: str, value: Any, p
 
 
 def plot_sweep(root: str | Path, metrics=DEFAULT_METRICS, out: str | Path | None = None) -> list[Path]:
-    """Write ``<out>/<metric>.png`` for each metric (default out: ``<root>/plots``); returns the paths."""
+    """Write ``<out>/<metric>.png`` and ``.pdf`` for each metric (default out: ``<root>/plots``); returns the paths."""
     store = SweepStore(root)
     man = store.manifest()
     unknown = [m for m in metrics if m not in SUMMARY_METRICS]
@@ -70,7 +70,7 @@ def plot_sweep(root: str | Path, metrics=DEFAULT_METRICS, out: str | Path | None
         n_seeds = len({r["seed"] for r in records})
         fig.suptitle(f"{label}: mean over {n_seeds} seeds, 95% t-interval")
         fig.tight_layout()
-        written += save_figure(fig, out / metric, formats=("png",))
+        written += save_figure(fig, out / metric, formats=("png", "pdf"))
     return written
 
 

@@ -60,7 +60,7 @@ def add_parsers(sub) -> None:
         "compare",
         help="compare policies on one scenario with confidence intervals, table + plot",
         description="Run each policy with the same seeds (common random numbers) and print a table "
-        "of mean ± 95%% CI half-width; write compare.png, compare.csv and compare.json to --out.",
+        "of mean ± 95%% CI half-width; write compare.png, compare.pdf, compare.csv and compare.json to --out.",
     )
     _common(c, policy=False)
     c.add_argument(

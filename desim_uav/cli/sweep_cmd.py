@@ -16,7 +16,7 @@ Three forms:
       run every (scenario variant, policy, seed) of the spec; rerun the same
       command to resume (finished runs are skipped)
   desim-uav sweep status DIR      done, failed (with each error) and pending runs
-  desim-uav sweep plot DIR        each metric against each varied key -> DIR/plots/*.png
+  desim-uav sweep plot DIR        each metric against each varied key -> DIR/plots/*.png and .pdf
 
 (A spec file named `status` or `plot` is given as ./status.)
 
