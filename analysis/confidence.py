@@ -7,7 +7,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 
 @dataclass(frozen=True)
@@ -34,6 +33,13 @@ class ConfidenceInterval:
         return {"mean": self.mean, "low": self.low, "high": self.high, "half_width": self.half_width}
 
 
+def t_quantile(p: float, df: int) -> float:
+    """Student's t quantile; scipy is imported here, not at start-up (a single run needs no interval)."""
+    from scipy.special import stdtrit
+
+    return float(stdtrit(df, p))
+
+
 def t_interval(values, level: float = 0.95) -> ConfidenceInterval:
     """mean +- t_{(1+level)/2, n-1} s / sqrt(n); zero width for one value or no spread."""
     x = np.asarray(values, dtype=float)
@@ -44,7 +50,7 @@ def t_interval(values, level: float = 0.95) -> ConfidenceInterval:
     if n == 1:
         return ConfidenceInterval(m, 0.0, 1, level)
     s = float(x.std(ddof=1))
-    hw = float(stats.t.ppf(0.5 + level / 2.0, n - 1)) * s / math.sqrt(n)
+    hw = t_quantile(0.5 + level / 2.0, n - 1) * s / math.sqrt(n)
     return ConfidenceInterval(m, hw, n, level)
 
 
@@ -112,5 +118,5 @@ def control_variate_interval(values, controls, control_mean: float, level: float
     resid = y - a - b * x
     s2 = float(resid @ resid) / (n - 2)
     se = math.sqrt(s2 * (1.0 / n + float(x.mean()) ** 2 / sxx))
-    hw = float(stats.t.ppf(0.5 + level / 2.0, n - 2)) * se
+    hw = t_quantile(0.5 + level / 2.0, n - 2) * se
     return ConfidenceInterval(a, hw, n, level)

@@ -13,9 +13,8 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
-from analysis.confidence import aggregate
+from analysis.confidence import aggregate, t_quantile
 from analysis.experiment import resolve_policy, run_once
 from analysis.metrics import series
 from desim_uav.scenario import load_scenario
@@ -75,7 +74,7 @@ def t_band(values, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
     mean = x.mean(axis=0)
     if n < 2:
         return mean, np.zeros_like(mean)
-    half = float(stats.t.ppf(0.5 + level / 2.0, n - 1)) * x.std(axis=0, ddof=1) / np.sqrt(n)
+    half = t_quantile(0.5 + level / 2.0, n - 1) * x.std(axis=0, ddof=1) / np.sqrt(n)
     return mean, half
 
 

@@ -6,7 +6,6 @@ from itertools import permutations
 from operator import mul
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy, move_toward
@@ -23,6 +22,8 @@ def assign(cost) -> list[int]:
     """
     n_rows, n_cols = len(cost), len(cost[0])
     if n_rows > 3:
+        from scipy.optimize import linear_sum_assignment  # large problems only; not at start-up
+
         r, c = linear_sum_assignment(np.asarray(cost))
         out = [0] * n_rows
         for i, j in zip(r.tolist(), c.tolist(), strict=True):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import networkx as nx
 import numpy as np
 
 from desim_uav.observation import Observation, PolicyContext
@@ -28,6 +27,8 @@ def tour(cells: np.ndarray, devices: list[int]) -> list[int]:
     """
     if len(devices) <= 2:
         return list(devices)
+    import networkx as nx  # here, not at start-up: only TDMA's tour needs it
+
     g = nx.Graph()
     for i, a in enumerate(devices):
         for b in devices[i + 1 :]:

@@ -94,3 +94,21 @@ def test_compare_figure_says_which_replication_its_curves_are():
     fig = compare_figure(res, "t")
     assert all(ax.get_xlabel() == "slot t (first replication, seed 7)" for ax in fig.axes[3:])
     plt.close(fig)
+
+
+def test_t_quantile_is_students():
+    from analysis.confidence import t_quantile
+
+    assert t_quantile(0.975, 4) == pytest.approx(stats.t.ppf(0.975, 4), rel=1e-12)
+    assert t_quantile(0.995, 9) == pytest.approx(3.2498355, rel=1e-6)  # the table value
+
+
+def test_a_single_run_does_not_import_scipy_stats_or_networkx():
+    """Start-up stays short: `simulate -n 100` needs neither (issue: 0.6 s of it was scipy.stats)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from desim_uav.cli.main import main; main(['simulate', '-s', 'paper', '-p', 'random', "
+            "'-n', '50', '--json']); print(sorted(m for m in ('scipy.stats', 'networkx', 'torch') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout
+    assert out.strip().splitlines()[-1] == "[]", out
