@@ -97,9 +97,10 @@ PAPER = Profile(
 PROFILES = {p.name: p for p in (SMOKE, QUICK, PAPER)}
 
 #: DQN training speed on the paper scenario (D = 10, U = 2) with the 'tuned' recipe (per-device
-#: network), environment steps per second: the rate in the last row of each Fig. 8 agent's log.csv in
-#: a quick run with two figure processes sharing the 2 cores (1 920-2 170 across all 13 agents).
-MEASURED_STEPS_PER_S = {"fa": 2090.0, "bayes": 2150.0, "genie": 1970.0, "lstm": 1950.0}
+#: network, decomposed Q, its held-out evaluations included), environment steps per second: the rate
+#: in the last row of each Fig. 8 agent's log.csv in a quick run with two figure processes and a
+#: benchmark sharing the 2 cores (620-920).
+MEASURED_STEPS_PER_S = {"fa": 920.0, "bayes": 620.0, "genie": 740.0, "lstm": 650.0}
 #: evaluation cost per simulated slot (s): baselines (desim-uav bench: 53-77 k slots/s), and the
 #: DQN test episodes of Table II (per-device network: FA-/Bayes-DRL 0.32-0.33 ms, LSTM-DRL 0.41 ms
 #: per slot on a shared machine; the LSTM's one-off training per traffic model is counted in 'lstm')

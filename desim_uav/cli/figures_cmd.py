@@ -20,7 +20,7 @@ def add_parser(sub) -> None:
 
     f = sub.add_parser(
         "figures",
-        help="regenerate the paper's figures and tables (Figs. 4a, 4b, 8a-c, 9a-b, Tables II, III)",
+        help="regenerate the paper's figures and tables (Figs. 4a, 4b, 8a-c, 9a-c, Tables II, III)",
         description="Run the paper_figures scripts at a profile. Each writes its data (CSV/npz/JSON) and "
         "its images (PNG + PDF) to --out, named after the figure (fig8a.png, table2.md, ...). Trained DQN "
         "agents are cached in OUT/agents and evaluations in OUT/evals: a rerun reuses them, and an "
