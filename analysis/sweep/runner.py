@@ -92,7 +92,9 @@ class Sweep:
                         last_csv = time.monotonic()
         except KeyboardInterrupt:
             backend.cancel(list(inflight))
-            store.write_csv(records)
+            # from the files, not the in-memory list: the interrupt may land between a run's file
+            # being written and its record being appended
+            store.write_csv()
             left = len(queue) + len(inflight)
             raise SweepInterrupted(
                 f"interrupted: {done} runs finished and kept, {left} not run; "
