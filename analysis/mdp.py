@@ -34,6 +34,7 @@ import numpy as np
 
 from desim_uav.errors import DesimError
 from desim_uav.model.grid import MOVES
+from desim_uav.model.aoi import regret
 from desim_uav.model.reward import power_in_reward_unit, regret_weight
 from desim_uav.model.traffic import activation_probability, state_bits, stationary_on
 from desim_uav.observation import Observation
@@ -128,14 +129,10 @@ def solve(scenario: Any, gamma: float = 0.99, tol: float = 1e-8, max_sweeps: int
                 if deliver:
                     a_next[:, dev] = 1
                 p = float(power_w[dev, nx, ny]) if deliver else 0.0
-                if r.idle_regret:
-                    omega = 0 if deliver else 1  # the one UAV is the one resource (docs/MODEL.md row 10)
-                else:
-                    omega = 1 if (dev >= 0 and not w[dev]) else 0
-                eta = int(w.sum()) - (1 if deliver else 0)
-                regret = min(omega, eta)
+                # the one UAV is the one resource (docs/MODEL.md row 10)
+                regret_t = regret(np.arange(d) == dev, w, 1 if r.idle_regret else None)
                 p_unit = power_in_reward_unit(p / d, r.power_unit, world.power_ref_w)
-                reward[:, ci, wi, ai] = -(a_next.mean(axis=1) + r.zeta1 * p_unit) - regret_w * regret
+                reward[:, ci, wi, ai] = -(a_next.mean(axis=1) + r.zeta1 * p_unit) - regret_w * regret_t
                 next_ac[:, ci, wi, ai] = (a_next - 1) @ radix * n_cell + nci
     p_w = _joint_w(world)
     V = np.zeros((n_a, n_cell, n_w))

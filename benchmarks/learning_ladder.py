@@ -35,6 +35,7 @@ import numpy as np
 from analysis.confidence import t_interval
 from analysis.experiment import resolve_policy
 from analysis.metrics import summarize
+from desim_uav.cli.learn_cmds import parse_settings
 from desim_uav.scenario import preset
 from desim_uav.simulation import simulate
 
@@ -50,15 +51,6 @@ CASES = {
 DEFAULT_CASES = ("small", "zeta0", "paper-genie", "paper-fa")
 EVAL_SEEDS = tuple(range(1000, 1010))
 EVAL_SLOTS = 4000
-
-
-def _value(text: str):
-    for cast in (int, float):
-        try:
-            return cast(text)
-        except ValueError:
-            pass
-    return {"true": True, "false": False}.get(text.lower(), text)
 
 
 def _train(job: tuple) -> tuple[str, int, Path, float]:
@@ -97,8 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [c for c in cases if c not in CASES]
     if unknown:
         ap.error(f"--cases: unknown {unknown}; known: {', '.join(CASES)}")
-    settings = dict(kv.split("=", 1) for kv in args.set)
-    settings = {k: _value(v) for k, v in settings.items()}
+    settings = parse_settings(args.set)  # as `desim-uav train --set` reads them
     seeds = [int(s) for s in args.seeds.split(",")]
     jobs = [(c, s, settings, args.out) for c in cases for s in seeds]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:

@@ -245,7 +245,7 @@ def test_decomposed_parts_sum_to_q_and_follow_the_served_device():
     torch.testing.assert_close(parts.sum(1), q.gather(1, a[:, None])[:, 0], rtol=1e-5, atol=1e-5)
     # a device's part depends only on whether a serves it (and the move): two actions that serve other
     # devices with the same move give it the same part; serving it changes only its own part and the regret part
-    _, rows = net._rows(s)
+    rows = net.rows(s)
     m = 2
     other1, other2, mine = 5 * (1 + 1) + m, 5 * (1 + 3) + m, 5 * (1 + 0) + m  # serve device 1, device 3, device 0
     p1, p2, p0 = (net.parts(s, torch.full((8,), x)) for x in (other1, other2, mine))

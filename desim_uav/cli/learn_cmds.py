@@ -90,7 +90,7 @@ def cmd_train(args) -> int:
     flags = {"horizon": args.horizon, "reward_scale": args.reward_scale}
     cfg = DqnConfig.from_recipe(args.recipe, **{
         "total_timesteps": args.steps, "seed": args.seed, **{k: v for k, v in flags.items() if v is not None},
-        **_settings(args.settings),
+        **parse_settings(args.settings),
     })
     with slot_progress(args.steps, "train", enabled=not args.no_progress) as cb:
         res = train(args.scenario, args.predictor, cfg, args.out, progress=(lambda s, n: cb(s)) if cb else None,
@@ -100,7 +100,7 @@ def cmd_train(args) -> int:
     return 0
 
 
-def _settings(items: list[str]) -> dict:
+def parse_settings(items: list[str]) -> dict:
     """``["learning_rate=1e-3", "hidden=64,128"]`` -> ``{"learning_rate": 0.001, "hidden": [64, 128]}``."""
     import json
 

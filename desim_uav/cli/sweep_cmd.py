@@ -72,18 +72,17 @@ def add_parser(sub) -> None:
     p.add_argument("--metric", type=metric_list, help="plot: comma-separated metrics (default ergodic_age,ergodic_power_w,accumulative_regret)")
     p.add_argument("--json", action="store_true", help="status: print one JSON object")
     p.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
-    p.set_defaults(func=cmd_sweep)
+    # the options' defaults, read back from the parser: an option left at its default was not given
+    p.set_defaults(func=cmd_sweep, option_defaults={k: p.get_default(k) for m in _MODES.values() for k in m})
 
 
-#: the options each mode reads, with their defaults; any other given option is an error, not ignored
-_OPTIONS = {"out": None, "jobs": 1, "backend": "local", "address": None, "force": False, "retries": 1,
-            "metric": None, "json": False, "no_progress": False}
+#: the options each mode reads; any other given option is an error, not ignored
 _MODES = {"run": ("out", "jobs", "backend", "address", "force", "retries", "no_progress"),
           "status": ("json",), "plot": ("out", "metric")}
 
 
 def _check_options(args, mode: str) -> None:
-    stray = [k for k, default in _OPTIONS.items() if k not in _MODES[mode] and getattr(args, k) != default]
+    stray = [k for k, default in args.option_defaults.items() if k not in _MODES[mode] and getattr(args, k) != default]
     if stray:
         flags = ", ".join("--" + k.replace("_", "-") for k in stray)
         what = "running a spec" if mode == "run" else f"sweep {mode}"

@@ -128,8 +128,9 @@ class DeviceQNetwork(nn.Module):
         off = self.device_cells[None, :, None, :] - after[:, None]  # (B, D, 5, 2)
         return torch.stack([off.abs().sum(-1), (off * off).sum(-1)], -1)
 
-    def _rows(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """The embeddings e (B, D + 1, h), row 0 'nobody', and the head's outputs for every row."""
+    def rows(self, s: torch.Tensor) -> torch.Tensor:
+        """The head's outputs for every row (B, D + 1, 5), row 0 'nobody'; decomposed: (B, D + 1, 15),
+        [serve | skip | glob]. The move term (``move_features``) is already on the device rows' serve values."""
         c = self.ctx(s)
         phi = self.features(s)
         none = torch.zeros_like(phi[:, :1])  # the virtual device 'nobody': only the deciding UAV's Delta, away
@@ -139,19 +140,15 @@ class DeviceQNetwork(nn.Module):
         if self.move_features:  # on the device rows' serve values only: 'nobody' serves no one
             move = (self.move_coef(e[:, 1:])[:, :, None, :] * self.move_distances(s)).sum(-1)  # (B, D, 5)
             q = torch.cat([q[:, :1], torch.cat([q[:, 1:, :5] + move, q[:, 1:, 5:]], 2)], 1)
-        return e, q
+        return q
 
     def forward(self, s: torch.Tensor) -> torch.Tensor:
         if s.dim() == 1:  # one state, as QNetwork accepts
             return self.forward(s[None])[0]
-        _, q = self._rows(s)
+        q = self.rows(s)
         if self.decomposed:
             return self.total(q)
         return q.reshape(s.shape[0], 5 * (self.n_devices + 1))
-
-    def rows(self, s: torch.Tensor) -> torch.Tensor:
-        """The head's (B, D + 1, 15) rows [serve | skip | glob] (``decomposed`` only)."""
-        return self._rows(s)[1]
 
     def total(self, q: torch.Tensor) -> torch.Tensor:
         """Q(s, .) (B, 5 (D + 1)) from :meth:`rows`: Q(s, (d', m)) = sum_d skip_d(m) + glob_d'(m), plus

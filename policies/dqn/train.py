@@ -108,6 +108,7 @@ def train(
     demo_steps = cfg.demo_steps if cfg.demo != "none" else 0  # demonstrations (demo.py, option)
     n_parts = env.core.n_devices + 1 if cfg.decompose else 0  # r(t)'s terms (reward decomposition, option)
     env.core.decompose = bool(n_parts)
+    no_parts = np.zeros(n_parts)  # a mid-slot step's terms (read only: memory.add copies it)
     memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act, keep=demo_steps, n_parts=n_parts)
     rng = np.random.default_rng(cfg.seed)
     step, episode, epsilon, log_rows = 0, 0, cfg.start_e, 0
@@ -231,7 +232,7 @@ def train(
             # gamma on the step that completes the slot, 1 between the UAVs of a slot (0 after a termination)
             discount = 0.0 if terminated else cfg.gamma if "mean_aoi" in next_info else 1.0
             learn_r = reward
-            parts = next_info.get("reward_parts", np.zeros(n_parts)) if n_parts else None  # r(t)'s terms, 0 mid-slot
+            parts = next_info.get("reward_parts", no_parts) if n_parts else None  # r(t)'s terms, 0 mid-slot
             for cb in callbacks:  # what the learner sees (shaping)
                 learn_r, parts = cb.learner_reward(learn_r, parts, obs, next_obs, discount)
             memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, discount, next_info["action_mask"], expert,
