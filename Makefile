@@ -1,5 +1,5 @@
 # desim-uav: two commands do everything from a fresh machine.
-#   make demo   create .venv, install, compare the baselines (greedy with and without the FA) on the paper scenario
+#   make demo   create .venv, install, compare the baselines (greedy fed the FA, and blind) on the paper scenario
 #   make test   create or refresh .venv and run the whole suite
 #   make figures  regenerate every paper figure and table at the quick profile (≈ 5 min on 2 cores) into out/figures
 PYTHON ?= python3
@@ -27,14 +27,15 @@ $(STAMP): $(PY) setup.cfg pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/desim-uav compare --scenario paper --policies random,tdma,greedy,greedy@fa,genie \
+	$(VENV)/bin/desim-uav compare --scenario paper --policies random,tdma,greedy-blind,greedy,genie \
 		--replications 5 --slots 5000 --seed 0 --out $(DEMO_OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 -q
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check desim_uav policies analysis tests benchmarks paper_figures
+	$(VENV)/bin/ruff check desim_uav desim_cli policies analysis tests benchmarks paper_figures
+	$(VENV)/bin/lint-imports --config setup.cfg
 
 # two processes, one per core: Fig. 9's agents beside the rest (they share OUT/agents through file locks)
 figures: $(STAMP)

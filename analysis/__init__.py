@@ -1,11 +1,13 @@
-"""Metrics from recorded runs, replications with confidence intervals, analytic baselines, plots.
+"""Replications with confidence intervals, analytic baselines, sweeps and plots.
 
-``analysis`` imports ``desim_uav`` and ``policies``; neither imports it.
+``analysis`` imports ``desim_uav`` and ``policies``; only ``paper_figures`` and
+the ``desim-uav`` command (``desim_cli``) import it. The layers are
+import-linter contracts in ``setup.cfg`` (``make lint``, and a test).
+The ergodic metrics themselves are :mod:`desim_uav.metrics`.
 """
 
 from __future__ import annotations
 
 from analysis.confidence import ConfidenceInterval, t_interval
-from analysis.metrics import SUMMARY_METRICS, series, summarize
 
-__all__ = ["SUMMARY_METRICS", "ConfidenceInterval", "series", "summarize", "t_interval"]
+__all__ = ["ConfidenceInterval", "t_interval"]

@@ -4,9 +4,11 @@
 >>> bench("paper", "greedy", slots=20000)   # doctest: +SKIP
 {'scenario': 'paper', 'policy': 'greedy', 'slots': 20000, 'slots_per_s': ..., ...}
 
+Both models feed the policy the stationary predictor (the naive model has no
+other), so a policy whose default is the FA is timed without it.
 Each repeat times one whole replication with ``time.perf_counter``: building
 the world, running every slot and summarising the record (the metrics of
-:func:`analysis.metrics.summarize` when that module is importable). The best
+:func:`desim_uav.metrics.summarize` when that module is importable). The best
 of the repeats is kept, and main and naive repeats alternate so that a noisy
 neighbour slows both alike. Numbers are for reading, never for asserting.
 """
@@ -18,8 +20,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from analysis.metrics import summarize
 from desim_uav.bench.naive import simulate_naive
+from desim_uav.metrics import summarize
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import simulate
 from desim_uav.world import build_world
@@ -65,8 +67,8 @@ def bench(
     D, U, K = world.n_devices, world.n_uavs, world.n_events
     n_naive = slots if naive_slots is None else int(naive_slots)
 
-    def main() -> None:
-        summarize(simulate(sc, make_policy(policy_name), slots=slots, seed=seed))
+    def main() -> None:  # fed as the naive model feeds it: the stationary law, whatever the policy's default
+        summarize(simulate(sc, make_policy(policy_name), slots=slots, seed=seed, predictor="stationary"))
 
     def naive() -> None:
         summarize(simulate_naive(sc, make_policy(policy_name), n_naive, seed=seed))

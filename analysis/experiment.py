@@ -11,21 +11,10 @@ from collections.abc import Callable
 from typing import Any
 
 from analysis.confidence import aggregate
-from analysis.metrics import series, summarize
-from desim_uav.errors import DesimError
+from desim_uav.metrics import series, summarize
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import simulate
-from policies import make_policy
-
-
-def parse_policy_spec(spec: str) -> tuple[str, str | None]:
-    """``"greedy@fa"`` -> ``("greedy", "fa")``; ``"tdma"`` -> ``("tdma", None)``.
-
-    The part after ``@`` names the traffic predictor that feeds the policy's
-    ``prob``, overriding the scenario's ``observation.predictor``.
-    """
-    name, _, pred = spec.partition("@")
-    return name, (pred or None)
+from policies.registry import resolve_policy
 
 
 def run_once(
@@ -41,31 +30,13 @@ def run_once(
 ):
     """One replication; returns ``(record, summary)``.
 
-    ``policy`` is a spec (see :func:`resolve_policy`) or a policy object;
+    ``policy`` is a spec (see :func:`policies.registry.resolve_policy`) or a policy object;
     ``predictor`` (a name, see :func:`desim_uav.prediction.make_predictor`)
     overrides the scenario's ``observation.predictor``.
     """
     pol, pred = resolve_policy(policy, predictor)
     rec = simulate(load_scenario(scenario), pol, slots, seed=seed, full=full, progress=progress, predictor=pred)
     return rec, summarize(rec, warmup)
-
-
-def resolve_policy(spec: Any, predictor: str | None = None) -> tuple[Any, str | None]:
-    """(policy object, predictor name) for a spec such as ``"greedy@fa"`` or a run folder.
-
-    The predictor is the spec's, else ``predictor``, else the one a trained DQN
-    was trained with, else None (the scenario's). A policy object passes through;
-    the simulator resets it at the start of every run, so one object serves
-    every replication.
-    """
-    if not isinstance(spec, str):
-        return spec, predictor or getattr(spec, "predictor", None)
-    name, spec_pred = parse_policy_spec(spec)
-    if spec_pred and predictor and spec_pred != predictor:
-        raise DesimError(f"policy {spec!r} names the predictor {spec_pred!r} but --predictor is {predictor!r}; "
-                         f"drop one of them")
-    pol = make_policy(name)
-    return pol, spec_pred or predictor or getattr(pol, "predictor", None)
 
 
 def run_replications(

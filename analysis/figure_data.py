@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 
 from analysis.confidence import aggregate, t_quantile
-from analysis.experiment import resolve_policy, run_once
-from analysis.metrics import series
+from analysis.experiment import run_once
+from desim_uav.metrics import series
 from desim_uav.scenario import load_scenario
+from policies.registry import resolve_policy
 
 
 def replicate(
@@ -36,7 +37,7 @@ def replicate(
     -------
     dict with the keys of :func:`analysis.experiment.run_replications` (means,
     ``ci95``, ``replications`` with per-run ``seed``) and ``_curves``: for every
-    key of :func:`analysis.metrics.series` an (R, T') array, one row per
+    key of :func:`desim_uav.metrics.series` an (R, T') array, one row per
     replication. ``progress(r, R)`` is called after each replication.
     """
     sc = load_scenario(scenario)

@@ -33,8 +33,8 @@ from typing import Any
 import numpy as np
 
 from desim_uav.errors import DesimError
-from desim_uav.model.grid import MOVES
 from desim_uav.model.aoi import regret
+from desim_uav.model.grid import MOVES
 from desim_uav.model.reward import power_in_reward_unit, regret_weight
 from desim_uav.model.traffic import activation_probability, state_bits, stationary_on
 from desim_uav.observation import Observation

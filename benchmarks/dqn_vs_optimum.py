@@ -15,7 +15,7 @@ from pathlib import Path
 
 from analysis.confidence import t_interval
 from analysis.mdp import discounted_return, horizon_for, solve
-from analysis.metrics import series
+from desim_uav.metrics import series
 from desim_uav.simulation import simulate
 from desim_uav.world import build_world
 from policies import make_policy

@@ -33,11 +33,11 @@ from pathlib import Path
 import numpy as np
 
 from analysis.confidence import t_interval
-from analysis.experiment import resolve_policy
-from analysis.metrics import summarize
-from desim_uav.cli.learn_cmds import parse_settings
+from desim_cli.learn_cmds import parse_settings
+from desim_uav.metrics import summarize
 from desim_uav.scenario import preset
 from desim_uav.simulation import simulate
+from policies.registry import resolve_policy
 
 CASES = {
     "small": ({"grid.cells": 7, "uav.count": 1, "devices.count": 5, "reward.zeta1": 0.0, "reward.zeta2": 0.0},

@@ -1,7 +1,7 @@
 """Per-slot records of a run, and the trace file (docs/FORMATS.md).
 
 The controller writes one row per slot into preallocated arrays; nothing is
-averaged here. ``analysis.metrics`` turns a :class:`RunRecord` into ergodic
+averaged here. ``desim_uav.metrics`` turns a :class:`RunRecord` into ergodic
 metrics.
 """
 

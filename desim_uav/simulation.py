@@ -1,8 +1,7 @@
 """Assemble a world's SimPy processes and run them: scenario -> world -> processes -> record.
 
 >>> from desim_uav.simulation import simulate
->>> from policies import make_policy
->>> rec = simulate("paper", make_policy("greedy"), slots=500, seed=1)   # doctest: +SKIP
+>>> rec = simulate("paper", "greedy@fa", slots=500, seed=1)   # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -12,6 +11,7 @@ from typing import Any
 
 import simpy
 
+from desim_uav.errors import DesimError
 from desim_uav.observation import Observation, PolicyContext, PolicyLike
 from desim_uav.prediction import Predictor, make_predictor
 from desim_uav.processes.controller import Controller
@@ -219,7 +219,7 @@ class Simulation:
 
 def simulate(
     scenario: Any,
-    policy: PolicyLike,
+    policy: PolicyLike | str,
     slots: int | None = None,
     *,
     seed: int | None = None,
@@ -227,7 +227,34 @@ def simulate(
     full: bool = False,
     progress: Callable[[int], None] | None = None,
 ) -> RunRecord:
-    """Build the world of ``scenario`` and run ``policy`` for ``slots`` (default ``sim.slots``)."""
+    """Build the world of ``scenario`` and run ``policy`` for ``slots`` (default ``sim.slots``).
+
+    ``policy`` is a policy object or a spec as the command line takes it
+    (``"random"``, ``"greedy@bayes"``, a trained run folder). The predictor is
+    ``predictor``, else the spec's or the policy's own default (its
+    ``predictor`` attribute), else the scenario's ``observation.predictor``.
+    """
+    if isinstance(policy, str):
+        policy, named = resolve_spec(policy, predictor if isinstance(predictor, str) else None)
+        predictor = predictor if predictor is not None and not isinstance(predictor, str) else named
+    elif predictor is None:
+        predictor = getattr(policy, "predictor", None)
     world = scenario if isinstance(scenario, World) else build_world(scenario, seed)
     n = world.scenario.sim.slots if slots is None else slots
     return Simulation(world, policy, n, seed=seed, predictor=predictor, full=full, progress=progress).run()
+
+
+#: the entry-point group through which the core resolves policy specs without importing ``policies``
+SPEC_GROUP = "desim_uav.policy_specs"
+
+
+def resolve_spec(spec: str, predictor: str | None = None) -> tuple[PolicyLike, str | None]:
+    """(policy, predictor name or None) of a spec, by the resolver registered under :data:`SPEC_GROUP`
+    (``policies.registry.resolve_policy`` in this distribution's ``setup.cfg``)."""
+    from importlib.metadata import entry_points
+
+    found = list(entry_points(group=SPEC_GROUP))
+    if not found:
+        raise DesimError(f"policy {spec!r}: no policy resolver is installed (entry point group {SPEC_GROUP}); "
+                         "install the package with `pip install -e .`, or pass a policy object")
+    return found[0].load()(spec, predictor)

@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.experiment import resolve_policy
 from analysis.plots import save_figure
 from desim_uav.recorder import atomic_savez
 from desim_uav.scenario import load_scenario
@@ -34,6 +33,7 @@ from paper_figures import common
 from paper_figures.common import Progress
 from paper_figures.plotting import FORMATS, figure
 from paper_figures.profiles import Profile
+from policies.registry import resolve_policy
 
 LOWER = [[-400.0, -400.0], [-200.0, -300.0], [0.0, -400.0], [200.0, -200.0], [400.0, -300.0]]
 UPPER = [[-400.0, 300.0], [-200.0, 400.0], [0.0, 200.0], [200.0, 400.0], [400.0, 200.0]]

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.metrics import pareto_efficient
+from analysis.pareto import pareto_efficient
 from paper_figures import common
 from paper_figures.common import BASELINES, COLORS, LABELS, Progress
 from paper_figures.plotting import figure, finish

@@ -31,8 +31,10 @@ from desim_uav.streams import stream
 class Policy:
     """Base class of every scheduling-and-trajectory policy."""
 
-    #: registry name, set by :func:`policies.registry.register`
+    #: registry name (policies/registry.py)
     name: str = "policy"
+    #: the traffic predictor that feeds ``prob`` unless the caller names one; None: the scenario's
+    predictor: str | None = None
     #: whether the policy may see the true activity W(t) (the genie)
     privileged: bool = False
 

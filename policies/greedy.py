@@ -9,7 +9,6 @@ import numpy as np
 
 from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy, move_toward
-from policies.registry import register
 
 
 def assign(cost) -> list[int]:
@@ -61,12 +60,13 @@ def _perms(n_rows: int, n_cols: int) -> list[tuple[int, ...]]:
     return _PERMS[key]
 
 
-@register("greedy")
 class GreedyAoI(Policy):
     """Schedule the U devices with the largest expected AoI reduction A_d * P(active).
 
-    P(active) is the observation's predicted probability (from the scenario's
-    predictor; ``greedy@fa`` feeds it the forward algorithm). Devices with zero
+    P(active) is the observation's predicted probability, by default from the
+    forward algorithm, the paper's predictor (``greedy@bayes`` or
+    ``--predictor`` feed it another; ``greedy-blind`` is the same rule fed only
+    the stationary law, which knows nothing of the current events). Devices with zero
     expected gain are not scheduled; equal scores go to the lower device index.
     The chosen devices are matched to UAVs by an assignment that minimises the
     summed squared link distance (transmit power grows with L^2 + h^2; an away
@@ -78,6 +78,8 @@ class GreedyAoI(Policy):
     paths give the same action (tested).
     """
 
+    name = "greedy"
+    predictor = "fa"
     #: largest D for the plain-Python path
     LIST_LIMIT = 64
 
@@ -158,10 +160,18 @@ class GreedyAoI(Policy):
         return mv
 
 
-@register("genie")
+class BlindGreedyAoI(GreedyAoI):
+    """Greedy-AoI fed the stationary law P(w_d = 1) only: blind to the current events (the no-learning yardstick)."""
+
+    name = "greedy-blind"
+    predictor = "stationary"
+
+
 class GenieGreedy(GreedyAoI):
     """Greedy-AoI that knows the true activity W(t): it never schedules a silent device."""
 
+    name = "genie"
+    predictor = None  # it reads W(t) itself; the predictor feeds nothing it uses
     privileged = True
 
     def _activity(self, obs: Observation) -> np.ndarray:

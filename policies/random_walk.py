@@ -6,10 +6,8 @@ import numpy as np
 
 from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy
-from policies.registry import register
 
 
-@register("random")
 class RandomWalk(Policy):
     """Each UAV schedules a distinct device drawn uniformly and moves uniformly among valid moves.
 
@@ -17,6 +15,8 @@ class RandomWalk(Policy):
     independently of the traffic (the premise of the closed-form RW AoI). The
     devices come from a partial Fisher-Yates shuffle on the policy's own stream.
     """
+
+    name = "random"
 
     def _reset(self, context: PolicyContext) -> None:
         self._D = context.n_devices

@@ -8,7 +8,6 @@ import numpy as np
 
 from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy, move_toward
-from policies.registry import register
 
 
 def split_by_angle(device_xy: np.ndarray, n_uavs: int) -> list[list[int]]:
@@ -44,7 +43,6 @@ def tour(cells: np.ndarray, devices: list[int]) -> list[int]:
     return seen[k:] + seen[:k]
 
 
-@register("tdma")
 class Tdma(Policy):
     """Round robin: in slot t UAV u schedules the (t mod n_u)-th device of its tour.
 
@@ -54,6 +52,8 @@ class Tdma(Policy):
     there. The schedule ignores the traffic, which is what makes TDMA fair and
     wasteful (Sec. I).
     """
+
+    name = "tdma"
 
     def _reset(self, context: PolicyContext) -> None:
         shares = split_by_angle(np.asarray(context.device_xy), context.n_uavs)

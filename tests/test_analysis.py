@@ -7,7 +7,7 @@ import pytest
 from scipy import stats
 
 from analysis.confidence import aggregate, paired_differences, t_interval
-from analysis.metrics import series, summarize
+from desim_uav.metrics import series, summarize
 from desim_uav.recorder import RunRecord
 
 
@@ -76,7 +76,7 @@ def test_aggregate_and_paired():
 
 
 def test_pareto_efficient_by_hand():
-    from analysis.metrics import pareto_efficient
+    from analysis.pareto import pareto_efficient
 
     # (AoI, power, regret): row 1 is dominated by row 0; rows 2 and 3 trade off; row 4 equals row 0
     costs = [[10, 1.0, 5], [11, 1.0, 6], [8, 2.0, 5], [12, 0.5, 9], [10, 1.0, 5]]
@@ -108,7 +108,7 @@ def test_a_single_run_does_not_import_scipy_stats_or_networkx():
     import subprocess
     import sys
 
-    code = ("import sys; from desim_uav.cli.main import main; main(['simulate', '-s', 'paper', '-p', 'random', "
+    code = ("import sys; from desim_cli.main import main; main(['simulate', '-s', 'paper', '-p', 'random', "
             "'-n', '50', '--json']); print(sorted(m for m in ('scipy.stats', 'networkx', 'torch') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout
     assert out.strip().splitlines()[-1] == "[]", out

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from desim_uav.cli.main import main
+from desim_cli.main import main
 
-EXE = [sys.executable, "-m", "desim_uav.cli.main"]
+EXE = [sys.executable, "-m", "desim_cli.main"]
 
 
 def cli(*argv, cwd=None):

@@ -14,7 +14,7 @@ from desim_uav.simulation import simulate  # noqa: E402
 from policies.dqn import checkpoint  # noqa: E402
 from policies.dqn.agent import DqnPolicy  # noqa: E402
 from policies.dqn.config import DqnConfig  # noqa: E402
-from policies.dqn.device_network import DeviceQNetwork, device_numpy_forward  # noqa: E402
+from policies.dqn.device_network import DeviceQNetwork  # noqa: E402
 from policies.dqn.train import train  # noqa: E402
 
 D, U = 6, 2
@@ -41,7 +41,7 @@ def _net(seed=0, move_features=False, decomposed=False):
 @pytest.mark.parametrize("move_features, decomposed", [(False, False), (True, False), (False, True), (True, True)])
 def test_numpy_forward_equals_the_torch_module(move_features, decomposed):
     net, rng = _net(move_features=move_features, decomposed=decomposed), np.random.default_rng(1)
-    f = device_numpy_forward(net)
+    f = net.numpy_forward()
     for turn, taken in [(0, ()), (1, (2,)), (None, ())]:
         x = _state(rng, turn=turn, taken=taken)
         want = net(torch.from_numpy(x)[None])[0].detach().numpy()
@@ -80,7 +80,7 @@ def test_move_term_changes_only_the_device_rows_and_each_by_its_pair():
 
 def test_numpy_forward_follows_in_place_updates():
     net, rng = _net(), np.random.default_rng(2)
-    f, x = device_numpy_forward(net), _state(rng)
+    f, x = net.numpy_forward(), _state(rng)
     before = f(x).copy()
     with torch.no_grad():
         net.head[-1].bias.add_(1.0)
@@ -104,7 +104,7 @@ def test_nobody_is_the_shared_head_on_a_zero_feature_device():
     e0 = torch.relu(net.enc(phi0) + net.ctx(s))
     torch.testing.assert_close(net(s)[0, :5], net.head(e0)[0])
     # and the numpy acting path agrees
-    np.testing.assert_allclose(device_numpy_forward(net)(x)[:5], net(s)[0, :5].detach().numpy(), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(net.numpy_forward()(x)[:5], net(s)[0, :5].detach().numpy(), rtol=1e-5, atol=1e-5)
 
 
 def test_relabelling_devices_permutes_their_q_rows():
@@ -169,7 +169,7 @@ def test_device_network_needs_a_fixed_layout(tmp_path):
 def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):
     import json
 
-    from desim_uav.cli.main import main
+    from desim_cli.main import main
 
     out = tmp_path / "r"
     assert main(["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "-n", "300", "--recipe", "tuned",
@@ -218,7 +218,7 @@ def test_device_policy_refuses_another_problem_of_the_same_input_size(tmp_path):
 def test_dqfd_recipe_is_tuned_plus_demonstrations_and_short_runs_are_told_why(tmp_path, capsys):
     import json
 
-    from desim_uav.cli.main import main
+    from desim_cli.main import main
 
     short = ["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "-n", "1000", "--recipe", "dqfd",
              "--no-progress", "--horizon", "50", "--set", "learning_starts=100", "--set", "eval_slots=100"]

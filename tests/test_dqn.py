@@ -63,7 +63,7 @@ def test_resume_in_process_is_bit_identical(tmp_path):
 
 @pytest.mark.slow
 def test_sigkill_and_rerun_gives_the_uninterrupted_policy(tmp_path):
-    argv = [sys.executable, "-m", "desim_uav.cli.main", "train", "-s", "paper", "--predictor", "fa",
+    argv = [sys.executable, "-m", "desim_cli.main", "train", "-s", "paper", "--predictor", "fa",
             "-n", "2400", "--horizon", "40", "--seed", "2", "--no-progress"]
     subprocess.run(argv + ["--out", str(tmp_path / "whole")], check=True, capture_output=True, timeout=300)
     killed = tmp_path / "killed"
@@ -93,7 +93,7 @@ def test_damaged_and_foreign_checkpoints_are_refused(tmp_path):
     # the policy file (weights only, what `--policy RUN_DIR` reads) is held to the same rules
     pol = (run / "policy.pt").read_bytes()
     (run / "policy.pt").write_bytes(pol[: len(pol) // 2])
-    r = subprocess.run([sys.executable, "-m", "desim_uav.cli.main", "simulate", "-s", "paper", "-p", str(run)],
+    r = subprocess.run([sys.executable, "-m", "desim_cli.main", "simulate", "-s", "paper", "-p", str(run)],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "truncated" in r.stderr and "Traceback" not in r.stderr
     for name in ("policy.pt", "checkpoint.pt"):
@@ -155,7 +155,7 @@ def test_dqn_learns_on_a_tiny_scenario(tmp_path):
     from pathlib import Path
 
     from analysis.confidence import t_interval
-    from analysis.metrics import summarize
+    from desim_uav.metrics import summarize
 
     tiny = str(Path(__file__).resolve().parents[1] / "scenarios" / "tiny.toml")
     train(tiny, "genie", DqnConfig.from_recipe("tuned", total_timesteps=8000, horizon=100, seed=0), tmp_path / "run")

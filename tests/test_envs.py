@@ -62,7 +62,7 @@ def test_gym_env_drives_the_same_simulation(predictor):
     for key in ("served", "battery", "uav_cell", "aoi_sum", "regret", "power_sum_w"):
         assert np.array_equal(core.sim.record.arrays[key], ref.arrays[key]), key
     # and the reward is eq. (reward_function) on the recorded slot
-    from analysis.metrics import series
+    from desim_uav.metrics import series
 
     np.testing.assert_allclose(rewards, series(ref)["reward"])
 

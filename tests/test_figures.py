@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from desim_uav.cli.main import main
+from desim_cli.main import main
 from paper_figures import FIGURES, run_all
 from paper_figures.fig4a import first_slot_below
 from paper_figures.profiles import PAPER, QUICK, SMOKE, estimate_seconds
@@ -176,7 +176,7 @@ def test_a_script_runs_alone(smoke):
     (["--scenario", "no-such-preset"], "no-such-preset"),
 ])
 def test_bad_arguments_exit_2_with_one_line(tmp_path, argv, words):
-    res = subprocess.run([sys.executable, "-m", "desim_uav.cli.main", "figures", "--out", str(tmp_path), *argv],
+    res = subprocess.run([sys.executable, "-m", "desim_cli.main", "figures", "--out", str(tmp_path), *argv],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 2
     assert words in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr

@@ -15,7 +15,7 @@ from scipy import stats
 
 from analysis.confidence import t_interval
 from analysis.theory import device_activity_probability, event_on_probability
-from desim_uav.cli.main import main
+from desim_cli.main import main
 from desim_uav.errors import DesimError
 from desim_uav.model.holding import (
     draw_holding,

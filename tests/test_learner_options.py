@@ -14,9 +14,10 @@ from policies.dqn.replay import ReplayBuffer  # noqa: E402
 
 
 def test_potential_shaping_by_hand():
+    from desim_uav.envs.features import StateLayout
     from policies.dqn.shaping import Shaping
 
-    sh = Shaping(coef=10.0, n_devices=2, a_max=50)
+    sh = Shaping(coef=10.0, layout=StateLayout(2, 1), a_max=50)
     s = np.array([10 / 50, 30 / 50, 0.7, 0.1], np.float32)  # ages 10 and 30, then other features
     s2 = np.array([11 / 50, 1 / 50, 0.7, 0.1], np.float32)  # the second device served: ages 11 and 1
     # Phi(s) = -10 * 20 = -200, Phi(s') = -10 * 6 = -60: F = 0.9 * -60 + 200 = 146 (discount 0.9)
@@ -47,7 +48,9 @@ def test_shaping_changes_the_learner_rewards_only(tmp_path):
     from desim_uav.scenario import load_scenario
 
     sc = load_scenario("paper")
-    sh = Shaping(5.0, sc.devices.count, sc.aoi.a_max)
+    from desim_uav.envs.features import StateLayout
+
+    sh = Shaping(5.0, StateLayout(sc.devices.count, sc.uav.count), sc.aoi.a_max)
     want = [sh(float(r), s.numpy(), s2.numpy(), float(g))
             for r, s, s2, g in zip(a["rewards"], a["obs"], a["next_obs"], a["discounts"], strict=True)]
     np.testing.assert_allclose(b["rewards"].numpy(), want, rtol=1e-4, atol=1e-3)
@@ -111,7 +114,7 @@ EVAL = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2
 def test_eval_runs_keep_the_best_weights_and_act_with_them(tmp_path):
     import csv
 
-    from analysis.metrics import summarize
+    from desim_uav.metrics import summarize
     from desim_uav.simulation import simulate
     from policies.dqn import checkpoint
     from policies.dqn.agent import DqnPolicy

@@ -15,7 +15,7 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("gymnasium")
 
-from analysis.metrics import summarize  # noqa: E402
+from desim_uav.metrics import summarize  # noqa: E402
 from desim_uav.scenario import preset  # noqa: E402
 from desim_uav.simulation import simulate  # noqa: E402
 from policies import make_policy  # noqa: E402

@@ -23,13 +23,13 @@ import pytest
 
 from analysis.confidence import control_variate_interval, t_interval
 from analysis.markov_exact import aoi_tail, device_aoi, exact_aoi, tdma_periods
-from analysis.metrics import summarize
 from analysis.theory import (
     rw_mean_aoi_memoryless,
     tdma_mean_aoi_always_active,
     tdma_mean_aoi_memoryless,
 )
 from desim_uav.errors import DesimError
+from desim_uav.metrics import summarize
 from desim_uav.prediction.joint import JointChain
 from desim_uav.scenario import preset
 from desim_uav.simulation import simulate

@@ -10,7 +10,7 @@ from desim_uav.observation import Observation
 from desim_uav.scenario import preset
 from desim_uav.simulation import policy_context, simulate
 from desim_uav.world import build_world
-from policies import Policy, make_policy, policy_names
+from policies import Policy, make_policy, policy_names, register
 from policies.greedy import assign
 from policies.tdma import split_by_angle, tour
 
@@ -22,6 +22,45 @@ def test_registry():
         assert isinstance(p, Policy) and p.name == name
     with pytest.raises(DesimError, match="unknown policy 'nope'; choose one of"):
         make_policy("nope")
+    with pytest.raises(DesimError, match="built-in policy has that name"):
+        register("greedy")(type("Mine", (Policy,), {}))
+
+
+def test_a_user_policy_registers_and_runs_by_name():
+    from policies import registry
+
+    @register("always-first")
+    class AlwaysFirst(Policy):
+        def _reset(self, context):
+            self._u = context.n_uavs
+
+        def _predict(self, obs, deterministic):
+            return np.array([[u, 0] for u in range(self._u)])
+
+    try:
+        rec = simulate("paper", "always-first", slots=50, seed=0)
+        assert rec.meta["policy"] == "always-first"
+        assert (rec.arrays["deliveries"] <= 2).all()
+    finally:
+        registry._USER.pop("always-first")
+
+
+def test_simulate_takes_specs_and_feeds_each_policy_its_predictor():
+    """A name or name@predictor works in the core's simulate() as on the command line; greedy is fed the
+    FA unless told otherwise, greedy-blind the stationary law, and an explicit predictor wins."""
+    cases = {("greedy", None): "fa", ("greedy-blind", None): "stationary", ("greedy@bayes", None): "bayes",
+             ("greedy", "bayes"): "bayes", ("random", None): "stationary"}
+    for (spec, pred), want in cases.items():
+        assert simulate("paper", spec, slots=20, seed=1, predictor=pred).meta["predictor"] == want, spec
+    # the same run as with the objects, bit for bit
+    a = simulate("paper", "greedy@fa", slots=300, seed=3)
+    b = simulate("paper", make_policy("greedy"), slots=300, seed=3, predictor="fa")
+    for k in a.arrays:
+        np.testing.assert_array_equal(a.arrays[k], b.arrays[k], err_msg=k)
+    with pytest.raises(DesimError, match="names the predictor 'fa' but --predictor is 'bayes'"):
+        simulate("paper", "greedy@fa", slots=20, predictor="bayes")
+    with pytest.raises(DesimError, match="unknown policy 'nope'"):
+        simulate("paper", "nope", slots=20)
 
 
 def obs_for(world, t=0, aoi=None, prob=None, active=None):
@@ -143,7 +182,7 @@ def test_genie_never_wastes_a_resource():
 def test_policy_ordering_on_paper():
     """Paired over common random numbers: with information, AoI improves."""
     from analysis.confidence import t_interval
-    from analysis.metrics import summarize
+    from desim_uav.metrics import summarize
 
     def age(name, seed, predictor=None):
         return summarize(simulate("paper", make_policy(name), slots=3000, seed=seed, predictor=predictor), warmup=200)["ergodic_age"]
@@ -151,8 +190,8 @@ def test_policy_ordering_on_paper():
     seeds = range(4)
     rw = [age("random", s) for s in seeds]
     genie = [age("genie", s) for s in seeds]
-    fa = [age("greedy", s, "fa") for s in seeds]
-    blind = [age("greedy", s) for s in seeds]
+    fa = [age("greedy", s) for s in seeds]  # greedy is fed the FA by default
+    blind = [age("greedy-blind", s) for s in seeds]
     diff = lambda a, b: t_interval(np.subtract(a, b), 0.99)  # noqa: E731
     assert diff(genie, rw).high < 0  # the genie beats RW
     assert diff(fa, rw).high < 0  # so does greedy fed by the forward algorithm

@@ -11,7 +11,7 @@ import pytest
 
 from desim_uav.prediction.synthetic import sample_activity
 
-EXE = [sys.executable, "-m", "desim_uav.cli.main"]
+EXE = [sys.executable, "-m", "desim_cli.main"]
 
 
 def make_trace(path, slots=3000, d=6, k=2, seed=0, **override):
@@ -58,7 +58,7 @@ def test_predict_json_contract(tmp_path, predictor):
 def test_fa_and_filter_runs_do_not_import_torch(tmp_path):
     tr = make_trace(tmp_path / "t.npz", slots=500)
     code = (
-        "import sys; from desim_uav.cli.main import main; "
+        "import sys; from desim_cli.main import main; "
         f"rc = main(['predict', '--trace', {str(tr)!r}, '--predictor', 'bayes', '--out', {str(tmp_path / 'p.npz')!r}]); "
         "assert 'torch' not in sys.modules, 'torch was imported'; sys.exit(rc)"
     )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from desim_uav.cli.main import main
+from desim_cli.main import main
 from desim_uav.scenario import preset
 from desim_uav.simulation import simulate
 from policies import make_policy, policy_names

@@ -140,6 +140,24 @@ def test_every_unknown_key_reported_at_once():
     assert len(errs) == 3
 
 
+def test_unknown_keys_and_bad_values_together_each_once_with_their_origin(tmp_path):
+    """Two unknown keys, three bad values (one a wrong type): five errors in one run, none twice; a
+    conflict with a value the file did not set names the base preset it came from."""
+    f = tmp_path / "bad.toml"
+    f.write_text('base = "paper"\ncolour = 3\n[uav]\ncount = 0\nspeed_mps = "fast"\nheigth_m = 3\n'
+                 "[devices]\npositions = [[0, 0], [10, 10]]\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(f)
+    errs = info.value.errors
+    by_field = {e.split(":")[0]: e for e in errs}
+    assert len(errs) == 5 and set(by_field) == {"colour", "uav.heigth_m", "uav.count", "uav.speed_mps",
+                                                 "devices.positions"}, errs
+    assert "did you mean 'height_m'" in by_field["uav.heigth_m"]
+    assert by_field["uav.speed_mps"] == "uav.speed_mps: expected a number, got 'fast'"  # not also "must be > 0"
+    assert by_field["devices.positions"].endswith("(devices.count from the base preset 'paper')")
+    assert sum("base preset" in e for e in errs) == 1  # the file set the other values itself
+
+
 def test_unknown_preset_and_missing_file(tmp_path):
     with pytest.raises(DesimError, match="unknown scenario"):
         load_scenario("nosuch")

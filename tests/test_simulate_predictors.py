@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from analysis.confidence import t_interval
-from analysis.metrics import summarize
+from desim_uav.metrics import summarize
 from desim_uav.prediction.forward import predict
 from desim_uav.prediction.joint import JointChain
 from desim_uav.simulation import simulate

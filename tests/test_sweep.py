@@ -17,14 +17,14 @@ import pytest
 
 import analysis.experiment
 import analysis.sweep.backends
-from analysis.metrics import SUMMARY_METRICS
 from analysis.sweep import SweepStore, expand, load_spec, open_sweep
 from analysis.sweep.spec import parse_spec
-from desim_uav.cli.main import main
+from desim_cli.main import main
 from desim_uav.errors import ScenarioError
+from desim_uav.metrics import SUMMARY_METRICS
 from desim_uav.scenario import load_scenario
 
-EXE = [sys.executable, "-m", "desim_uav.cli.main"]
+EXE = [sys.executable, "-m", "desim_cli.main"]
 
 
 def spec_text(policies=("random", "greedy@fa"), seeds=(0, 1), slots=300, vary=None, extra="") -> str:

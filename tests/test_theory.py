@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from analysis.confidence import t_interval
-from analysis.metrics import summarize
 from analysis.theory import (
     aoi_lower_bound,
     charge_cycle_slots,
@@ -26,6 +25,7 @@ from analysis.theory import (
     tdma_mean_aoi_always_active,
     tdma_mean_aoi_memoryless,
 )
+from desim_uav.metrics import summarize
 from desim_uav.model.energy import slot_costs
 from desim_uav.scenario import preset
 from desim_uav.simulation import simulate

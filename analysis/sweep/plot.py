@@ -17,10 +17,10 @@ from pathlib import Path
 from typing import Any
 
 from analysis.confidence import t_interval
-from analysis.metrics import SUMMARY_METRICS
 from analysis.plots import BAR_METRICS, plt, save_figure
 from analysis.sweep.store import SweepStore
 from desim_uav.errors import DesimError
+from desim_uav.metrics import SUMMARY_METRICS
 
 DEFAULT_METRICS = ("ergodic_age", "ergodic_power_w", "accumulative_regret")
 _LABELS = {key: (label, scale) for key, label, scale in BAR_METRICS}

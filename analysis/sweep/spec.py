@@ -208,9 +208,9 @@ def _check_scenario(value: Any, folder: Path, errors: list[str]):
 
 
 def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    from analysis.experiment import parse_policy_spec
     from desim_uav.prediction import predictor_names
     from policies import policy_names
+    from policies.registry import parse_policy_spec
 
     if value is None:
         return (), ()

@@ -4,7 +4,7 @@
 
     DIR/manifest.json     the spec, its hash, the resolved base scenario, the run plan, versions
     DIR/runs/<id>.npz     one finished run: ``record`` (JSON: summary, labels, wall time)
-                          and the per-slot series of :func:`analysis.metrics.series`
+                          and the per-slot series of :func:`desim_uav.metrics.series`
     DIR/runs/<id>.error.json   a run that raised: its traceback and attempt count
     DIR/results.csv       one row per finished run, in plan order (no wall-clock fields)
     DIR/stale/<hash>/     runs of an earlier spec that ``--force`` set aside
@@ -30,11 +30,11 @@ from typing import Any
 
 import numpy as np
 
-from analysis.metrics import SUMMARY_METRICS
 from analysis.sweep.spec import RunSpec, SweepSpec
 from desim_uav import __version__
 from desim_uav.atomic import atomic_write_text
 from desim_uav.errors import DesimError
+from desim_uav.metrics import SUMMARY_METRICS
 from desim_uav.recorder import atomic_savez
 
 #: versions that must match between the manifest, the driver and every worker

@@ -23,7 +23,7 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
     Returns ``{"run_id", "summary", "series", "wall_s", "host", "versions"}`` where
     ``summary`` is exactly what ``desim-uav simulate --json`` prints for the
     same arguments and ``series`` the per-slot arrays of
-    :func:`analysis.metrics.series`; or ``{"run_id", "error", "message", "wall_s", "host"}`` (``error`` the
+    :func:`desim_uav.metrics.series`; or ``{"run_id", "error", "message", "wall_s", "host"}`` (``error`` the
     traceback, ``message`` its one-line gist).
     """
     t0 = time.perf_counter()

@@ -6,7 +6,13 @@ from typing import Any
 
 import numpy as np
 
-from desim_uav.envs.features import action_mask, encode_shared, moved_positions, with_turn
+from desim_uav.envs.features import (
+    StateLayout,
+    action_mask,
+    encode_shared,
+    moved_positions,
+    with_turn,
+)
 from desim_uav.model.reward import immediate_reward, power_in_reward_unit, regret_weight
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import Simulation
@@ -36,6 +42,7 @@ class EnvCore:
         self.horizon = int(horizon or sc.sim.slots)
         world = build_world(sc)
         self.n_devices, self.n_uavs = world.n_devices, world.n_uavs
+        self.layout = StateLayout(world.n_devices, world.n_uavs)
         r = sc.reward
         self._regret_w = regret_weight(r.zeta2, r.regret_per_device, world.n_devices)
         self.device_cell = world.device_cell  # the layout of sim.fixed_world (per-device networks read it)
@@ -97,7 +104,7 @@ class EnvCore:
             self._shared = encode_shared(self.obs, sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
             self._shared_key = key
         pos = moved_positions(self.obs, moves, self.scenario.grid.cells)
-        return with_turn(self._shared, self.n_devices, self.n_uavs, turn, taken, pos)
+        return with_turn(self._shared, self.layout, turn, taken, pos)
 
     def mask(self, turn: int, taken) -> np.ndarray:
         return action_mask(self.obs, min(turn, self.n_uavs - 1), taken, self.n_devices)

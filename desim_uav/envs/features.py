@@ -30,9 +30,50 @@ decided) is the state at the start of the slot.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from desim_uav.model.grid import apply_move
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Where each block of the table above sits in the state vector of D devices and U UAVs.
+
+    The one place the layout is written down: the encoder, the per-device
+    network, reward shaping and the trained policy all slice the vector
+    through these fields (``x[layout.aoi]``, ...).
+    """
+
+    n_devices: int
+    n_uavs: int
+    aoi: slice = field(init=False)
+    prob: slice = field(init=False)
+    pos: slice = field(init=False)
+    delta: slice = field(init=False)
+    away: slice = field(init=False)
+    turn: slice = field(init=False)
+    taken: slice = field(init=False)
+    size: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        d, u = self.n_devices, self.n_uavs
+        ends = {"aoi": d, "prob": d, "pos": 2 * u, "delta": u, "away": u, "turn": u, "taken": d}
+        start = 0
+        for name, width in ends.items():
+            object.__setattr__(self, name, slice(start, start + width))
+            start += width
+        object.__setattr__(self, "size", start)
+
+    @classmethod
+    def from_sizes(cls, n_inputs: int, n_actions: int) -> StateLayout:
+        """The layout of a network with ``n_inputs`` state entries and ``n_actions`` = 5 (D + 1) outputs."""
+        d = n_actions // 5 - 1
+        layout = cls(d, (n_inputs - 3 * d) // 5)
+        if layout.size != n_inputs or n_actions != 5 * (d + 1):
+            raise ValueError(f"no state layout has {n_inputs} inputs and {n_actions} actions")
+        return layout
 
 
 def n_actions(n_devices: int) -> int:
@@ -49,10 +90,6 @@ def encode_action(device: int, move: int) -> int:
     return 5 * (int(device) + 1) + int(move)
 
 
-def state_size(n_devices: int, n_uavs: int) -> int:
-    return 3 * n_devices + 5 * n_uavs
-
-
 def encode(obs, a_max: int, cells: int, battery_quanta: int, turn: int | None, taken, moves=()) -> np.ndarray:
     """The float32 state vector of the table above; ``turn`` None gives the global view.
 
@@ -60,7 +97,7 @@ def encode(obs, a_max: int, cells: int, battery_quanta: int, turn: int | None, t
     """
     out = encode_shared(obs, a_max, cells, battery_quanta)
     pos = moved_positions(obs, moves, cells)
-    return with_turn(out, len(obs.tolist("aoi")), len(obs.tolist("uav_cell")), turn, taken, pos)
+    return with_turn(out, StateLayout(len(obs.tolist("aoi")), len(obs.tolist("uav_cell"))), turn, taken, pos)
 
 
 def moved_positions(obs, moves, cells: int) -> list[float]:
@@ -83,18 +120,18 @@ def moved_positions(obs, moves, cells: int) -> list[float]:
     return out
 
 
-def with_turn(shared: np.ndarray, d: int, u: int, turn: int | None, taken, moved=()) -> np.ndarray:
+def with_turn(shared: np.ndarray, layout: StateLayout, turn: int | None, taken, moved=()) -> np.ndarray:
     """A copy of the slot's shared state with the deciding-UAV and taken blocks filled in.
 
     ``moved`` (:func:`moved_positions`) overwrites the positions of the UAVs that already decided.
     """
     out = shared.copy()
     if len(moved):
-        out[2 * d : 2 * d + len(moved)] = moved
-    o = 2 * d + 4 * u
+        o = layout.pos.start
+        out[o : o + len(moved)] = moved
     if turn is not None:
-        out[o + turn] = 1.0
-    o += u
+        out[layout.turn.start + turn] = 1.0
+    o = layout.taken.start
     for dev in taken:
         out[o + dev] = 1.0
     return out

@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from desim_uav.envs.core import EnvCore
-from desim_uav.envs.features import decode, n_actions, state_size
+from desim_uav.envs.features import StateLayout, decode, n_actions
 
 
 class UavAoIEnv(gym.Env):
@@ -42,7 +42,7 @@ class UavAoIEnv(gym.Env):
         self.core = EnvCore(scenario, predictor, horizon)
         d, u = self.core.n_devices, self.core.n_uavs
         self.action_space = spaces.Discrete(n_actions(d))
-        self.observation_space = spaces.Box(0.0, 1.0, shape=(state_size(d, u),), dtype=np.float32)
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(StateLayout(d, u).size,), dtype=np.float32)
         self._turn = 0
         self._actions: list[list[int]] = []
         self._taken: list[int] = []

@@ -9,7 +9,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from desim_uav.envs.core import EnvCore
-from desim_uav.envs.features import decode, n_actions, state_size
+from desim_uav.envs.features import StateLayout, decode, n_actions
 
 
 class UavAoIParallelEnv(ParallelEnv):
@@ -34,10 +34,10 @@ class UavAoIParallelEnv(ParallelEnv):
         self.agents: list[str] = []
         # one space object per agent, returned every time, as PettingZoo asks
         self.observation_spaces = {
-            a: spaces.Box(0.0, 1.0, shape=(state_size(d, u),), dtype=np.float32) for a in self.possible_agents
+            a: spaces.Box(0.0, 1.0, shape=(StateLayout(d, u).size,), dtype=np.float32) for a in self.possible_agents
         }
         self.action_spaces = {a: spaces.Discrete(n_actions(d)) for a in self.possible_agents}
-        self.state_space = spaces.Box(0.0, 1.0, shape=(state_size(d, u),), dtype=np.float32)
+        self.state_space = spaces.Box(0.0, 1.0, shape=(StateLayout(d, u).size,), dtype=np.float32)
         self._rng = np.random.default_rng()
 
     def observation_space(self, agent: str) -> spaces.Box:

@@ -33,6 +33,8 @@ from __future__ import annotations
 from typing import Any
 
 from desim_uav.errors import DesimError
+from desim_uav.scenario.build import scenario_from_dict
+from desim_uav.scenario.schema import Scenario
 
 _PAPER: dict[str, Any] = {"name": "paper"}
 
@@ -102,6 +104,4 @@ def preset_dict(name: str) -> dict[str, Any]:
 
 def preset(name: str) -> Any:
     """The validated :class:`~desim_uav.scenario.schema.Scenario` of preset ``name``."""
-    from desim_uav.scenario.build import scenario_from_dict
-
-    return scenario_from_dict(preset_dict(name), base=None)
+    return scenario_from_dict(preset_dict(name), None, Scenario)

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from desim_uav.scenario.build import apply_dotted, scenario_from_dict
 from desim_uav.scenario.validate import validate_scenario
 
 
@@ -270,17 +271,13 @@ class Scenario:
 
         Unknown keys, wrong types and every other problem are reported together.
         """
-        from desim_uav.scenario.build import scenario_from_dict
-
-        return scenario_from_dict(data, base=None)
+        return scenario_from_dict(data, None, cls)
 
     def override(self, changes: dict[str, Any]) -> Scenario:
         """A new validated scenario with dotted keys replaced, e.g. ``{"uav.count": 4}``."""
-        from desim_uav.scenario.build import apply_dotted, scenario_from_dict
-
         data = self.to_dict()
         apply_dotted(data, changes)
-        return scenario_from_dict(data, base=None)
+        return scenario_from_dict(data, None, type(self))
 
 
 def _plain(value: Any) -> Any:

@@ -10,6 +10,7 @@ from typing import Any
 from desim_uav.errors import DesimError, ScenarioError
 from desim_uav.scenario.build import scenario_from_dict
 from desim_uav.scenario.presets import preset, preset_dict, preset_names
+from desim_uav.scenario.schema import SECTIONS, Scenario
 
 
 def load_scenario(source: Any) -> Any:
@@ -18,12 +19,10 @@ def load_scenario(source: Any) -> Any:
     A TOML file may begin with ``base = "paper"`` (any preset); every key it
     sets overrides the preset, every other key comes from the preset.
     """
-    from desim_uav.scenario.schema import Scenario
-
     if isinstance(source, Scenario):
         return source
     if isinstance(source, dict):
-        return scenario_from_dict(source, base=None)
+        return scenario_from_dict(source, None, Scenario)
     text = str(source)
     path = Path(text)
     if text in preset_names():
@@ -53,7 +52,7 @@ def load_toml(path: Path) -> Any:
             [f"base: unknown preset {base_name!r}; choose one of {', '.join(preset_names())}"]
         )
     data.setdefault("name", path.stem)
-    return scenario_from_dict(data, base=preset_dict(base_name))
+    return scenario_from_dict(data, preset_dict(base_name), Scenario, base_name)
 
 
 def _toml_value(v: Any) -> str:
@@ -93,8 +92,6 @@ def _toml_string(text: str) -> str:
 def dump_toml(sc: Any, with_docs: bool = True) -> str:
     """The fully resolved scenario as TOML that :func:`load_scenario` reads back identically."""
     from dataclasses import fields
-
-    from desim_uav.scenario.schema import SECTIONS
 
     lines = [f"name = {_toml_value(sc.name)}", f"seed = {sc.seed}", ""]
     for sec in SECTIONS:

@@ -8,14 +8,11 @@ builder are merged into the same list before construction.
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import fields, is_dataclass
 from numbers import Real
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from desim_uav.errors import ScenarioError
-
-if TYPE_CHECKING:
-    from desim_uav.scenario.schema import Scenario
 
 ACTIVATION_GENERATORS = ("sparse", "uniform", "one_per_device")
 
@@ -31,9 +28,13 @@ def _is_int(x: Any) -> bool:
 class _Checker:
     def __init__(self) -> None:
         self.errors: list[str] = []
+        self._paths: set[str] = set()
 
     def err(self, path: str, msg: str) -> None:
-        self.errors.append(f"{path}: {msg}")
+        """Record a problem; one per field path (a wrong type is not reported again by a range check)."""
+        if path not in self._paths:
+            self._paths.add(path)
+            self.errors.append(f"{path}: {msg}")
 
     def finite(self, path: str, x: Any) -> bool:
         if not _is_num(x):
@@ -120,17 +121,17 @@ def _check_holding(c: _Checker, e: Any) -> None:
                 )
 
 
-def validate_scenario(sc: Scenario) -> None:
+def validate_scenario(sc: Any) -> None:
     """Raise :class:`ScenarioError` listing every problem of ``sc``; return ``None`` if valid."""
     c = _Checker()
     if not _is_int(sc.seed) or sc.seed < 0:
         c.err("seed", f"must be a whole number >= 0, got {sc.seed!r}")
 
     # every numeric field must be finite, string fields must be one of their choices
-    from desim_uav.scenario.schema import SECTIONS
-
-    for sec in SECTIONS:
-        obj = getattr(sc, sec)
+    for section in fields(sc):
+        obj, sec = getattr(sc, section.name), section.name
+        if not is_dataclass(obj):
+            continue
         for f in fields(obj):
             v = getattr(obj, f.name)
             path = f"{sec}.{f.name}"

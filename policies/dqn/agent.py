@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from desim_uav.envs.features import (
+    StateLayout,
     action_mask,
     cell_fraction,
     decode,
@@ -21,7 +22,8 @@ from desim_uav.observation import Observation, PolicyContext
 from policies.base import Policy
 from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
-from policies.dqn.network import build_q_network, masked_argmax, numpy_forward
+from policies.dqn.layers import masked_argmax
+from policies.dqn.network import build_q_network
 
 
 class DqnPolicy(Policy):
@@ -42,7 +44,7 @@ class DqnPolicy(Policy):
         self.predictor = predictor
         self.name = str(run_dir)
         self.use_torch = use_torch
-        self._forward = numpy_forward(self.q)
+        self._forward = self.q.numpy_forward()
 
     def q_values(self, x: np.ndarray) -> np.ndarray:
         """Q(s, .) for one float32 state, in numpy."""
@@ -56,16 +58,14 @@ class DqnPolicy(Policy):
         acts with its best-scoring weights, ``best.pt``; ``weights="last"`` takes the last
         weights of any run, ``weights="best"`` insists on ``best.pt``.
         """
-        from policies.dqn.selection import BEST_FILENAME
-
         run_dir = Path(run_dir)
         if weights not in ("auto", "best", "last"):
             raise DesimError(f"weights: expected 'auto', 'best' or 'last', got {weights!r}")
-        best = run_dir / BEST_FILENAME
+        best = run_dir / checkpoint.BEST_FILENAME
         if weights == "best" and not best.exists():
-            raise DesimError(f"{run_dir}: no {BEST_FILENAME}; train with --set eval_every=N to keep the best weights")
+            raise DesimError(f"{run_dir}: no {checkpoint.BEST_FILENAME}; train with --set eval_every=N to keep the best weights")
         if weights == "best" or (weights == "auto" and best.exists()):  # best.pt: only eval_every > 0 writes it
-            name = BEST_FILENAME
+            name = checkpoint.BEST_FILENAME
         elif (run_dir / checkpoint.POLICY_FILENAME).exists():
             name = checkpoint.POLICY_FILENAME
         else:
@@ -79,7 +79,8 @@ class DqnPolicy(Policy):
 
     def _reset(self, context: PolicyContext) -> None:
         sc = context.scenario
-        expect = 3 * context.n_devices + 5 * context.n_uavs
+        layout = StateLayout(context.n_devices, context.n_uavs)
+        expect = layout.size
         if expect != self.n_inputs:
             raise DesimError(
                 f"{self.name} was trained for a state of {self.n_inputs} inputs, but this scenario "
@@ -94,6 +95,7 @@ class DqnPolicy(Policy):
                     "scenario's; evaluate it on the layout it was trained on, or train one for this scenario"
                 )
         self._enc = (sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
+        self._layout = layout
         self._D, self._U = context.n_devices, context.n_uavs
         torch.set_num_threads(1)
 
@@ -104,7 +106,7 @@ class DqnPolicy(Policy):
         shared = encode_shared(obs, *self._enc)
         for u in range(self._U):
             # as the Gymnasium env builds it: earlier UAVs at their post-move cells, their devices taken
-            x = with_turn(shared, self._D, self._U, u, taken, moved_positions(obs, moves, self._enc[1]))
+            x = with_turn(shared, self._layout, u, taken, moved_positions(obs, moves, self._enc[1]))
             invalid = action_mask(obs, u, taken, self._D) == 0
             if self.use_torch:
                 with torch.inference_mode():

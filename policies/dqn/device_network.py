@@ -60,7 +60,7 @@ Delta, away            the deciding UAV's energy margin and away flag
 x_d, y_d               the device's own cell, / (cells - 1)
 =====================  ==============================================
 
-:func:`device_forward_numpy` is the same forward pass in numpy for one state
+:meth:`DeviceQNetwork.numpy_forward` is the same forward pass in numpy for one state
 (the acting path), equal to the torch module within float32 (tested).
 """
 
@@ -70,8 +70,9 @@ import numpy as np
 import torch
 from torch import nn
 
+from desim_uav.envs.features import StateLayout
 from desim_uav.model.grid import MOVES
-from policies.dqn.network import linear_views
+from policies.dqn.layers import linear_views
 
 N_FEATURES = 12
 _OTHER_FAR = 4.0  # added to the deciding UAV's own distance so that the min skips it
@@ -84,6 +85,7 @@ class DeviceQNetwork(nn.Module):
         super().__init__()
         self.decomposed = bool(decomposed)
         self.n_devices, self.n_uavs = int(n_devices), int(n_uavs)
+        self.layout = StateLayout(self.n_devices, self.n_uavs)
         cells = np.zeros((n_devices, 2)) if device_cells is None else np.asarray(device_cells, dtype=float)
         self.register_buffer("device_cells", torch.as_tensor(cells, dtype=torch.float32).reshape(n_devices, 2))
         self.move_features = bool(move_features)
@@ -91,8 +93,7 @@ class DeviceQNetwork(nn.Module):
             steps = MOVES / max(int(grid_cells) - 1, 1)
             self.register_buffer("move_steps", torch.as_tensor(steps, dtype=torch.float32))
         h = int(width)
-        n_in = 3 * n_devices + 5 * n_uavs
-        self.ctx = nn.Sequential(nn.Linear(n_in, h), nn.ReLU(), nn.Linear(h, h))
+        self.ctx = nn.Sequential(nn.Linear(self.layout.size, h), nn.ReLU(), nn.Linear(h, h))
         self.enc = nn.Linear(N_FEATURES, h)
         self.head = nn.Sequential(nn.Linear(h, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(),
                                   nn.Linear(h, 15 if self.decomposed else 5))
@@ -101,12 +102,11 @@ class DeviceQNetwork(nn.Module):
 
     def features(self, s: torch.Tensor) -> torch.Tensor:
         """phi_d(s) of the module docstring, (B, D, N_FEATURES)."""
-        d, u = self.n_devices, self.n_uavs
+        d, u, lay = self.n_devices, self.n_uavs, self.layout
         b = s.shape[0]
-        aoi, prob = s[:, :d], s[:, d : 2 * d]
-        pos = s[:, 2 * d : 2 * d + 2 * u].reshape(b, u, 2)
-        delta, away = s[:, 2 * d + 2 * u : 2 * d + 3 * u], s[:, 2 * d + 3 * u : 2 * d + 4 * u]
-        turn, taken = s[:, 2 * d + 4 * u : 2 * d + 5 * u], s[:, 2 * d + 5 * u :]
+        aoi, prob, taken = s[:, lay.aoi], s[:, lay.prob], s[:, lay.taken]
+        pos = s[:, lay.pos].reshape(b, u, 2)
+        delta, away, turn = s[:, lay.delta], s[:, lay.away], s[:, lay.turn]
         dev = self.device_cells
         me = (turn[:, :, None] * pos).sum(1)
         rel = dev[None] - me[:, None]
@@ -120,9 +120,8 @@ class DeviceQNetwork(nn.Module):
 
     def move_distances(self, s: torch.Tensor) -> torch.Tensor:
         """(B, D, 5, 2): [L1_dm, L2_dm] of the module docstring (``move_features`` only)."""
-        d, u = self.n_devices, self.n_uavs
-        pos = s[:, 2 * d : 2 * d + 2 * u].reshape(s.shape[0], u, 2)
-        turn = s[:, 2 * d + 4 * u : 2 * d + 5 * u]
+        pos = s[:, self.layout.pos].reshape(s.shape[0], self.n_uavs, 2)
+        turn = s[:, self.layout.turn]
         me = (turn[:, :, None] * pos).sum(1)
         after = me[:, None, :] + self.move_steps[None]  # (B, 5, 2)
         off = self.device_cells[None, :, None, :] - after[:, None]  # (B, D, 5, 2)
@@ -171,60 +170,62 @@ class DeviceQNetwork(nn.Module):
         glob = q[torch.arange(b), row, 10 + m]
         return torch.cat([torch.where(served, serve, skip), glob[:, None]], 1)
 
+    def numpy_forward(self):
+        """A function x -> Q(x, .) for one float32 state, on numpy *views* of the parameters
+        (so it follows the optimiser's in-place updates, :func:`~policies.dqn.layers.linear_views`).
 
-def device_numpy_forward(net: DeviceQNetwork):
-    """A function x -> Q(x, .) for one float32 state, on numpy *views* of ``net``'s parameters
-    (so it follows the optimiser's in-place updates, like :func:`policies.dqn.network.numpy_layers`).
-
-    Written for few numpy calls (each costs ≈ 1 µs here, more than its arithmetic at D ≈ 10): the
-    per-device columns go into one preallocated block, and the features that are the same for
-    every device (the deciding UAV's Δ and away flag) or constant (the device cells) enter the
-    encoder as one vector and one matrix product instead of as columns.
-    """
-    d, u = net.n_devices, net.n_uavs
-    dev = net.device_cells.numpy()
-    dev_b = np.ascontiguousarray(dev[None])  # (1, D, 2)
-    (c1, cb1), (c2, cb2) = linear_views(net.ctx)
-    we, be = net.enc.weight.detach().numpy().T, net.enc.bias.detach().numpy()
-    w_var, w_delta, w_away, w_cells = we[:8], we[8], we[9], we[10:12]
-    (h1, hb1), (h2, hb2), (h3, hb3) = linear_views(net.head)
-    relu = np.maximum
-    o_pos, o_delta, o_away, o_turn, o_taken = 2 * d, 2 * d + 2 * u, 2 * d + 3 * u, 2 * d + 4 * u, 2 * d + 5 * u
-    phi = np.empty((8, d), dtype=np.float32)  # rows: the first 8 features of the module docstring
-    pre = np.empty((d + 1, we.shape[1]), dtype=np.float32)  # encoder input of 'nobody' (row 0) and the devices
-    moves, decomposed = net.move_features, net.decomposed
-    if moves:
-        mk, mkb = net.move_coef.weight.detach().numpy().T, net.move_coef.bias.detach().numpy()
-        steps = net.move_steps.numpy()
-        dev_m = np.ascontiguousarray(dev[:, None, :] - steps[None])  # (D, 5, 2): device minus move, per pair
-
-    def forward(x: np.ndarray) -> np.ndarray:
-        pos = x[o_pos:o_delta].reshape(u, 2)
-        turn = x[o_turn:o_taken]
-        rel = dev - turn @ pos
-        phi[0] = x[:d]
-        phi[1] = x[d:o_pos]
-        phi[2] = x[o_taken:]
-        np.multiply(phi[0], phi[1], out=phi[3])
-        phi[4:6] = rel.T
-        np.abs(rel).sum(1, out=phi[6])
-        dist = np.abs(dev_b - pos[:, None]).sum(-1)
-        dist += turn[:, None] * _OTHER_FAR
-        np.minimum(dist.min(0), _OTHER_CAP, out=phi[7])
-        c = relu(x @ c1 + cb1, 0.0) @ c2 + cb2
-        shared = c + be + (turn @ x[o_delta:o_away]) * w_delta + (turn @ x[o_away:o_turn]) * w_away
-        pre[0] = shared  # 'nobody': all its features are 0 but Delta and away, which 'shared' holds
-        pre[1:] = phi.T @ w_var + dev @ w_cells + shared
-        e = relu(pre, 0.0)
-        q = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3  # (D + 1, 5), or (D + 1, 15) decomposed
+        Written for few numpy calls (each costs ≈ 1 µs here, more than its arithmetic at D ≈ 10): the
+        per-device columns go into one preallocated block, and the features that are the same for
+        every device (the deciding UAV's Δ and away flag) or constant (the device cells) enter the
+        encoder as one vector and one matrix product instead of as columns.
+        """
+        net, lay = self, self.layout
+        d, u = net.n_devices, net.n_uavs
+        dev = net.device_cells.numpy()
+        dev_b = np.ascontiguousarray(dev[None])  # (1, D, 2)
+        (c1, cb1), (c2, cb2) = linear_views(net.ctx)
+        we, be = net.enc.weight.detach().numpy().T, net.enc.bias.detach().numpy()
+        w_var, w_delta, w_away, w_cells = we[:8], we[8], we[9], we[10:12]
+        (h1, hb1), (h2, hb2), (h3, hb3) = linear_views(net.head)
+        relu = np.maximum
+        o_pos, o_delta, o_away, o_turn, o_taken = (lay.pos.start, lay.delta.start, lay.away.start, lay.turn.start,
+                                                    lay.taken.start)
+        s_aoi, s_prob = lay.aoi, lay.prob
+        phi = np.empty((8, d), dtype=np.float32)  # rows: the first 8 features of the module docstring
+        pre = np.empty((d + 1, we.shape[1]), dtype=np.float32)  # encoder input of 'nobody' (row 0) and the devices
+        moves, decomposed = net.move_features, net.decomposed
         if moves:
-            off = dev_m - turn @ pos  # (D, 5, 2)
-            k = e[1:] @ mk + mkb  # (D, 2)
-            q[1:, :5] += np.abs(off).sum(-1) * k[:, :1] + (off * off).sum(-1) * k[:, 1:]
-        if decomposed:  # DeviceQNetwork.total for one state
-            total = q[:, 10:] + q[1:, 5:10].sum(0)
-            total[1:] += q[1:, :5] - q[1:, 5:10]
-            return total.ravel()
-        return q.ravel()
+            mk, mkb = net.move_coef.weight.detach().numpy().T, net.move_coef.bias.detach().numpy()
+            steps = net.move_steps.numpy()
+            dev_m = np.ascontiguousarray(dev[:, None, :] - steps[None])  # (D, 5, 2): device minus move, per pair
 
-    return forward
+        def forward(x: np.ndarray) -> np.ndarray:
+            pos = x[o_pos:o_delta].reshape(u, 2)
+            turn = x[o_turn:o_taken]
+            rel = dev - turn @ pos
+            phi[0] = x[s_aoi]
+            phi[1] = x[s_prob]
+            phi[2] = x[o_taken:]
+            np.multiply(phi[0], phi[1], out=phi[3])
+            phi[4:6] = rel.T
+            np.abs(rel).sum(1, out=phi[6])
+            dist = np.abs(dev_b - pos[:, None]).sum(-1)
+            dist += turn[:, None] * _OTHER_FAR
+            np.minimum(dist.min(0), _OTHER_CAP, out=phi[7])
+            c = relu(x @ c1 + cb1, 0.0) @ c2 + cb2
+            shared = c + be + (turn @ x[o_delta:o_away]) * w_delta + (turn @ x[o_away:o_turn]) * w_away
+            pre[0] = shared  # 'nobody': all its features are 0 but Delta and away, which 'shared' holds
+            pre[1:] = phi.T @ w_var + dev @ w_cells + shared
+            e = relu(pre, 0.0)
+            q = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3  # (D + 1, 5), or (D + 1, 15) decomposed
+            if moves:
+                off = dev_m - turn @ pos  # (D, 5, 2)
+                k = e[1:] @ mk + mkb  # (D, 2)
+                q[1:, :5] += np.abs(off).sum(-1) * k[:, :1] + (off * off).sum(-1) * k[:, 1:]
+            if decomposed:  # DeviceQNetwork.total for one state
+                total = q[:, 10:] + q[1:, 5:10].sum(0)
+                total[1:] += q[1:, :5] - q[1:, 5:10]
+                return total.ravel()
+            return q.ravel()
+
+        return forward

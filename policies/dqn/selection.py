@@ -29,13 +29,15 @@ from pathlib import Path
 from typing import Any
 
 from desim_uav.atomic import atomic_write_text
+from desim_uav.metrics import summarize
+from desim_uav.simulation import simulate
 from policies.dqn import checkpoint
+from policies.dqn.agent import DqnPolicy
 from policies.dqn.callbacks import Callback
+from policies.dqn.checkpoint import BEST_FILENAME, EVAL_LOG
 
 #: the first held-out seed; evaluation i of a set uses EVAL_SEED + i
 EVAL_SEED = 7_000_000
-BEST_FILENAME = "best.pt"
-EVAL_LOG = "eval.csv"
 
 
 class BestSelector(Callback):
@@ -68,10 +70,6 @@ class BestSelector(Callback):
 
     def evaluate(self, q, step: int, meta: dict) -> float:
         """Score the current weights of ``q``; keep them in ``best.pt`` if they are the best so far."""
-        from analysis.metrics import summarize
-        from desim_uav.simulation import simulate
-        from policies.dqn.agent import DqnPolicy
-
         policy = DqnPolicy(q, self.n_inputs, self.predictor, str(self.run_dir))
         runs = [summarize(simulate(self.scenario, policy, self.slots, seed=EVAL_SEED + i, predictor=self.predictor))
                 for i in range(self.episodes)]

@@ -17,16 +17,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from desim_uav.envs.features import StateLayout
 from policies.dqn.callbacks import Callback
 
 
 class Shaping(Callback):
-    def __init__(self, coef: float, n_devices: int, a_max: int):
-        self.scale = -float(coef) * float(a_max) / float(n_devices)  # the state holds A_d / A_max
-        self.d = int(n_devices)
+    def __init__(self, coef: float, layout: StateLayout, a_max: int):
+        self.scale = -float(coef) * float(a_max) / float(layout.n_devices)  # the state holds A_d / A_max
+        self.aoi = layout.aoi
 
     def potential(self, obs: np.ndarray) -> float:
-        return self.scale * float(obs[: self.d].sum(dtype=np.float64))
+        return self.scale * float(obs[self.aoi].sum(dtype=np.float64))
 
     def __call__(self, reward: float, obs: np.ndarray, next_obs: np.ndarray, discount: float) -> float:
         """r + discount Phi(s') - Phi(s)."""
@@ -34,8 +35,8 @@ class Shaping(Callback):
 
     def device_terms(self, obs: np.ndarray, next_obs: np.ndarray, discount: float) -> np.ndarray:
         """F split over the devices (Phi is a sum over them): (D,), summing to F (reward decomposition)."""
-        d = self.d
-        return self.scale * (discount * next_obs[:d].astype(np.float64) - obs[:d])
+        aoi = self.aoi
+        return self.scale * (discount * next_obs[aoi].astype(np.float64) - obs[aoi])
 
     def learner_reward(self, reward, parts, obs, next_obs, discount):
         if parts is not None:

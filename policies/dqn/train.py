@@ -40,12 +40,13 @@ from desim_uav.errors import DesimError
 from desim_uav.scenario import dump_toml, load_scenario
 from policies.dqn import checkpoint
 from policies.dqn.callbacks import Callback, TensorBoard
+from policies.dqn.checkpoint import BEST_FILENAME, EVAL_LOG
 from policies.dqn.config import DqnConfig
 from policies.dqn.demo import Demonstrations
-from policies.dqn.network import QNetwork, build_q_network, numpy_forward
+from policies.dqn.network import QNetwork, build_q_network
 from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
-from policies.dqn.selection import BEST_FILENAME, EVAL_LOG, BestSelector
+from policies.dqn.selection import BestSelector
 from policies.dqn.shaping import Shaping
 from policies.dqn.update import linear_layers, td_loss_autograd, td_loss_decomposed, td_update
 
@@ -119,7 +120,7 @@ def train(
     if demo_steps:  # the first demo_steps steps acted by greedy (demo.py)
         callbacks.append(Demonstrations(cfg.demo, env.core, demo_steps))
     if cfg.shaping:  # potential-based shaping of the learner's rewards (shaping.py)
-        callbacks.append(Shaping(cfg.shaping, env.core.n_devices, sc.aoi.a_max))
+        callbacks.append(Shaping(cfg.shaping, env.core.layout, sc.aoi.a_max))
     if cfg.eval_every:  # held-out evaluations and best.pt (selection.py)
         callbacks.append(BestSelector(sc, predictor, cfg.eval_every, cfg.eval_episodes, cfg.eval_slots, run_dir, n_in))
     if board is not None:
@@ -155,7 +156,7 @@ def train(
     _truncate_log(log_path, log_rows)
     if board is not None:
         board.open(step)
-    q_forward = numpy_forward(q)
+    q_forward = q.numpy_forward()
     demo_loss = (cfg.demo_margin, cfg.demo_weight) if demo_steps else None
     if isinstance(q, QNetwork):  # Table I's MLP: the gradient by hand (update.py)
         q_layers, target_layers = linear_layers(q), linear_layers(target)

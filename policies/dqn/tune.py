@@ -29,9 +29,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from analysis.metrics import summarize
 from desim_uav.atomic import atomic_write_text
 from desim_uav.errors import DesimError
+from desim_uav.metrics import summarize
 from desim_uav.model.reward import power_in_reward_unit
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import simulate

@@ -26,7 +26,8 @@ import torch
 from torch import nn
 
 from policies.dqn.demo import add_margin_gradient, margin_loss
-from policies.dqn.network import QNetwork, masked_argmax, masked_max
+from policies.dqn.layers import masked_argmax, masked_max
+from policies.dqn.network import QNetwork
 
 _NEG = torch.finfo(torch.float32).min
 

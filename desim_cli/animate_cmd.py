@@ -5,8 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from desim_uav.cli.args import nonneg_int, positive_int
-from desim_uav.cli.progress import slot_progress
+from desim_cli.args import nonneg_int, positive_int
+from desim_cli.progress import slot_progress
 from desim_uav.errors import DesimError
 from desim_uav.prediction import predictor_names
 
@@ -53,7 +53,7 @@ def _check_out(text: str) -> Path:
 def cmd_animate(args) -> int:
     from analysis.animation import RunFrames, frame_slots, write_gif
     from analysis.experiment import run_once
-    from desim_uav.cli.run_cmds import _resolve
+    from desim_cli.run_cmds import _resolve
 
     out = _check_out(args.out)
     sc, slots, seed = _resolve(args)

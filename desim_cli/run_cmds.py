@@ -7,10 +7,10 @@ import io
 import json
 from pathlib import Path
 
+from desim_cli.args import nonneg_int, policy_list, positive_int
+from desim_cli.output import print_comparison, print_json, print_summary
+from desim_cli.progress import slot_progress
 from desim_uav.atomic import atomic_write_text
-from desim_uav.cli.args import nonneg_int, policy_list, positive_int
-from desim_uav.cli.output import print_comparison, print_json, print_summary
-from desim_uav.cli.progress import slot_progress
 from desim_uav.errors import DesimError
 from desim_uav.prediction import predictor_names
 from desim_uav.scenario import load_scenario
@@ -74,9 +74,9 @@ def add_parsers(sub) -> None:
 
 
 def _resolve(args):
-    from analysis.experiment import parse_policy_spec
     from desim_uav.prediction import make_predictor
     from policies import make_policy
+    from policies.registry import parse_policy_spec
 
     sc = load_scenario(args.scenario)
     for spec in getattr(args, "policies", None) or [args.policy]:
@@ -125,7 +125,7 @@ def cmd_trace(args) -> int:
 def cmd_compare(args) -> int:
     from analysis.experiment import run_replications
     from analysis.plots import compare_figure, save_figure
-    from desim_uav.cli.output import _clean
+    from desim_cli.output import _clean
 
     sc, slots, seed = _resolve(args)
     out = Path(args.out or f"out/compare-{sc.name}")

@@ -1,7 +1,9 @@
-"""Ergodic metrics of Sec. VI, computed from a :class:`~desim_uav.recorder.RunRecord`.
+"""Ergodic metrics of Sec. VI-B, computed from a :class:`~desim_uav.recorder.RunRecord`.
 
 Nothing here runs inside the simulation: every number is derived from the
-per-slot arrays after the run.
+per-slot arrays after the run. They are the model's definitions of what a run
+scores, so the learners (held-out selection, the zeta tuner) and ``analysis``
+(replications, confidence intervals, figures) share this one module.
 """
 
 from __future__ import annotations
@@ -93,17 +95,3 @@ def summarize(record: Any, warmup: int | None = None) -> dict[str, float | int]:
         "recharge_trips": trips,
         "energy_j": float(a["cost"][w0:].sum() * quantum_j),
     }
-
-
-def pareto_efficient(costs) -> np.ndarray:
-    """Which rows of ``costs`` (n, m), every column to be minimised, no other row dominates.
-
-    Row j dominates row i when it is no worse in every column and better in one;
-    equal rows do not dominate each other (both stay efficient).
-    """
-    c = np.asarray(costs, dtype=float)
-    if c.ndim != 2:
-        raise ValueError(f"costs must be (n, m), got shape {c.shape}")
-    no_worse = (c[None, :, :] <= c[:, None, :]).all(axis=2)  # [i, j]: row j no worse than row i
-    better = (c[None, :, :] < c[:, None, :]).any(axis=2)
-    return ~(no_worse & better).any(axis=1)

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from desim_uav.cli.args import nonneg_int, positive_int
+from desim_cli.args import nonneg_int, positive_int
 from desim_uav.errors import DesimError
 from desim_uav.resources import peak_rss_mb
 
@@ -111,7 +111,7 @@ def cmd_predict(args) -> int:
     except OSError as exc:
         raise DesimError(f"cannot write {args.out!r}: {exc.strerror}; choose a writable path") from None
     if args.json:
-        from desim_uav.cli.output import print_json
+        from desim_cli.output import print_json
 
         print_json(info)
     else:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from desim_uav.cli.args import nonneg_int, positive_int
+from desim_cli.args import nonneg_int, positive_int
 from desim_uav.errors import DesimError
 
 DESCRIPTION = """\
@@ -105,7 +105,7 @@ def cmd_sweep(args) -> int:
 
 def cmd_run(args) -> int:
     from analysis.sweep import SweepInterrupted, open_sweep
-    from desim_uav.cli.progress import slot_progress
+    from desim_cli.progress import slot_progress
 
     sweep, notes = open_sweep(
         args.target, args.out, backend=args.backend, jobs=args.jobs, address=args.address,
@@ -136,7 +136,7 @@ def _error_line(err: dict) -> str:
 
 def cmd_status(args) -> int:
     from analysis.sweep import SweepStore
-    from desim_uav.cli.output import print_json
+    from desim_cli.output import print_json
 
     store = SweepStore(args.dir)
     st = store.status()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from desim_uav.cli.args import nonneg_int, positive_int
+from desim_cli.args import nonneg_int, positive_int
 from desim_uav.errors import DesimError
 
 
@@ -83,7 +83,7 @@ def add_parsers(sub) -> None:
 
 
 def cmd_train(args) -> int:
-    from desim_uav.cli.progress import slot_progress
+    from desim_cli.progress import slot_progress
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
@@ -121,7 +121,7 @@ def cmd_evaluate(args) -> int:
     from pathlib import Path
 
     from analysis.experiment import run_replications
-    from desim_uav.cli.output import print_json, print_summary
+    from desim_cli.output import print_json, print_summary
     from policies.dqn.agent import DqnPolicy, is_run_dir, run_config
 
     if not is_run_dir(args.run_dir):
@@ -138,8 +138,8 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from desim_uav.cli.output import print_json
-    from desim_uav.cli.progress import slot_progress
+    from desim_cli.output import print_json
+    from desim_cli.progress import slot_progress
     from policies.dqn.tune import parse_grid, tune
 
     grid = parse_grid(args.grid)

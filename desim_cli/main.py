@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from desim_uav import __version__
-from desim_uav.cli import (
+from desim_cli import (
     animate_cmd,
     figures_cmd,
     learn_cmds,
@@ -14,7 +13,8 @@ from desim_uav.cli import (
     scenario_cmd,
     sweep_cmd,
 )
-from desim_uav.cli.args import Parser, positive_int
+from desim_cli.args import Parser, positive_int
+from desim_uav import __version__
 from desim_uav.errors import DesimError
 
 DESCRIPTION = """\
@@ -48,7 +48,7 @@ def build_parser() -> Parser:
     sweep_cmd.add_parser(sub)
     animate_cmd.add_parser(sub)
     figures_cmd.add_parser(sub)
-    pol = sub.add_parser("policies", help="list the registered policies")
+    pol = sub.add_parser("policies", help="list the policies and the predictor each is fed")
     pol.set_defaults(func=cmd_policies)
     b = sub.add_parser(
         "bench",
@@ -67,17 +67,23 @@ def build_parser() -> Parser:
 
 
 def cmd_policies(args) -> int:
-    from policies import make_policy, policy_names
+    from policies import policy_names
+    from policies.registry import policy_class
 
+    print(f"{'policy':13s} {'fed by':11s} what it does")
     for name in policy_names():
-        doc = (type(make_policy(name)).__doc__ or "").strip().splitlines()[0]
-        print(f"{name:8s} {doc}")
+        cls = policy_class(name)
+        fed = "true W(t)" if cls.privileged else (cls.predictor or "scenario's")
+        doc = (cls.__doc__ or "").strip().splitlines()[0]
+        print(f"{name:13s} {fed:11s} {doc}")
+    print("\nName another predictor with POLICY@PREDICTOR (greedy@bayes) or --predictor; a trained run folder "
+          "is fed the predictor it was trained with.")
     return 0
 
 
 def cmd_bench(args) -> int:
     from analysis.bench import bench
-    from desim_uav.cli.output import print_json
+    from desim_cli.output import print_json
     from policies import make_policy
 
     make_policy(args.policy)
