@@ -9,5 +9,6 @@ The ergodic metrics themselves are :mod:`desim_uav.metrics`.
 from __future__ import annotations
 
 from analysis.confidence import ConfidenceInterval, t_interval
+from analysis.results import load_results
 
-__all__ = ["ConfidenceInterval", "t_interval"]
+__all__ = ["ConfidenceInterval", "load_results", "t_interval"]

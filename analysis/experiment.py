@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from analysis.confidence import aggregate
 from desim_uav.metrics import series, summarize
 from desim_uav.scenario import load_scenario
@@ -47,19 +49,26 @@ def run_replications(
     replications: int,
     *,
     progress: Callable[[int], None] | None = None,
-    keep_series: bool = False,
+    keep_series: str | None = None,
     warmup: int | None = None,
     predictor: str | None = None,
 ) -> dict[str, Any]:
     """``replications`` runs with seeds ``seed .. seed+R-1``; means, t-intervals and per-run values.
 
     ``progress`` receives the number of slots finished so far, over all replications.
+    ``keep_series``: ``"first"`` adds ``_series``, the per-slot series of
+    :func:`desim_uav.metrics.series` of the first replication; ``"all"`` adds
+    ``_curves``, each series as an (R, T') array, one row per replication (for
+    pointwise bands), and then ``ci95`` and ``replications`` are there even for R = 1.
+    With one replication and no ``"all"`` the means are the run's own values.
     """
+    if keep_series not in (None, "first", "all"):
+        raise ValueError(f"keep_series: None, 'first' or 'all', got {keep_series!r}")
     sc = load_scenario(scenario)
     n = sc.sim.slots if slots is None else slots
     pol, pred = resolve_policy(policy, predictor)  # once: a run folder is read from disk once
     summaries = []
-    first_series = None
+    kept: dict[str, list] = {}
     used_predictor = None
     for r in range(replications):
         base = r * n
@@ -68,8 +77,9 @@ def run_replications(
         used_predictor = rec.meta["predictor"]
         summ = {"seed": seed + r, **summ}
         summaries.append(summ)
-        if keep_series and r == 0:
-            first_series = series(rec, warmup)
+        if keep_series == "all" or (keep_series == "first" and r == 0):
+            for key, values in series(rec, warmup).items():
+                kept.setdefault(key, []).append(values)
         if progress:
             progress(base + n)
     out: dict[str, Any] = {
@@ -79,13 +89,15 @@ def run_replications(
         "slots": n,
         "seed": seed,
     }
-    if replications == 1:
+    if replications == 1 and keep_series != "all":
         out.update({k: v for k, v in summaries[0].items() if k != "seed"})
     else:
         agg = aggregate([{k: v for k, v in s.items() if k != "seed"} for s in summaries])
         agg["replications"] = summaries
         out.update(agg)
     out["n_replications"] = replications
-    if keep_series:
-        out["_series"] = first_series
+    if keep_series == "first":
+        out["_series"] = {k: v[0] for k, v in kept.items()}
+    elif keep_series == "all":
+        out["_curves"] = {k: np.stack(v) for k, v in kept.items()}
     return out

@@ -47,8 +47,8 @@ def cmd_figures(args) -> int:
 
     from desim_uav.errors import DesimError
     from paper_figures import check_names, run_all
-    from paper_figures.common import progress_bars
     from paper_figures.profiles import get_profile
+    from paper_figures.runner import progress_bars
 
     if args.only:
         check_names(args.only)  # fail before any work

@@ -141,7 +141,7 @@ def cmd_compare(args) -> int:
             pcb = (lambda k, base=base: cb(base + k)) if cb else None
             results.append(
                 run_replications(
-                    sc, name, slots, seed, args.replications, progress=pcb, keep_series=True,
+                    sc, name, slots, seed, args.replications, progress=pcb, keep_series="first",
                     warmup=args.warmup, predictor=args.predictor,
                 )
             )

@@ -27,7 +27,7 @@ def check_names(names) -> list[str]:
 def run_all(profile, out_dir: str | Path, only=None, progress=None) -> dict[str, list[Path]]:
     """Run the figure scripts (all, or ``only`` those named) and return the files each wrote."""
     names = check_names(only) if only else list(FIGURES)
-    from paper_figures.common import OVERALL, report
+    from paper_figures.runner import OVERALL, report
 
     written: dict[str, list[Path]] = {}
     for i, name in enumerate(names):

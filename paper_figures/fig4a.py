@@ -36,10 +36,10 @@ from desim_uav.prediction.kpi import mse_over_time, truths
 from desim_uav.prediction.synthetic import sample_activity
 from desim_uav.scenario import load_scenario
 from desim_uav.world import build_world
-from paper_figures import common
-from paper_figures.common import Progress
+from paper_figures import runner, style, writers
 from paper_figures.plotting import band, figure, finish
 from paper_figures.profiles import Profile
+from paper_figures.runner import Progress
 
 THRESHOLD = 0.005  # "after 12 time slots the MSE decreases to less than 0.5 %"
 CLAIM_SLOT = 12
@@ -148,15 +148,15 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     ax2.set_title(f"LSTM (64, 128, 64), D = 10, {profile.lstm_train_slots} training slots", fontsize=10)
     summary["lstm"] = {"epochs": len(rep.train_loss), "best_epoch": rep.best_epoch + 1, "seconds": rep.seconds,
                        "final_train_loss": rep.train_loss[-1], "best_val_loss": min(rep.val_loss)}
-    cap = common.caption(profile, extra=f"{profile.fa_traces} traces x {profile.fa_trace_slots} slots of the "
+    cap = style.caption(profile, extra=f"{profile.fa_traces} traces x {profile.fa_trace_slots} slots of the "
                          f"{profile.scenario} traffic, seeds {profile.eval_seed}.., bands: 95% t-intervals", dqn=False)
     written = finish(fig, [ax, ax2], out_dir / "fig4a", "Fig. 4a: FA MSE over time and LSTM losses", cap)
-    written.append(common.write_csv(out_dir / "fig4a_mse.csv", cols))
-    written.append(common.write_csv(out_dir / "fig4a_lstm.csv", {"epoch": ep, "train_loss": rep.train_loss,
+    written.append(writers.write_csv(out_dir / "fig4a_mse.csv", cols))
+    written.append(writers.write_csv(out_dir / "fig4a_lstm.csv", {"epoch": ep, "train_loss": rep.train_loss,
                                                                    "val_loss": rep.val_loss}))
-    written.append(common.write_json(out_dir / "fig4a_summary.json", summary))
+    written.append(writers.write_json(out_dir / "fig4a_summary.json", summary))
     return written
 
 
 if __name__ == "__main__":
-    raise SystemExit(common.script_main("fig4a", run))
+    raise SystemExit(runner.script_main("fig4a", run))

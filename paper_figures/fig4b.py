@@ -29,10 +29,10 @@ from desim_uav.recorder import atomic_savez
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import simulate
 from desim_uav.world import build_world
-from paper_figures import common
-from paper_figures.common import Progress
+from paper_figures import agent_cache, runner, style, writers
 from paper_figures.plotting import FORMATS, figure
 from paper_figures.profiles import Profile
+from paper_figures.runner import Progress
 from policies.registry import resolve_policy
 
 LOWER = [[-400.0, -400.0], [-200.0, -300.0], [0.0, -400.0], [200.0, -200.0], [400.0, -300.0]]
@@ -45,7 +45,7 @@ ACTIVATION = [[0.9, 0.2, 0.0]] * 5 + [[0.0, 0.4, 0.3]] * 5
 
 def scenario(profile: Profile):
     """The Fig. 4b scenario: the profile's, with the devices and traffic above and the profile's zeta."""
-    base = common.scenario_for(profile)
+    base = agent_cache.scenario_for(profile)
     return load_scenario(base).override({
         "name": f"{base.name}-fig4b", "devices.count": 10, "devices.positions": LOWER + UPPER,
         "events.count": 3, "events.eps_on": EPS_ON, "events.eps_off": EPS_OFF, "events.activation": ACTIVATION,
@@ -87,7 +87,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     """Fig. 4b: trajectories of 2 UAVs, lower devices more active."""
     out_dir = Path(out_dir)
     sc = scenario(profile)
-    drl = common.agent(profile, sc, profile.fig4b_predictor, out_dir, progress, label="fig4b: ")
+    drl = agent_cache.agent(profile, sc, profile.fig4b_predictor, out_dir, progress, label="fig4b: ")
     world = build_world(sc, profile.eval_seed)
     name = {"fa": "FA-DRL", "lstm": "LSTM-DRL", "bayes": "Bayes-DRL", "genie": "genie-DRL"}[profile.fig4b_predictor]
     fig, axes = figure(11.5, 5.4, ncols=2)
@@ -114,7 +114,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     fig.colorbar(sc_map, ax=axes, shrink=0.8, label="device activity P(w_d = 1)")
     handles, labels = axes[1].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=8, bbox_to_anchor=(0.45, 0.03))
-    cap = common.caption(profile, extra=f"one {profile.fig4b_slots}-slot episode, seed {profile.eval_seed}; "
+    cap = style.caption(profile, extra=f"one {profile.fig4b_slots}-slot episode, seed {profile.eval_seed}; "
                          f"zeta = ({profile.zeta[0]:g}, {profile.zeta[1]:g}); open circles: positions after the first slot")
     for ax in axes:
         ax.grid(alpha=0.2)
@@ -122,9 +122,9 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     fig.text(0.45, 0.0, cap, ha="center", va="top", fontsize=7, wrap=True)
     written = save_figure(fig, out_dir / "fig4b", FORMATS)
     written.append(atomic_savez(out_dir / "fig4b.npz", arrays))
-    written.append(common.write_json(out_dir / "fig4b_summary.json", summary))
+    written.append(writers.write_json(out_dir / "fig4b_summary.json", summary))
     return written
 
 
 if __name__ == "__main__":
-    raise SystemExit(common.script_main("fig4b", run))
+    raise SystemExit(runner.script_main("fig4b", run))

@@ -23,10 +23,11 @@ import numpy as np
 
 from analysis.confidence import paired_differences
 from analysis.figure_data import running_mean
-from paper_figures import common
-from paper_figures.common import BASELINES, COLORS, LABELS, Progress
+from paper_figures import agent_cache, eval_cache, runner, style, writers
 from paper_figures.plotting import band, figure, finish
 from paper_figures.profiles import Profile
+from paper_figures.runner import Progress
+from paper_figures.style import BASELINES, COLORS, LABELS
 
 METRICS = ("ergodic_age", "ergodic_power_w", "accumulative_regret", "mean_reward", "delivery_ratio")
 PANELS = (
@@ -61,18 +62,18 @@ def drl_label(predictor: str) -> str:
 
 def agents(profile: Profile, out_dir: Path, progress: Progress | None = None) -> dict[str, Path]:
     """The DRL agents of Fig. 8 at the profile's zeta, by predictor (trained once, cached)."""
-    sc = common.scenario_for(profile)
-    return {p: common.agent(profile, sc, p, out_dir, progress, label="fig8: ") for p in profile.drl_predictors}
+    sc = agent_cache.scenario_for(profile)
+    return {p: agent_cache.agent(profile, sc, p, out_dir, progress, label="fig8: ") for p in profile.drl_predictors}
 
 
 def evaluations(profile: Profile, out_dir: Path, progress: Progress | None = None) -> list[dict]:
     """RW first (the paired baseline), then the other baselines and the DRL agents."""
-    sc = common.scenario_for(profile)
+    sc = agent_cache.scenario_for(profile)
     runs = agents(profile, out_dir, progress)
     specs = [(LABELS[b], b, b) for b in BASELINES] + [(drl_label(p), str(r), r.name) for p, r in runs.items()]
     results = []
     for label, spec, key in specs:
-        res = common.evaluate(out_dir, sc, spec, profile.eval_slots, profile.eval_seed, profile.replications,
+        res = eval_cache.evaluate(out_dir, sc, spec, profile.eval_slots, profile.eval_seed, profile.replications,
                               progress, label="fig8: ", key=key)
         res["policy"] = label
         results.append(res)
@@ -85,7 +86,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     out_dir = Path(out_dir)
     results = evaluations(profile, out_dir, progress)
     t = np.arange(1, profile.eval_slots + 1)
-    cap = common.caption(profile, profile.replications, profile.eval_slots,
+    cap = style.caption(profile, profile.replications, profile.eval_slots,
                          f"{profile.scenario}, zeta = ({profile.zeta[0]:g}, {profile.zeta[1]:g})")
     written: list[Path] = []
     for name, key, title, ylabel, scale in PANELS:
@@ -102,7 +103,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
         ax.set_xlabel("time slot t")
         ax.set_ylabel(ylabel)
         written += finish(fig, [ax], out_dir / name, title, cap, legend_below=True)
-        written.append(common.write_csv(out_dir / f"{name}.csv", cols))
+        written.append(writers.write_csv(out_dir / f"{name}.csv", cols))
     written += _tables(profile, out_dir, results)
     return written
 
@@ -125,8 +126,8 @@ def _tables(profile: Profile, out_dir: Path, results: list[dict]) -> list[Path]:
         rows.append(row)
         summary[res["policy"]] = entry
     claims = {text: ordered(summary, metric, names) for text, (metric, names) in CLAIMS.items()}
-    out = [common.write_rows(out_dir / "fig8_ergodic.csv", header, rows)]
-    out.append(common.write_json(out_dir / "fig8_summary.json", {
+    out = [writers.write_rows(out_dir / "fig8_ergodic.csv", header, rows)]
+    out.append(writers.write_json(out_dir / "fig8_summary.json", {
         "profile": profile.name, "scenario": profile.scenario, "zeta": profile.zeta, "slots": profile.eval_slots,
         "replications": profile.replications, "train_episodes": profile.train_episodes, "horizon": profile.horizon,
         "policies": summary, "claims": claims,
@@ -135,4 +136,4 @@ def _tables(profile: Profile, out_dir: Path, results: list[dict]) -> list[Path]:
 
 
 if __name__ == "__main__":
-    raise SystemExit(common.script_main("fig8", run))
+    raise SystemExit(runner.script_main("fig8", run))

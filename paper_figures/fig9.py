@@ -26,10 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from analysis.pareto import pareto_efficient
-from paper_figures import common
-from paper_figures.common import BASELINES, COLORS, LABELS, Progress
+from paper_figures import agent_cache, eval_cache, runner, style, writers
 from paper_figures.plotting import figure, finish
 from paper_figures.profiles import Profile
+from paper_figures.runner import Progress
+from paper_figures.style import BASELINES, COLORS, LABELS
 
 PANELS = (("fig9a", "ergodic_age", "Fig. 9a: ergodic age", "ergodic age $A_e$ (slots)", 1.0),
           ("fig9b", "ergodic_power_w", "Fig. 9b: ergodic power", "ergodic power $P_e$ (nW)", 1e9))
@@ -50,17 +51,17 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     for pred in predictors:
         results[pred] = []
         for z in grid:
-            sc = common.scenario_for(profile, z)
-            run_dir = common.agent(profile, sc, pred, out_dir, progress, label="fig9: ")
-            results[pred].append(common.evaluate(out_dir, sc, str(run_dir), n, seed, reps, progress,
+            sc = agent_cache.scenario_for(profile, z)
+            run_dir = agent_cache.agent(profile, sc, pred, out_dir, progress, label="fig9: ")
+            results[pred].append(eval_cache.evaluate(out_dir, sc, str(run_dir), n, seed, reps, progress,
                                                  label="fig9: ", key=run_dir.name))
-    base_sc = common.scenario_for(profile)
-    baselines = {LABELS[b]: common.evaluate(out_dir, base_sc, b, n, seed, reps, progress, label="fig9: ")
+    base_sc = agent_cache.scenario_for(profile)
+    baselines = {LABELS[b]: eval_cache.evaluate(out_dir, base_sc, b, n, seed, reps, progress, label="fig9: ")
                  for b in BASELINES}
     rw = baselines["RW"]
     x = np.arange(len(grid))
     ticks = [f"({a:g}, {b:g})" for a, b in grid]
-    cap = common.caption(profile, reps, n, f"{profile.scenario}; RW: dashed line")
+    cap = style.caption(profile, reps, n, f"{profile.scenario}; RW: dashed line")
     written: list[Path] = []
     for name, key, title, ylabel, scale in PANELS:
         fig, (ax,) = figure()
@@ -98,8 +99,8 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
                                        for p in predictors}
     summary["lowest_regret_setting"] = {LABELS[p]: grid[int(np.argmin([r["accumulative_regret"] for r in results[p]]))]
                                         for p in predictors}
-    written.append(common.write_rows(out_dir / "fig9.csv", header, rows))
-    written.append(common.write_json(out_dir / "fig9_summary.json", summary))
+    written.append(writers.write_rows(out_dir / "fig9.csv", header, rows))
+    written.append(writers.write_json(out_dir / "fig9_summary.json", summary))
     return written
 
 
@@ -128,4 +129,4 @@ def _tradeoff(points, efficient, out_dir: Path, cap: str) -> list[Path]:
 
 
 if __name__ == "__main__":
-    raise SystemExit(common.script_main("fig9", run))
+    raise SystemExit(runner.script_main("fig9", run))

@@ -47,9 +47,10 @@ import numpy as np
 
 from desim_uav.errors import DesimError
 from desim_uav.scenario import load_scenario
-from paper_figures import common, fig8
-from paper_figures.common import Progress, fmt
+from paper_figures import agent_cache, fig8, runner, writers
 from paper_figures.profiles import Profile
+from paper_figures.runner import Progress
+from paper_figures.style import fmt
 
 PREDICTORS = ("fa", "lstm", "bayes")
 PAPER = {
@@ -81,7 +82,7 @@ def probe(profile: Profile, predictor: str, out_dir: Path, scenario: str | None 
             "slots": profile.table2_slots, "train_slots": min(profile.lstm_train_slots, profile.table2_slots // 2),
             "seed": profile.eval_seed, "lstm_seed": profile.seed, "max_epochs": profile.lstm_max_epochs}
     resolved = load_scenario(scenario).override(overrides or {})
-    key = hashlib.sha256(json.dumps({**spec, "scenario": common.digest(resolved)}, sort_keys=True).encode())
+    key = hashlib.sha256(json.dumps({**spec, "scenario": agent_cache.digest(resolved)}, sort_keys=True).encode())
     cached = out_dir / "evals" / f"table2_{predictor}_{key.hexdigest()[:10]}.json"
     if cached.exists():
         return json.loads(cached.read_text())
@@ -91,7 +92,7 @@ def probe(profile: Profile, predictor: str, out_dir: Path, scenario: str | None 
         tail = (res.stderr.strip().splitlines() or ["no output"])[-1]
         raise DesimError(f"table2: the {predictor} probe failed: {tail}")
     out = json.loads(res.stdout)
-    common.write_json(cached, out)
+    writers.write_json(cached, out)
     return out
 
 
@@ -102,7 +103,7 @@ def dqn_test_seconds(profile: Profile, run_dir: Path) -> float:
     from policies import make_policy
 
     pol = make_policy(str(run_dir))
-    world = build_world(common.scenario_for(profile), profile.eval_seed)
+    world = build_world(agent_cache.scenario_for(profile), profile.eval_seed)
     simulate(world, pol, profile.horizon, seed=profile.eval_seed, predictor=pol.predictor)  # warm-up
     times = []
     for i in range(profile.dqn_test_episodes):
@@ -124,12 +125,12 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     runs = fig8.agents(profile, out_dir, progress)
     kp = {}
     for i, p in enumerate(PREDICTORS):
-        common.report(progress, "table2: predictors in child processes", i, len(PREDICTORS))
+        runner.report(progress, "table2: predictors in child processes", i, len(PREDICTORS))
         kp[p] = probe(profile, p, out_dir)
-    common.report(progress, "table2: predictors in child processes", len(PREDICTORS), len(PREDICTORS))
+    runner.report(progress, "table2: predictors in child processes", len(PREDICTORS), len(PREDICTORS))
     test: dict[str, float | None] = {}
     for i, p in enumerate(PREDICTORS):
-        common.report(progress, "table2: DQN test episodes", i, len(PREDICTORS))
+        runner.report(progress, "table2: DQN test episodes", i, len(PREDICTORS))
         test[p] = dqn_test_seconds(profile, runs[p]) if p in runs else None  # smoke has no LSTM-DRL
     d = kp["fa"]["devices"]
     work = {"fa": kp["fa"]["predict_seconds"], "bayes": kp["bayes"]["predict_seconds"], "lstm": kp["lstm"]["train_seconds"]}
@@ -154,11 +155,11 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
             f"all are scored on slots {n_train}..{profile.table2_slots - 1}. Memory: peak resident set (VmHWM) of a child "
             "process running only that predictor, for all devices at once. DQN test episodes: "
             f"{profile.horizon} slots, median of {profile.dqn_test_episodes}. Our hardware: 2 CPU cores; the paper's: a V100 GPU.")
-    written = [common.write_rows(out_dir / "table2.csv", header, rows),
-               common.write_markdown(out_dir / "table2.md", header, rows, note)]
+    written = [writers.write_rows(out_dir / "table2.csv", header, rows),
+               writers.write_markdown(out_dir / "table2.md", header, rows, note)]
     regimes = regime_probes(profile, out_dir, kp, progress)
     written += regime_table(profile, out_dir, regimes)
-    written.append(common.write_json(out_dir / "table2_summary.json", {
+    written.append(writers.write_json(out_dir / "table2_summary.json", {
         "profile": profile.name, "probes": kp, "dqn_test_seconds": test, "paper": PAPER, "regimes": regimes}))
     return written
 
@@ -168,12 +169,12 @@ def regime_probes(profile: Profile, out_dir: Path, done: dict, progress: Progres
     out: dict = {}
     jobs = [(r, p) for r in REGIMES for p in PREDICTORS]
     for i, ((label, scenario, over), p) in enumerate(jobs):
-        common.report(progress, "table2: traffic regimes", i, len(jobs))
+        runner.report(progress, "table2: traffic regimes", i, len(jobs))
         if scenario == profile.scenario and not over:
             out.setdefault(label, {})[p] = done[p]
         else:
             out.setdefault(label, {})[p] = probe(profile, p, out_dir, scenario, over)
-    common.report(progress, "table2: traffic regimes", len(jobs), len(jobs))
+    runner.report(progress, "table2: traffic regimes", len(jobs), len(jobs))
     return out
 
 
@@ -196,9 +197,9 @@ def regime_table(profile: Profile, out_dir: Path, regimes: dict) -> list[Path]:
             "own belief for the others. Deterministic holding (scenarios/paper_deterministic.toml): on periods "
             "last exactly 1/eps_off slots and off periods 1/eps_on; the FA and the exact filter keep their Markov model, so 'exact filter' is then "
             "the Markov filter, not the optimum, and the MSE vs P(w(t) | S(t-1)) uses the Markov formula.")
-    return [common.write_rows(out_dir / "table2_regimes.csv", header, rows),
-            common.write_markdown(out_dir / "table2_regimes.md", header, rows, note)]
+    return [writers.write_rows(out_dir / "table2_regimes.csv", header, rows),
+            writers.write_markdown(out_dir / "table2_regimes.md", header, rows, note)]
 
 
 if __name__ == "__main__":
-    raise SystemExit(common.script_main("table2", run))
+    raise SystemExit(runner.script_main("table2", run))

@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from paper_figures import common, fig8
-from paper_figures.common import COLORS, Progress
+from paper_figures import agent_cache, fig8, runner, style, writers
 from paper_figures.plotting import figure, finish
 from paper_figures.profiles import Profile
+from paper_figures.runner import Progress
+from paper_figures.style import COLORS
 
 PAPER = {1: -5700, 2000: -4145, 4000: -1950, 6000: -1660, 8000: -1090, 10000: -980}
 
@@ -43,7 +44,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     """Table III: reward over training episodes, from the agents' training logs."""
     out_dir = Path(out_dir)
     runs = fig8.agents(profile, out_dir, progress)
-    logs = {fig8.drl_label(p): common.log_rows(r) for p, r in runs.items()}
+    logs = {fig8.drl_label(p): agent_cache.log_rows(r) for p, r in runs.items()}
     n = min(len(rows) for rows in logs.values())
     marks = checkpoints(n, profile.table3_rows)
     rewards = {k: np.array([row["episode_reward"] for row in rows[:n]]) for k, rows in logs.items()}
@@ -52,12 +53,12 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
         cols[k] = block_means(r, marks)
     header = list(cols)
     rows = [[marks[i], *[f"{cols[k][i]:.0f}" for k in rewards]] for i in range(len(marks))]
-    written = [common.write_csv(out_dir / "table3.csv", cols)]
+    written = [writers.write_csv(out_dir / "table3.csv", cols)]
     note = (f"Mean training-episode reward (sum over {profile.horizon} slots of r(t), with exploration) over the "
             f"episodes since the previous row; profile {profile.name}, {n} episodes per agent, seed {profile.seed}. "
             "The paper (LSTM-DRL, 50 000 episodes of unstated length): "
             + ", ".join(f"episode {e}: {v}" for e, v in PAPER.items()) + ".")
-    written.append(common.write_markdown(out_dir / "table3.md", header, rows, note))
+    written.append(writers.write_markdown(out_dir / "table3.md", header, rows, note))
 
     fig, (ax,) = figure()
     ep = np.arange(1, n + 1)
@@ -68,9 +69,9 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
         ax.plot(ep[w - 1:], smooth, color=COLORS.get(k), label=f"{k} ({w}-episode mean)")
     ax.set_xlabel("training episode")
     ax.set_ylabel(f"episode reward $\\sum_t r(t)$ over {profile.horizon} slots")
-    written += finish(fig, [ax], out_dir / "table3", "Table III: reward over training episodes", common.caption(profile))
+    written += finish(fig, [ax], out_dir / "table3", "Table III: reward over training episodes", style.caption(profile))
     trend = {k: {"first": cols[k][0], "last": cols[k][-1], "rises": cols[k][-1] > cols[k][0]} for k in rewards}
-    written.append(common.write_json(out_dir / "table3_summary.json", {
+    written.append(writers.write_json(out_dir / "table3_summary.json", {
         "profile": profile.name, "episodes": n, "checkpoints": marks, "rewards": {k: cols[k] for k in rewards},
         "trend": trend, "paper": PAPER,
     }))
@@ -78,4 +79,4 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
 
 
 if __name__ == "__main__":
-    raise SystemExit(common.script_main("table3", run))
+    raise SystemExit(runner.script_main("table3", run))

@@ -90,7 +90,7 @@ def test_compare_figure_says_which_replication_its_curves_are():
     from analysis.experiment import run_replications
     from analysis.plots import compare_figure, plt
 
-    res = [run_replications("paper", p, 60, 7, 2, keep_series=True) for p in ("random", "tdma")]
+    res = [run_replications("paper", p, 60, 7, 2, keep_series="first") for p in ("random", "tdma")]
     fig = compare_figure(res, "t")
     assert all(ax.get_xlabel() == "slot t (first replication, seed 7)" for ax in fig.axes[3:])
     plt.close(fig)

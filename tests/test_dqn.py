@@ -216,44 +216,6 @@ def test_numpy_inference_matches_torch(tmp_path):
     assert len(set(a.arrays["served"].ravel().tolist())) > 3
 
 
-@pytest.mark.parametrize("demo", [None, (0.8, 2.0)])
-def test_hand_written_td_gradient_equals_autograd(demo):
-    """td_update's back-propagation by hand gives autograd's gradient and the same Adam step
-    (with demo: plus DQfD's large-margin loss on the rows that have an expert action)."""
-    import torch
-
-    from policies.dqn.network import QNetwork
-    from policies.dqn.update import linear_layers, td_loss_autograd, td_update
-
-    torch.manual_seed(3)
-    n_in, n_act, b = 12, 20, 64
-    q, target = QNetwork(n_in, n_act), QNetwork(n_in, n_act)
-    q2 = QNetwork(n_in, n_act)
-    q2.load_state_dict(q.state_dict())
-    gen = torch.Generator().manual_seed(1)
-    batch = (
-        torch.rand(b, n_in, generator=gen),
-        torch.randint(0, n_act, (b,), generator=gen),
-        torch.randn(b, generator=gen) * 3.0,
-        torch.rand(b, n_in, generator=gen),
-        torch.where(torch.rand(b, generator=gen) < 0.5, 0.9, 1.0),  # per-transition discounts: slot ends and mid-slot
-        torch.rand(b, n_act, generator=gen) < 0.6,
-    )
-    batch[5][:, 0] = True  # "nobody, hover" is always valid
-    if demo is not None:  # experts on about half the rows, some equal to the taken action
-        expert = torch.where(torch.rand(b, generator=gen) < 0.5, torch.randint(0, n_act, (b,), generator=gen), -1)
-        expert[:4] = batch[1][:4]
-        batch = batch + (expert,)
-    ref = td_loss_autograd(q2, target, batch, demo)
-    ref.backward()
-    opt = torch.optim.SGD(q.parameters(), lr=0.0)  # no step: compare the raw gradients
-    value = td_update(linear_layers(q), linear_layers(target), opt, batch, demo)
-    assert value == pytest.approx(ref.item(), rel=1e-5)
-    for p, p2 in zip(q.parameters(), q2.parameters(), strict=True):
-        assert p.grad is not None and float(p2.grad.abs().max()) > 0
-        torch.testing.assert_close(p.grad, p2.grad, rtol=1e-4, atol=1e-6)
-
-
 def test_linear_epsilon_schedule_is_part_of_the_run(tmp_path):
     import csv
 
@@ -289,9 +251,10 @@ def load_paper_with(changes):
 def test_discount_is_one_inside_a_slot_and_gamma_at_its_end(tmp_path):
     """Per-slot discounting: on `paper` (U = 2) the replay memory holds discount 1 for UAV 0's step (the
     slot goes on) and gamma for UAV 1's (it completes the slot, which pays the reward), the episode's
-    last (truncated) step included; and the TD target of a 2-UAV slot, by hand, follows."""
+    last (truncated) step included; and the TD loss is zero exactly at the targets of a 2-UAV slot worked
+    out by hand."""
     from policies.dqn.network import QNetwork
-    from policies.dqn.update import linear_layers, td_loss_autograd, td_targets
+    from policies.dqn.update import td_loss
 
     cfg = DqnConfig(total_timesteps=80, horizon=40, learning_starts=80, buffer_size=200, seed=2, checkpoints=1,
                     gamma=0.8, reward_scale=0.5)
@@ -305,18 +268,14 @@ def test_discount_is_one_inside_a_slot_and_gamma_at_its_end(tmp_path):
     # by hand: y_0 = 0 + 1 * max Q'(s_1), y_1 = r scaled + 0.8 * max Q'(s_2) (truncation still bootstraps)
     torch.manual_seed(0)
     net = QNetwork(rp["obs"].shape[1], rp["next_masks"].shape[1])
+    idx = torch.tensor([0, 1, len(r) - 1])  # the two steps of slot 0 and the truncated last step
     with torch.no_grad():
-        q_next = torch.where(rp["next_masks"][:2], net(rp["next_obs"][:2]), -1e30).amax(1)
-    y = td_targets(linear_layers(net), r[:2], rp["next_obs"][:2], disc[:2], rp["next_masks"][:2])
-    torch.testing.assert_close(y, torch.stack([q_next[0], r[1] + 0.8 * q_next[1]]))
-    last = torch.arange(len(r))[-1:]
-    y_last = td_targets(linear_layers(net), r[last], rp["next_obs"][last], disc[last], rp["next_masks"][last])
-    with torch.no_grad():
-        q_last = torch.where(rp["next_masks"][last], net(rp["next_obs"][last]), -1e30).amax(1)
-    torch.testing.assert_close(y_last, r[last] + 0.8 * q_last)
-    # the autograd loss uses the same targets: at Q(s, a) = y the loss is 0
-    batch = (rp["obs"][:2], rp["actions"][:2], r[:2], rp["next_obs"][:2], disc[:2], rp["next_masks"][:2])
-    with torch.no_grad():
-        q_sa = net(rp["obs"][:2]).gather(1, rp["actions"][:2, None]).squeeze(1)
+        q_next = torch.where(rp["next_masks"][idx], net(rp["next_obs"][idx]), -1e30).amax(1)
+        q_sa = net(rp["obs"][idx]).gather(1, rp["actions"][idx, None]).squeeze(1)
+    y = torch.stack([q_next[0], r[1] + 0.8 * q_next[1], r[idx[2]] + 0.8 * q_next[2]])
+    assert disc[idx].tolist() == pytest.approx([1.0, 0.8, 0.8])
+    # with rewards shifted so that Q(s, a) is the hand-made target, the loss is 0; unshifted it is not
+    batch = (rp["obs"][idx], rp["actions"][idx], r[idx], rp["next_obs"][idx], disc[idx], rp["next_masks"][idx])
     shifted = (batch[0], batch[1], batch[2] + (q_sa - y), batch[3], batch[4], batch[5])
-    assert float(td_loss_autograd(net, net, shifted).detach()) == pytest.approx(0.0, abs=1e-10)
+    assert float(td_loss(net, net, batch).detach()) > 1e-6
+    assert float(td_loss(net, net, shifted).detach()) == pytest.approx(0.0, abs=1e-10)

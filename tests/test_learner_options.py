@@ -203,17 +203,17 @@ def test_best_weights_are_asked_for_clearly(tmp_path):
 # -- demonstrations (DqnConfig.demo, policies/dqn/demo.py) ---------------------------------------------
 
 def test_margin_loss_by_hand():
-    from policies.dqn.demo import add_margin_gradient, margin_loss
+    from policies.dqn.demo import margin_loss
 
-    q = torch.tensor([[1.0, 2.0, 0.5], [3.0, 2.0, 0.5], [0.0, 9.0, 0.0]])
+    q = torch.tensor([[1.0, 2.0, 0.5], [3.0, 2.0, 0.5], [0.0, 9.0, 0.0]], requires_grad=True)
     expert = torch.tensor([0, 0, -1])
     # row 0: max(1, 2.8, 1.3) - 1 = 1.8; row 1: the expert leads by more than the margin, 0; row 2: no expert
-    assert float(margin_loss(q, expert, 0.8)) == pytest.approx(1.8 / 3)
-    g = torch.zeros_like(q)
-    assert add_margin_gradient(q, expert, 0.8, 2.0, g) == pytest.approx(2 * 1.8 / 3)
+    loss = margin_loss(q, expert, 0.8)
+    assert float(loss.detach()) == pytest.approx(1.8 / 3)
+    loss.backward()
     want = torch.zeros_like(q)
-    want[0, 1], want[0, 0] = 2 / 3, -2 / 3  # up on the offending action, down on the expert's
-    assert torch.equal(g, want)
+    want[0, 1], want[0, 0] = 1 / 3, -1 / 3  # up on the offending action, down on the expert's
+    assert torch.equal(q.grad, want)
 
 
 def test_replay_keeps_its_first_transitions_and_their_experts():

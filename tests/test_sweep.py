@@ -1,4 +1,4 @@
-"""Sweeps (issue 6): spec validation, the product, run == simulate, resume, failures, kill, Ray."""
+"""Sweeps: spec validation, the product, run == simulate, resume, failures, kill, Ray."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ import analysis.sweep.backends
 from analysis.sweep import SweepStore, expand, load_spec, open_sweep
 from analysis.sweep.spec import parse_spec
 from desim_cli.main import main
-from desim_uav.errors import ScenarioError
+from desim_uav.errors import DesimError, ScenarioError
 from desim_uav.metrics import SUMMARY_METRICS
 from desim_uav.scenario import load_scenario
 
@@ -399,3 +399,29 @@ def test_options_of_another_mode_are_one_line_errors(tmp_path, capsys, argv, wor
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
     assert not (tmp_path / "o").exists()
+
+
+# -- pandas ---------------------------------------------------------------------------------
+
+
+def test_load_results_is_results_csv_and_its_per_slot_long_form(tmp_path):
+    pd = pytest.importorskip("pandas")
+    from analysis import load_results
+
+    spec = write_spec(tmp_path, policies=("random", "tdma"), seeds=(0, 1), slots=120, vary={"uav.count": [1, 2]})
+    sweep(spec, tmp_path / "out")
+    df = load_results(tmp_path / "out")
+    with (tmp_path / "out" / "results.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert isinstance(df, pd.DataFrame) and len(df) == len(rows) == 8
+    assert list(df.columns) == list(rows[0])
+    assert df["ergodic_age"].tolist() == pytest.approx([float(r["ergodic_age"]) for r in rows])
+    assert sorted(df["uav.count"].unique().tolist()) == [1, 2]
+    long = load_results(tmp_path / "out", per_slot=True)
+    assert len(long) == 8 * 120 and {"run_id", "policy", "seed", "uav.count", "slot", "avg_age"} <= set(long.columns)
+    one = long[long["run_id"] == df["run_id"][0]]
+    store = SweepStore(tmp_path / "out")
+    np.testing.assert_array_equal(one["avg_age"].to_numpy(), store.series(df["run_id"][0])["avg_age"])
+    assert one["avg_age"].mean() == pytest.approx(df["ergodic_age"][0])  # the summary is the series' mean
+    with pytest.raises(DesimError, match="not a sweep folder"):
+        load_results(tmp_path)

@@ -35,7 +35,7 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
 
         sc = load_scenario(tomllib.loads(task["scenario_toml"]))
         res = run_replications(
-            sc, task["policy_arg"], task["slots"], task["seed"], 1, keep_series=True, warmup=task["warmup"]
+            sc, task["policy_arg"], task["slots"], task["seed"], 1, keep_series="first", warmup=task["warmup"]
         )
         series = res.pop("_series")
         res["policy"] = task["policy"]

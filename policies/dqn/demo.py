@@ -100,17 +100,3 @@ def margin_loss(q_s: torch.Tensor, expert: torch.Tensor, margin: float) -> torch
     term, _, _ = margin_terms(q_s, expert, margin)
     return term.sum() / q_s.shape[0]
 
-
-@torch.no_grad()
-def add_margin_gradient(q_s: torch.Tensor, expert: torch.Tensor, margin: float, weight: float, g: torch.Tensor) -> float:
-    """Add weight x dJ_E/dQ(s, .) into ``g`` (B x A); return weight x J_E.
-
-    dJ_E/dQ(s_b, a) = (1[a = pick_b] - 1[a = a_E,b]) / B on expert rows (zero where pick = a_E).
-    """
-    term, pick, has = margin_terms(q_s, expert, margin)
-    n = q_s.shape[0]
-    rows = torch.arange(n)
-    w = has.to(q_s.dtype) * (weight / n)
-    g.index_put_((rows, pick), w, accumulate=True)
-    g.index_put_((rows, expert.clamp(min=0)), -w, accumulate=True)
-    return weight * float(term.sum()) / n

@@ -14,9 +14,8 @@ weights in 10 tensors) a step takes ≈ 70 µs against ≈ 108 µs for
 ``torch._dynamo`` import at the first step (≈ 1–2 s, which ``fused=True`` pays);
 docs/PERFORMANCE.md. Equal to ``torch.optim.Adam`` to float32 rounding (tested).
 
-Gradients are written *into* ``p.grad`` (the hand-written update uses ``out=``;
-autograd accumulates in place into an existing ``.grad``), and :meth:`zero_grad`
-zeroes the buffer instead of dropping it.
+Autograd accumulates in place into an existing ``.grad``, so the gradients land
+in the one buffer, and :meth:`zero_grad` zeroes it instead of dropping it.
 """
 
 from __future__ import annotations

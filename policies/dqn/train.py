@@ -43,12 +43,12 @@ from policies.dqn.callbacks import Callback, TensorBoard
 from policies.dqn.checkpoint import BEST_FILENAME, EVAL_LOG
 from policies.dqn.config import DqnConfig
 from policies.dqn.demo import Demonstrations
-from policies.dqn.network import QNetwork, build_q_network
+from policies.dqn.network import build_q_network
 from policies.dqn.optim import FlatAdam
 from policies.dqn.replay import ReplayBuffer
 from policies.dqn.selection import BestSelector
 from policies.dqn.shaping import Shaping
-from policies.dqn.update import linear_layers, td_loss_autograd, td_loss_decomposed, td_update
+from policies.dqn.update import td_loss, td_loss_decomposed
 
 LOG_FIELDS = ("step", "episode", "episode_reward", "mean_aoi", "epsilon", "loss", "steps_per_s")
 
@@ -158,21 +158,15 @@ def train(
         board.open(step)
     q_forward = q.numpy_forward()
     demo_loss = (cfg.demo_margin, cfg.demo_weight) if demo_steps else None
-    if isinstance(q, QNetwork):  # Table I's MLP: the gradient by hand (update.py)
-        q_layers, target_layers = linear_layers(q), linear_layers(target)
+    loss_fn = td_loss_decomposed if cfg.decompose else td_loss  # per part of r(t) when decomposed (update.py)
 
-        def gradient_step(batch) -> float:
-            return td_update(q_layers, target_layers, optimizer, batch, demo_loss)
-    else:  # any other network: the same loss through autograd, per part of r(t) when decomposed
-        loss_fn = td_loss_decomposed if cfg.decompose else td_loss_autograd
-
-        def gradient_step(batch) -> float:
-            optimizer.zero_grad()
-            with torch.enable_grad():
-                value = loss_fn(q, target, batch, demo_loss)
-                value.backward()
-            optimizer.step()
-            return float(value.detach())
+    def gradient_step(batch) -> float:
+        optimizer.zero_grad()
+        with torch.enable_grad():
+            value = loss_fn(q, target, batch, demo_loss)
+            value.backward()
+        optimizer.step()
+        return float(value.detach())
 
     linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
     every = max(1, cfg.total_timesteps // cfg.checkpoints)
@@ -244,7 +238,7 @@ def train(
                 n_slots += 1
             # lines 14-15: sample a mini-batch and take a gradient step on the TD error
             if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
-                # (y = r + discount max_a' Q(s', a' | theta_2); gradient_step above: by hand or autograd)
+                # (y = r + discount max_a' Q(s', a' | theta_2); gradient_step above)
                 batch = memory.sample(cfg.batch_size, rng)
                 loss_value = gradient_step(batch)
                 if not np.isfinite(loss_value):
