@@ -21,7 +21,7 @@ def add_parsers(sub) -> None:
     t.add_argument("--scenario", "-s", required=True, help="preset name or .toml file")
     t.add_argument("--predictor", default="fa", choices=("fa", "bayes", "lstm", "genie", "stationary"),
                    help="traffic predictor in the state (default fa: FA-DRL)")
-    t.add_argument("--steps", "-n", type=positive_int, default=40_000, help="environment steps (one UAV decision each)")
+    t.add_argument("--steps", type=positive_int, default=40_000, help="environment steps (one UAV decision each; default 40000)")
     t.add_argument("--seed", type=nonneg_int, default=0, help="seed (network, exploration, replay, environment)")
     t.add_argument("--recipe", choices=tuple(RECIPES), default="tuned",
                    help="starting settings: tuned (default) = rewards scaled by 0.01, gamma 0.9 per slot, the "
@@ -53,7 +53,7 @@ def add_parsers(sub) -> None:
     u.add_argument("--scenario", "-s", required=True, help="preset name or .toml file")
     u.add_argument("--predictor", default="fa", choices=("fa", "bayes", "lstm", "genie", "stationary"))
     u.add_argument("--grid", default="0,25,100x0,500,1000", help="zeta1 values x zeta2 values (default 0,25,100x0,500,1000)")
-    u.add_argument("--steps", "-n", type=positive_int, default=4000, help="training steps per inner DQN")
+    u.add_argument("--steps", type=positive_int, default=4000, help="training steps per inner DQN (default 4000)")
     u.add_argument("--episodes", "-e", type=positive_int, default=30, help="outer DQN episodes (arm pulls)")
     u.add_argument("--eval-slots", type=positive_int, default=500, help="slots per evaluation")
     u.add_argument("--seed", type=nonneg_int, default=0)
@@ -66,14 +66,14 @@ def add_parsers(sub) -> None:
 
     e = sub.add_parser(
         "evaluate",
-        help="evaluate a trained run folder: ergodic metrics over episodes",
-        description="Run the trained policy greedily for E episodes (seeds seed..seed+E-1) with the "
+        help="evaluate a trained run folder: ergodic metrics over replications",
+        description="Run the trained policy greedily for R replications (seeds seed..seed+R-1) with the "
         "predictor it was trained with, and print mean metrics with 95%% CIs.",
     )
     e.add_argument("run_dir", help="a folder written by `desim-uav train`")
     e.add_argument("--scenario", "-s", default=None, help="scenario (default: the one it was trained on)")
-    e.add_argument("--episodes", "-e", type=positive_int, default=5, help="episodes (default 5)")
-    e.add_argument("--slots", type=positive_int, default=None, help="slots per episode (default: training horizon)")
+    e.add_argument("--replications", "-r", type=positive_int, default=5, help="replications (default 5)")
+    e.add_argument("--slots", "-n", type=positive_int, default=None, help="slots per replication (default: training horizon)")
     e.add_argument("--seed", type=nonneg_int, default=1000, help="first evaluation seed (default 1000)")
     e.add_argument("--weights", choices=("auto", "best", "last"), default="auto",
                    help="which weights act: 'best' (best.pt, from training with --set eval_every=N), 'last', "
@@ -129,7 +129,7 @@ def cmd_evaluate(args) -> int:
     scenario = args.scenario or str(Path(args.run_dir) / "scenario.toml")
     slots = args.slots or run_config(args.run_dir)["horizon"]
     policy = DqnPolicy.load(args.run_dir, weights=args.weights)
-    res = run_replications(scenario, policy, slots, args.seed, args.episodes)
+    res = run_replications(scenario, policy, slots, args.seed, args.replications)
     if args.json:
         print_json(res)
     else:

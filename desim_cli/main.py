@@ -100,7 +100,14 @@ def cmd_bench(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args, extra = parser.parse_known_args(sweep_cmd.with_default_subcommand(list(sys.argv[1:] if argv is None else argv)))
+    except SystemExit as exc:  # --help, --version, or a one-line argument error (exit 2)
+        return int(exc.code or 0)
+    if extra:  # an option of another command: name the command it was given to
+        where = " ".join(["desim-uav", args.command, *filter(None, [getattr(args, "sweep_command", None)])])
+        print(f"desim-uav: error: {' '.join(extra)}: not an option of `{where}` (see {where} --help)", file=sys.stderr)
+        return 2
     try:
         return int(args.func(args) or 0)
     except DesimError as exc:

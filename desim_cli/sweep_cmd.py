@@ -9,21 +9,23 @@ from desim_cli.args import nonneg_int, positive_int
 from desim_uav.errors import DesimError
 
 DESCRIPTION = """\
-Three forms:
+Three subcommands:
 
-  desim-uav sweep SPEC.toml --out DIR [--jobs N] [--backend local|ray] [--address ADDR]
+  desim-uav sweep run SPEC.toml --out DIR [--jobs N] [--backend local|ray] [--address ADDR]
                   [--force] [--retries N]
       run every (scenario variant, policy, seed) of the spec; rerun the same
-      command to resume (finished runs are skipped)
-  desim-uav sweep status DIR      done, failed (with each error) and pending runs
-  desim-uav sweep plot DIR        each metric against each varied key -> DIR/plots/*.png and .pdf
+      command to resume (finished runs are skipped). `run` may be left out:
+      `desim-uav sweep SPEC.toml --out DIR` is the same command.
+  desim-uav sweep status DIR [--json]      done, failed (with each error) and pending runs
+  desim-uav sweep plot DIR [--metric M,..] [--out PLOTS]
+      each metric against each varied key -> DIR/plots/*.png and .pdf
 
-(A spec file named `status` or `plot` is given as ./status.)
+(A spec file named `run`, `status` or `plot` is given as ./status.)
 
 The spec (TOML):
 
   scenario = "paper"                  # a preset, or a .toml path relative to the spec
-  policies = ["random", "greedy@fa"]  # anything `simulate --policy` takes, run folders too
+  policies = ["random", "greedy"]     # anything `simulate --policy` takes, run folders too
   seeds = [0, 1, 2]
   slots = 2000
   warmup = 0                          # optional; default the scenario's sim.warmup
@@ -35,16 +37,18 @@ Each run equals `desim-uav simulate --scenario S' --policy P --seed X --slots N
 --json` for the resolved scenario S'. DIR holds manifest.json (spec, its hash,
 versions), runs/<id>.npz (summary and per-slot series, one per finished run),
 runs/<id>.error.json (a run that raised) and results.csv (one row per finished
-run; identical bytes whichever backend ran it). A changed spec is refused
-unless --force: runs both specs share are kept, the rest go to DIR/stale/.
+run; identical bytes whichever backend ran it; docs/FORMATS.md). A changed spec
+is refused unless --force: runs both specs share are kept, the rest go to DIR/stale/.
 Exit codes: 0 all runs done, 1 some runs failed, 2 bad input, 130 interrupted.
 
 examples:
   desim-uav sweep scenarios/sweep_small.toml --out out/sweep --jobs 2
-  desim-uav sweep scenarios/sweep_small.toml --out out/sweep --backend ray
+  desim-uav sweep run scenarios/sweep_small.toml --out out/sweep --backend ray
   desim-uav sweep status out/sweep
   desim-uav sweep plot out/sweep --metric ergodic_age,accumulative_regret
 """
+
+SUBCOMMANDS = ("run", "status", "plot")
 
 
 def metric_list(text: str) -> list[str]:
@@ -55,52 +59,44 @@ def metric_list(text: str) -> list[str]:
 
 
 def add_parser(sub) -> None:
+    from desim_cli.args import Parser
+
     p = sub.add_parser(
         "sweep",
         help="resumable parameter sweep: scenario keys x policies x seeds, local pool or Ray",
         description=DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("target", metavar="SPEC.toml|status|plot", help="a sweep spec to run, or status / plot")
-    p.add_argument("dir", nargs="?", metavar="DIR", help="the sweep folder (status and plot)")
-    p.add_argument("--out", "-o", help="the sweep folder (running); plot: where the PNGs go (default DIR/plots)")
-    p.add_argument("--jobs", "-j", type=positive_int, default=1, help="worker processes or local Ray CPUs (default 1: in this process)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local", help="local process pool (default) or Ray tasks")
-    p.add_argument("--address", help="Ray cluster address (ray.init(address=...)); default: a local Ray instance")
-    p.add_argument("--force", action="store_true", help="accept a changed spec: keep shared runs, set the rest aside")
-    p.add_argument("--retries", type=nonneg_int, default=1, help="extra attempts for a run that raises, per invocation (default 1)")
-    p.add_argument("--metric", type=metric_list, help="plot: comma-separated metrics (default ergodic_age,ergodic_power_w,accumulative_regret)")
-    p.add_argument("--json", action="store_true", help="status: print one JSON object")
-    p.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
-    # the options' defaults, read back from the parser: an option left at its default was not given
-    p.set_defaults(func=cmd_sweep, option_defaults={k: p.get_default(k) for m in _MODES.values() for k in m})
+    modes = p.add_subparsers(dest="sweep_command", metavar="run|status|plot", required=True, parser_class=Parser)
+    r = modes.add_parser("run", help="run (or resume) a spec into a sweep folder",
+                         description="Run every (scenario variant, policy, seed) of SPEC into DIR; rerun to resume.")
+    r.add_argument("spec", metavar="SPEC.toml", help="the sweep spec")
+    r.add_argument("--out", "-o", required=True, metavar="DIR", help="the sweep folder (rerun with the same DIR to resume)")
+    r.add_argument("--jobs", "-j", type=positive_int, default=1, help="worker processes or local Ray CPUs (default 1: in this process)")
+    r.add_argument("--backend", choices=("local", "ray"), default="local", help="local process pool (default) or Ray tasks")
+    r.add_argument("--address", help="Ray cluster address (ray.init(address=...)); needs --backend ray")
+    r.add_argument("--force", action="store_true", help="accept a changed spec: keep shared runs, set the rest aside")
+    r.add_argument("--retries", type=nonneg_int, default=1, help="extra attempts for a run that raises, per invocation (default 1)")
+    r.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
+    r.set_defaults(func=cmd_run)
+    st = modes.add_parser("status", help="done, failed and pending runs of a sweep folder")
+    st.add_argument("dir", metavar="DIR", help="the sweep folder")
+    st.add_argument("--json", action="store_true", help="print one JSON object")
+    st.set_defaults(func=cmd_status)
+    pl = modes.add_parser("plot", help="each metric against each varied key, 95%% bands over seeds (PNG and PDF)")
+    pl.add_argument("dir", metavar="DIR", help="the sweep folder")
+    pl.add_argument("--metric", type=metric_list,
+                    help="comma-separated metrics (default ergodic_age,ergodic_power_w,accumulative_regret)")
+    pl.add_argument("--out", "-o", metavar="PLOTS", help="where the figures go (default DIR/plots)")
+    pl.set_defaults(func=cmd_plot)
 
 
-#: the options each mode reads; any other given option is an error, not ignored
-_MODES = {"run": ("out", "jobs", "backend", "address", "force", "retries", "no_progress"),
-          "status": ("json",), "plot": ("out", "metric")}
-
-
-def _check_options(args, mode: str) -> None:
-    stray = [k for k, default in args.option_defaults.items() if k not in _MODES[mode] and getattr(args, k) != default]
-    if stray:
-        flags = ", ".join("--" + k.replace("_", "-") for k in stray)
-        what = "running a spec" if mode == "run" else f"sweep {mode}"
-        raise DesimError(f"{flags}: not used by {what}; drop {'it' if len(stray) == 1 else 'them'} "
-                         "(see desim-uav sweep --help)")
-
-
-def cmd_sweep(args) -> int:
-    _check_options(args, args.target if args.target in ("status", "plot") else "run")
-    if args.target in ("status", "plot"):
-        if args.dir is None:
-            raise DesimError(f"sweep {args.target} needs the sweep folder: desim-uav sweep {args.target} DIR")
-        return cmd_status(args) if args.target == "status" else cmd_plot(args)
-    if args.dir is not None:
-        raise DesimError(f"unexpected argument {args.dir!r}; give the sweep folder with --out")
-    if not args.out:
-        raise DesimError("sweep needs --out DIR, the folder of its results (rerun with the same DIR to resume)")
-    return cmd_run(args)
+def with_default_subcommand(argv: list[str]) -> list[str]:
+    """``sweep SPEC --out DIR`` is ``sweep run SPEC --out DIR``."""
+    i = argv.index("sweep") if "sweep" in argv[:1] else -1
+    if i == 0 and len(argv) > 1 and argv[1] not in (*SUBCOMMANDS, "-h", "--help"):
+        return [argv[0], "run", *argv[1:]]
+    return argv
 
 
 def cmd_run(args) -> int:
@@ -108,7 +104,7 @@ def cmd_run(args) -> int:
     from desim_cli.progress import slot_progress
 
     sweep, notes = open_sweep(
-        args.target, args.out, backend=args.backend, jobs=args.jobs, address=args.address,
+        args.spec, args.out, backend=args.backend, jobs=args.jobs, address=args.address,
         force=args.force, retries=args.retries,
     )
     for note in notes:

@@ -4,7 +4,8 @@ The built-in policies are an explicit table of ``module:Class`` names,
 imported on first use (so this module imports none of them, and the DQN's
 torch only when a run folder is asked for); a user's own class joins with
 :func:`register`. A spec is a name, optionally
-``@predictor``, or a trained DQN run folder. The simulation core takes specs
+``@predictor``, a trained DQN run folder, or ``sb3:MODEL.zip`` (a
+Stable-Baselines3 model trained on the Gymnasium environment). The simulation core takes specs
 too (``desim_uav.simulation.simulate(sc, "greedy@fa")``): it finds
 :func:`resolve_policy` through the ``desim_uav.policy_specs`` entry point of
 ``setup.cfg``, so the core never imports this package.
@@ -34,6 +35,8 @@ BUILTINS = {
 }
 #: the class whose ``load(folder)`` turns a trained run folder into a policy
 RUN_FOLDER = "policies.dqn.agent:DqnPolicy"
+#: ``sb3:MODEL.zip``: a Stable-Baselines3 model as a policy
+SB3_PREFIX, SB3 = "sb3:", "policies.sb3:Sb3Policy"
 _USER: dict[str, Callable[..., Any]] = {}
 
 
@@ -68,7 +71,9 @@ def _load(target: str) -> Any:
 
 
 def make_policy(name: str, **kwargs: Any):
-    """A fresh policy instance by registry name, or a trained DQN from its run folder."""
+    """A fresh policy instance by registry name, a trained DQN from its run folder, or ``sb3:MODEL.zip``."""
+    if name.startswith(SB3_PREFIX):
+        return _load(SB3)(name[len(SB3_PREFIX):], **kwargs)
     if name not in BUILTINS and name not in _USER and Path(name).is_dir():
         return _load(RUN_FOLDER).load(name)
     return policy_class(name)(**kwargs)

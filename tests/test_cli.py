@@ -52,7 +52,7 @@ BAD = [
     (lambda t: ["scenario", "show", "nosuch"], "unknown scenario"),
     (lambda t: ["simulate", "-s", "paper", "-p", "greedy@nope"], "unknown predictor 'nope'"),
     (lambda t: ["evaluate", str(t)], "not a trained run folder"),
-    (lambda t: ["train", "-s", "paper", "-n", "0", "--out", str(t / "r")], "--steps/-n: expected a whole number >= 1"),
+    (lambda t: ["train", "-s", "paper", "--steps", "0", "--out", str(t / "r")], "--steps: expected a whole number >= 1"),
     (lambda t: ["train", "-s", "paper", "--predictor", "oracle", "--out", str(t / "r")], "invalid choice: 'oracle'"),
     (lambda t: ["train", "-s", "paper", "--set", "lr=0.1", "--out", str(t / "r")], "unknown DQN settings ['lr']; known:"),
     (lambda t: ["train", "-s", "paper", "--set", "e_decay=2", "--out", str(t / "r")], "e_decay: expected a value in (0, 1]"),
@@ -83,7 +83,7 @@ def test_tensorboard_option(tmp_path):
 
     run, board = tmp_path / "r", tmp_path / "tb"
     tiny = str(__import__("pathlib").Path(__file__).resolve().parents[1] / "scenarios" / "tiny.toml")
-    r = cli("train", "-s", tiny, "-n", "300", "--horizon", "30", "--tensorboard", str(board), "--out", str(run), "--no-progress")
+    r = cli("train", "-s", tiny, "--steps", "300", "--horizon", "30", "--tensorboard", str(board), "--out", str(run), "--no-progress")
     if importlib.util.find_spec("tensorboard") is None:
         assert r.returncode == 2 and "pip install tensorboard" in r.stderr and "Traceback" not in r.stderr
         assert not run.exists()
@@ -178,24 +178,48 @@ def test_train_evaluate_tune_end_to_end(tmp_path):
 
     tiny = str(Path(__file__).resolve().parents[1] / "scenarios" / "tiny.toml")
     run = tmp_path / "run"
-    r = cli("train", "-s", tiny, "--predictor", "genie", "-n", "600", "--horizon", "30", "--out", str(run), "--no-progress")
+    r = cli("train", "-s", tiny, "--predictor", "genie", "--steps", "600", "--horizon", "30", "--out", str(run), "--no-progress")
     assert r.returncode == 0, r.stderr
     for name in ("checkpoint.pt", "log.csv", "scenario.toml", "config.json"):
         assert (run / name).exists()
-    r = cli("evaluate", str(run), "--episodes", "2", "--json")
+    r = cli("evaluate", str(run), "--replications", "2", "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["predictor"] == "genie" and len(out["replications"]) == 2 and "ergodic_age" in out
-    r = cli("evaluate", str(run), "--episodes", "1", "--weights", "best")  # tuned: held-out selection, best.pt
+    r = cli("evaluate", str(run), "--replications", "1", "--weights", "best")  # tuned: held-out selection, best.pt
     assert r.returncode == 0, r.stderr
     last = tmp_path / "last"
-    r = cli("train", "-s", tiny, "--predictor", "genie", "-n", "300", "--horizon", "30", "--out", str(last),
+    r = cli("train", "-s", tiny, "--predictor", "genie", "--steps", "300", "--horizon", "30", "--out", str(last),
             "--no-progress", "--set", "eval_every=0")
     assert r.returncode == 0, r.stderr
-    r = cli("evaluate", str(last), "--episodes", "1", "--weights", "best")  # trained without eval_every
+    r = cli("evaluate", str(last), "--replications", "1", "--weights", "best")  # trained without eval_every
     assert r.returncode == 2 and "eval_every" in r.stderr and "Traceback" not in r.stderr
-    r = cli("tune", "-s", tiny, "--predictor", "genie", "--grid", "0x0,500", "-n", "300", "-e", "3",
+    r = cli("tune", "-s", tiny, "--predictor", "genie", "--grid", "0x0,500", "--steps", "300", "-e", "3",
             "--eval-slots", "60", "--out", str(tmp_path / "tune"), "--json", "--no-progress")
     assert r.returncode == 0, r.stderr
     t = json.loads(r.stdout)
     assert t["grid"] == [[0.0, 0.0], [0.0, 500.0]] and len(t["pulls"]) == 3 and "agree" in t
+
+
+def test_each_short_flag_has_one_meaning_across_commands():
+    """-n is always --slots, -r always --replications, ...: walked over every (sub)command's parser."""
+    import argparse
+
+    from desim_cli.main import build_parser
+
+    meaning: dict[str, set[str]] = {}
+
+    def walk(parser: argparse.ArgumentParser) -> None:
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub in action.choices.values():
+                    walk(sub)
+                continue
+            shorts = [o for o in action.option_strings if len(o) == 2]
+            longs = [o for o in action.option_strings if o.startswith("--")]
+            for s in shorts:
+                meaning.setdefault(s, set()).update(longs)
+
+    walk(build_parser())
+    assert {k: v for k, v in meaning.items() if len(v) > 1} == {}
+    assert meaning["-n"] == {"--slots"} and meaning["-r"] == {"--replications"} and meaning["-s"] == {"--scenario"}

@@ -172,25 +172,23 @@ def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):
     from desim_cli.main import main
 
     out = tmp_path / "r"
-    assert main(["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "-n", "300", "--recipe", "tuned",
+    assert main(["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "--steps", "300", "--recipe", "tuned",
                  "--horizon", "50", "--set", "learning_starts=100", "--no-progress", "--out", str(out)]) == 0
     cfg = json.loads((out / "config.json").read_text())
     assert (cfg["network"], cfg["epsilon_schedule"], cfg["decompose"]) == ("device", "linear", True)
     assert (cfg["reward_scale"], cfg["gamma"], cfg["train_frequency"], cfg["batch_size"]) == (0.01, 0.9, 8, 128)
     assert (cfg["exploration_fraction"], cfg["horizon"], cfg["learning_starts"], cfg["eval_every"]) == (0.3, 50, 100, 5000)
     plain = tmp_path / "p"  # no --recipe: tuned
-    assert main(["train", "-s", "scenarios/tiny.toml", "-n", "200", "--no-progress", "--out", str(plain),
+    assert main(["train", "-s", "scenarios/tiny.toml", "--steps", "200", "--no-progress", "--out", str(plain),
                  "--set", "learning_starts=100", "--reward-scale", "0.1"]) == 0
     cfg = json.loads((plain / "config.json").read_text())
     assert (cfg["network"], cfg["gamma"], cfg["horizon"], cfg["reward_scale"]) == ("device", 0.9, 200, 0.1)
     paper = tmp_path / "t"  # --recipe table1: the paper's Table I, the DqnConfig defaults
-    assert main(["train", "-s", "scenarios/tiny.toml", "-n", "200", "--recipe", "table1", "--no-progress",
+    assert main(["train", "-s", "scenarios/tiny.toml", "--steps", "200", "--recipe", "table1", "--no-progress",
                  "--out", str(paper), "--set", "learning_starts=100"]) == 0
     cfg = json.loads((paper / "config.json").read_text())
     assert {k: v for k, v in cfg.items() if k != "predictor"} == DqnConfig(total_timesteps=200, learning_starts=100).to_dict()
-    with pytest.raises(SystemExit) as e:
-        main(["train", "-s", "scenarios/tiny.toml", "--recipe", "fast", "--out", str(tmp_path / "x")])
-    assert e.value.code == 2
+    assert main(["train", "-s", "scenarios/tiny.toml", "--recipe", "fast", "--out", str(tmp_path / "x")]) == 2
     with pytest.raises(DesimError, match="recipe"):
         DqnConfig.from_recipe("fast")
 
@@ -220,7 +218,7 @@ def test_dqfd_recipe_is_tuned_plus_demonstrations_and_short_runs_are_told_why(tm
 
     from desim_cli.main import main
 
-    short = ["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "-n", "1000", "--recipe", "dqfd",
+    short = ["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "--steps", "1000", "--recipe", "dqfd",
              "--no-progress", "--horizon", "50", "--set", "learning_starts=100", "--set", "eval_slots=100"]
     assert main(short + ["--out", str(tmp_path / "x")]) == 2  # 20k demonstration steps do not fit in 1 000
     err = capsys.readouterr().err.strip().splitlines()

@@ -64,7 +64,7 @@ def test_resume_in_process_is_bit_identical(tmp_path):
 @pytest.mark.slow
 def test_sigkill_and_rerun_gives_the_uninterrupted_policy(tmp_path):
     argv = [sys.executable, "-m", "desim_cli.main", "train", "-s", "paper", "--predictor", "fa",
-            "-n", "2400", "--horizon", "40", "--seed", "2", "--no-progress"]
+            "--steps", "2400", "--horizon", "40", "--seed", "2", "--no-progress"]
     subprocess.run(argv + ["--out", str(tmp_path / "whole")], check=True, capture_output=True, timeout=300)
     killed = tmp_path / "killed"
     proc = subprocess.Popen(argv + ["--out", str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -24,6 +24,57 @@ def test_registered_and_gymnasium_checker_passes():
     check_env(env.unwrapped)
 
 
+def test_rgb_array_draws_the_slot_and_records_video(tmp_path):
+    """render_mode="rgb_array": the checker's render test passes; the frame shows the BS, the four depots,
+    one disc per device (green exactly where W(t) is active) and a diamond per UAV at its cell; RecordVideo
+    writes a video of an episode."""
+    from gymnasium.utils.env_checker import check_env
+
+    from desim_uav.envs.render import _ACTIVE, _SILENT, _UAVS, CELL_PX
+
+    env = gymnasium.make("desim_uav/UavAoI-v0", scenario="paper", horizon=30, render_mode="rgb_array")
+    check_env(env.unwrapped)
+    _, info = env.reset(seed=4)
+    core = env.unwrapped.core
+    for _ in range(7):  # a few slots in, so some devices are active and UAVs have moved
+        _, _, _, _, info = env.step(int(np.flatnonzero(info["action_mask"])[-1]))
+    frame = env.render()
+    cells = core.scenario.grid.cells
+    assert frame.shape == (cells * CELL_PX, cells * CELL_PX, 3) and frame.dtype == np.uint8
+
+    def pixel(cell):  # the centre of a cell (x right, y up)
+        return tuple(frame[(cells - 1 - int(cell[1])) * CELL_PX + CELL_PX // 2, int(cell[0]) * CELL_PX + CELL_PX // 2])
+
+    mid = (cells - 1) // 2
+    assert pixel((mid, mid)) == (20, 20, 20)  # the BS
+    w = core.sim.controller.w
+    assert any(w) and not all(w)
+    uav_cells = {tuple(c) for c in core.obs.uav_cell.tolist()}
+    for d, cell in enumerate(core.device_cell.tolist()):
+        if tuple(cell) not in uav_cells:
+            assert pixel(cell) == (_ACTIVE if w[d] else _SILENT), d
+    for u, cell in enumerate(core.obs.uav_cell.tolist()):
+        if not core.obs.away[u]:
+            assert pixel(cell) in {_UAVS[k] for k in range(core.n_uavs)}
+    with pytest.raises(ValueError, match="render_mode"):
+        UavAoIEnv(scenario="paper", render_mode="human")
+    assert UavAoIEnv(scenario="paper", horizon=5).render() is None  # no render mode: nothing drawn
+
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    rec = RecordVideo(gymnasium.make("desim_uav/UavAoI-v0", scenario="paper", horizon=8, render_mode="rgb_array"),
+                      str(tmp_path / "video"), episode_trigger=lambda e: True, disable_logger=True)
+    _, info = rec.reset(seed=0)
+    done = False
+    while not done:
+        _, _, term, trunc, info = rec.step(int(np.flatnonzero(info["action_mask"])[0]))
+        done = term or trunc
+    rec.close()
+    videos = list((tmp_path / "video").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
 def test_pettingzoo_checkers_pass():
     from pettingzoo.test import parallel_api_test, parallel_seed_test
 
@@ -219,3 +270,30 @@ def test_dqn_policy_in_simulate_makes_the_gym_envs_choices():
     ref = simulate("paper", policy, slots=300, seed=env.core.sim.world.seed, predictor="fa")
     for key in ("served", "battery", "uav_cell"):
         assert np.array_equal(env.core.sim.record.arrays[key], ref.arrays[key]), key
+
+
+def test_a_stable_baselines3_model_is_a_policy(tmp_path):
+    """sb3:MODEL.zip acts in simulate() as the model acts in the environment, slot for slot, and the CLI
+    runs it with --predictor; a file that is not a model is a one-line error."""
+    sb3 = pytest.importorskip("stable_baselines3")
+    from desim_cli.main import main
+    from desim_uav.errors import DesimError
+
+    env = UavAoIEnv(scenario="paper", predictor="fa", horizon=60)
+    model = sb3.DQN("MlpPolicy", env, learning_starts=50, buffer_size=1000, seed=0, verbose=0)
+    model.learn(total_timesteps=300)
+    model.save(tmp_path / "model.zip")
+    obs, _ = env.reset(seed=3)
+    done = False
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, _, done, _ = env.step(int(action))
+    policy = make_policy(f"sb3:{tmp_path / 'model.zip'}")
+    ref = simulate("paper", policy, slots=60, seed=env.core.sim.world.seed, predictor="fa")
+    for key in ("served", "battery", "uav_cell"):
+        assert np.array_equal(env.core.sim.record.arrays[key], ref.arrays[key]), key
+    assert main(["simulate", "-s", "paper", "-p", f"sb3:{tmp_path / 'model.zip'}", "--predictor", "fa",
+                 "-n", "50", "--json"]) == 0
+    (tmp_path / "junk.zip").write_text("not a model")
+    with pytest.raises(DesimError, match="not a saved Stable-Baselines3 model"):
+        make_policy(f"sb3:{tmp_path / 'junk.zip'}")

@@ -113,8 +113,8 @@ def test_cli_spec_file_and_scenario_path_errors(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"scenario 'missing.toml': scenario file {str(tmp_path / 'missing.toml')!r} does not exist" in err
     assert "policies[0]: unknown policy 'nosuch'" in err and "policies[1]: unknown predictor 'oracle'" in err
-    assert main(["sweep", str(p)]) == 2 and "needs --out" in capsys.readouterr().err
-    assert main(["sweep", "status"]) == 2 and "needs the sweep folder" in capsys.readouterr().err
+    assert main(["sweep", str(p)]) == 2 and "required: --out" in capsys.readouterr().err
+    assert main(["sweep", "status"]) == 2 and "required: DIR" in capsys.readouterr().err
     spec = write_spec(tmp_path)
     assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--address", "x:1"]) == 2
     assert "--address needs --backend ray" in capsys.readouterr().err
@@ -388,9 +388,11 @@ def test_forced_spec_with_a_new_key_at_its_old_value_keeps_and_relabels_runs(tmp
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["status", "DIR", "--jobs", "3", "--force", "--backend", "ray"], "--jobs, --backend, --force: not used by sweep status"),
-    (["SPEC", "--out", "OUT", "--json"], "--json: not used by running a spec"),
-    (["plot", "DIR", "--retries", "0"], "--retries: not used by sweep plot"),
+    (["status", "DIR", "--jobs", "3", "--force", "--backend", "ray"],
+     "--jobs 3 --force --backend ray: not an option of `desim-uav sweep status`"),
+    (["SPEC", "--out", "OUT", "--json"], "--json: not an option of `desim-uav sweep run`"),
+    (["run", "SPEC", "--out", "OUT", "--metric", "ergodic_age"], "--metric ergodic_age: not an option of `desim-uav sweep run`"),
+    (["plot", "DIR", "--retries", "0"], "--retries 0: not an option of `desim-uav sweep plot`"),
 ])
 def test_options_of_another_mode_are_one_line_errors(tmp_path, capsys, argv, words):
     spec = write_spec(tmp_path, policies=("tdma",), seeds=(0,), vary={})
@@ -425,3 +427,19 @@ def test_load_results_is_results_csv_and_its_per_slot_long_form(tmp_path):
     assert one["avg_age"].mean() == pytest.approx(df["ergodic_age"][0])  # the summary is the series' mean
     with pytest.raises(DesimError, match="not a sweep folder"):
         load_results(tmp_path)
+
+
+def test_a_stable_baselines3_model_in_a_sweep(tmp_path):
+    sb3 = pytest.importorskip("stable_baselines3")
+    from desim_uav.envs import UavAoIEnv
+
+    env = UavAoIEnv(scenario="paper", predictor="fa", horizon=40)
+    sb3.DQN("MlpPolicy", env, learning_starts=30, buffer_size=500, seed=0, verbose=0).learn(100).save(tmp_path / "m.zip")
+    spec = write_spec(tmp_path, policies=("random", "sb3:m.zip@fa"), seeds=(0,), slots=80, vary={})
+    res, sw = sweep(spec, tmp_path / "out")
+    assert (res.done, res.failed) == (2, 0)
+    rows = list(csv.DictReader((tmp_path / "out" / "results.csv").open()))
+    assert [r["predictor"] for r in rows] == ["stationary", "fa"]
+    bad = write_spec(tmp_path, name="bad.toml", policies=("sb3:missing.zip",), seeds=(0,), slots=80, vary={})
+    with pytest.raises(DesimError, match="missing.zip' does not exist"):
+        sweep(bad, tmp_path / "out2")

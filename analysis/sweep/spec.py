@@ -210,7 +210,7 @@ def _check_scenario(value: Any, folder: Path, errors: list[str]):
 def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
     from desim_uav.prediction import predictor_names
     from policies import policy_names
-    from policies.registry import parse_policy_spec
+    from policies.registry import SB3_PREFIX, parse_policy_spec
 
     if value is None:
         return (), ()
@@ -221,14 +221,20 @@ def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[
     for i, spec in enumerate(value):
         name, pred = parse_policy_spec(spec)
         arg = spec
-        if name not in policy_names():
+        if name.startswith(SB3_PREFIX):  # a Stable-Baselines3 model file, relative to the spec's folder
+            model = folder / name[len(SB3_PREFIX):]
+            if model.is_file():
+                arg = SB3_PREFIX + str(model) + (f"@{pred}" if pred else "")
+            else:
+                errors.append(f"policies[{i}]: {str(model)!r} does not exist; give the .zip that model.save() wrote")
+        elif name not in policy_names():
             run_dir = folder / name
             if run_dir.is_dir():
                 arg = str(run_dir) + (f"@{pred}" if pred else "")
             else:
                 errors.append(
                     f"policies[{i}]: unknown policy {name!r}; choose one of {', '.join(policy_names())} "
-                    "or give a trained run folder (relative to the spec's folder)"
+                    "or give a trained run folder or sb3:MODEL.zip (relative to the spec's folder)"
                 )
         if pred is not None and pred not in predictor_names():
             errors.append(f"policies[{i}]: unknown predictor {pred!r}; choose one of {', '.join(predictor_names())}")

@@ -57,6 +57,7 @@ class EnvCore:
         world = build_world(self.scenario, seed)
         self.sim = Simulation(world, ExternalAgent(), self.horizon, predictor=self.predictor)
         self.obs = self.sim.start()
+        self._world, self._served = world, None
         self._ref_w = world.power_ref_w
 
     @property
@@ -69,7 +70,9 @@ class EnvCore:
 
     def act(self, actions) -> tuple[float, dict[str, float]]:
         """Apply one slot's (U, 2) actions; returns r(t) of eq. (reward_function) and its parts."""
-        mean_age, mean_power_w, regret = self.sim.act(np.asarray(actions, dtype=np.int64).reshape(self.n_uavs, 2))
+        actions = np.asarray(actions, dtype=np.int64).reshape(self.n_uavs, 2)
+        self._served = actions[:, 0].copy()
+        mean_age, mean_power_w, regret = self.sim.act(actions)
         r = self.scenario.reward
         p = power_in_reward_unit(mean_power_w, r.power_unit, self._ref_w)
         reward = immediate_reward(mean_age, p, regret, r.zeta1, self._regret_w)
@@ -105,6 +108,17 @@ class EnvCore:
             self._shared_key = key
         pos = moved_positions(self.obs, moves, self.scenario.grid.cells)
         return with_turn(self._shared, self.layout, turn, taken, pos)
+
+    def frame(self) -> np.ndarray:
+        """The current slot as an RGB array (:func:`desim_uav.envs.render.render_grid`): the UAVs where
+        the slot finds them, the devices active in it, lines to the devices the last slot scheduled."""
+        from desim_uav.envs.render import render_grid
+
+        if self.sim is None:
+            raise RuntimeError("call reset() before render()")
+        w = self._world
+        active = None if self.done else self.sim.controller.w
+        return render_grid(w.cells, w.device_cell, w.depots, self.obs.uav_cell, self.obs.away, active, self._served)
 
     def mask(self, turn: int, taken) -> np.ndarray:
         return action_mask(self.obs, min(turn, self.n_uavs - 1), taken, self.n_devices)

@@ -32,13 +32,21 @@ class UavAoIEnv(gym.Env):
         scenario's ``observation.predictor``): ``fa``, ``bayes``, ``lstm``,
         ``genie`` or ``stationary``.
     horizon : slots per episode (default ``sim.slots``).
+    render_mode : None, or ``"rgb_array"``: :meth:`render` returns the grid, UAVs, devices
+        (active ones marked) and depots as an (H, W, 3) uint8 array
+        (:mod:`desim_uav.envs.render`), so ``gymnasium.wrappers.RecordVideo`` works
+        (it needs ``pip install moviepy``).
 
     ``info["action_mask"]`` (and :meth:`action_masks`) give the valid actions.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None):
+    def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None,
+                 render_mode: str | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
         self.core = EnvCore(scenario, predictor, horizon)
         d, u = self.core.n_devices, self.core.n_uavs
         self.action_space = spaces.Discrete(n_actions(d))
@@ -69,6 +77,10 @@ class UavAoIEnv(gym.Env):
         if parts is not None:
             info.update(parts)
         return self._observe(), float(reward), False, self.core.done, info
+
+    def render(self):
+        """The current slot as an RGB array with ``render_mode="rgb_array"``; None without a render mode."""
+        return self.core.frame() if self.render_mode == "rgb_array" else None
 
     def action_masks(self) -> np.ndarray:
         return self.core.mask(self._turn, self._taken)

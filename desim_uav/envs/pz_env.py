@@ -25,9 +25,13 @@ class UavAoIParallelEnv(ParallelEnv):
     lower-index UAV serves). Truncated after ``horizon`` slots.
     """
 
-    metadata = {"name": "desim_uav_parallel_v0", "render_modes": []}
+    metadata = {"name": "desim_uav_parallel_v0", "render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None):
+    def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None,
+                 render_mode: str | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
         self.core = EnvCore(scenario, predictor, horizon)
         d, u = self.core.n_devices, self.core.n_uavs
         self.possible_agents = [f"uav_{i}" for i in range(u)]
@@ -39,6 +43,10 @@ class UavAoIParallelEnv(ParallelEnv):
         self.action_spaces = {a: spaces.Discrete(n_actions(d)) for a in self.possible_agents}
         self.state_space = spaces.Box(0.0, 1.0, shape=(StateLayout(d, u).size,), dtype=np.float32)
         self._rng = np.random.default_rng()
+
+    def render(self):
+        """The current slot as an RGB array with ``render_mode="rgb_array"`` (as the Gymnasium env)."""
+        return self.core.frame() if self.render_mode == "rgb_array" else None
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self.observation_spaces[agent]

@@ -8,25 +8,17 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from desim_uav.envs.features import (
-    StateLayout,
-    action_mask,
-    cell_fraction,
-    decode,
-    encode_shared,
-    moved_positions,
-    with_turn,
-)
+from desim_uav.envs.features import cell_fraction
 from desim_uav.errors import DesimError
-from desim_uav.observation import Observation, PolicyContext
-from policies.base import Policy
+from desim_uav.observation import PolicyContext
 from policies.dqn import checkpoint
 from policies.dqn.config import DqnConfig
 from policies.dqn.layers import masked_argmax
 from policies.dqn.network import build_q_network
+from policies.state_policy import StatePolicy
 
 
-class DqnPolicy(Policy):
+class DqnPolicy(StatePolicy):
     """Greedy actions of a trained Q-network, one UAV after another as in training.
 
     ``predictor`` is the traffic predictor the network was trained with; the
@@ -78,14 +70,7 @@ class DqnPolicy(Policy):
         return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir))
 
     def _reset(self, context: PolicyContext) -> None:
-        sc = context.scenario
-        layout = StateLayout(context.n_devices, context.n_uavs)
-        expect = layout.size
-        if expect != self.n_inputs:
-            raise DesimError(
-                f"{self.name} was trained for a state of {self.n_inputs} inputs, but this scenario "
-                f"(D={context.n_devices}, U={context.n_uavs}) has {expect}; use the scenario it was trained on"
-            )
+        super()._reset(context)
         cells = getattr(self.q, "device_cells", None)  # the per-device network holds the layout it was trained on
         if cells is not None:
             here = cell_fraction(context.device_cell, context.cells).astype(np.float32)
@@ -94,33 +79,16 @@ class DqnPolicy(Policy):
                     f"{self.name} is a per-device network trained for other device positions than this "
                     "scenario's; evaluate it on the layout it was trained on, or train one for this scenario"
                 )
-        self._enc = (sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
-        self._layout = layout
-        self._D, self._U = context.n_devices, context.n_uavs
         torch.set_num_threads(1)
 
-    def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
-        taken: list[int] = []
-        moves: list[int] = []
-        rows = []
-        shared = encode_shared(obs, *self._enc)
-        for u in range(self._U):
-            # as the Gymnasium env builds it: earlier UAVs at their post-move cells, their devices taken
-            x = with_turn(shared, self._layout, u, taken, moved_positions(obs, moves, self._enc[1]))
-            invalid = action_mask(obs, u, taken, self._D) == 0
-            if self.use_torch:
-                with torch.inference_mode():
-                    a = int(masked_argmax(self.q(torch.from_numpy(x)), torch.from_numpy(~invalid)))
-            else:
-                q = self.q_values(x)
-                q[invalid] = -np.inf
-                a = int(q.argmax())
-            dev, mv = decode(a)
-            rows.append((dev, mv))
-            moves.append(mv)
-            if dev >= 0:
-                taken.append(dev)
-        return np.array(rows, dtype=np.int64)
+    def choose(self, x: np.ndarray, invalid: np.ndarray) -> int:
+        """argmax of Q(x, .) over the valid actions."""
+        if self.use_torch:
+            with torch.inference_mode():
+                return int(masked_argmax(self.q(torch.from_numpy(x)), torch.from_numpy(~invalid)))
+        q = self.q_values(x)
+        q[invalid] = -np.inf
+        return int(q.argmax())
 
 
 def is_run_dir(path: str) -> bool:

@@ -1,0 +1,85 @@
+"""One frame of the grid as an RGB array: the environments' ``render_mode="rgb_array"``.
+
+Drawn with numpy alone (no figure, a few hundred microseconds a frame), so
+``gymnasium.wrappers.RecordVideo`` can record every step. Legend: the BS is the
+black square at the centre, the depots are grey squares at their corners,
+devices are discs (green while active in the current slot, pale grey while
+silent), UAVs are diamonds, one colour each, drawn hollow while away
+(flying home or charging); a line joins each UAV to the device it served last.
+North (+y) is up.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: pixels per grid cell
+CELL_PX = 32
+_BACKGROUND, _LINE = (255, 255, 255), (225, 225, 225)
+_BS, _DEPOT = (20, 20, 20), (150, 150, 150)
+_ACTIVE, _SILENT = (30, 160, 60), (205, 205, 205)
+_UAVS = ((214, 39, 40), (31, 119, 180), (255, 127, 14), (148, 103, 189), (140, 86, 75), (227, 119, 194),
+         (23, 190, 207), (188, 189, 34))
+
+
+def _tile_masks(px: int) -> dict[str, np.ndarray]:
+    y, x = np.mgrid[0:px, 0:px] + 0.5
+    c = px / 2
+    dist = np.abs(x - c) + np.abs(y - c)
+    return {
+        "disc": (x - c) ** 2 + (y - c) ** 2 <= (0.28 * px) ** 2,
+        "square": (np.abs(x - c) <= 0.3 * px) & (np.abs(y - c) <= 0.3 * px),
+        "depot": (np.abs(x - c) <= 0.42 * px) & (np.abs(y - c) <= 0.42 * px),
+        "diamond": dist <= 0.45 * px,
+        "ring": (dist <= 0.45 * px) & (dist >= 0.30 * px),
+    }
+
+
+_MASKS: dict[int, dict[str, np.ndarray]] = {}
+
+
+def render_grid(cells: int, device_cell, depots, uav_cell, away, active=None, served=None,
+                px: int = CELL_PX) -> np.ndarray:
+    """The (cells * px, cells * px, 3) uint8 frame of one slot.
+
+    ``device_cell`` (D, 2), ``depots`` (n, 2) and ``uav_cell`` (U, 2) are grid
+    indices (x, y); ``away`` (U,) bools; ``active`` (D,) bools or None (all drawn
+    silent); ``served`` (U,) device indices or -1.
+    """
+    masks = _MASKS.setdefault(px, _tile_masks(px))
+    size = cells * px
+    img = np.empty((size, size, 3), dtype=np.uint8)
+    img[:] = _BACKGROUND
+    img[::px, :] = _LINE
+    img[:, ::px] = _LINE
+
+    def tile(cell):
+        x, y = int(cell[0]), int(cell[1])
+        r0 = (cells - 1 - y) * px
+        return img[r0 : r0 + px, x * px : x * px + px]
+
+    def centre(cell) -> tuple[int, int]:
+        return (cells - 1 - int(cell[1])) * px + px // 2, int(cell[0]) * px + px // 2
+
+    for depot in np.asarray(depots).reshape(-1, 2):
+        tile(depot)[masks["depot"]] = _DEPOT
+    mid = (cells - 1) // 2
+    tile((mid, mid))[masks["square"]] = _BS
+    dev = np.asarray(device_cell).reshape(-1, 2)
+    on = np.zeros(len(dev), bool) if active is None else np.asarray(active, bool)
+    if served is not None:
+        for u, d in enumerate(np.asarray(served).reshape(-1)):
+            if 0 <= d < len(dev):
+                _line(img, centre(uav_cell[u]), centre(dev[d]), _UAVS[u % len(_UAVS)])
+    for d, cell in enumerate(dev):
+        tile(cell)[masks["disc"]] = _ACTIVE if on[d] else _SILENT
+    for u, cell in enumerate(np.asarray(uav_cell).reshape(-1, 2)):
+        tile(cell)[masks["ring" if away[u] else "diamond"]] = _UAVS[u % len(_UAVS)]
+    return img
+
+
+def _line(img: np.ndarray, a: tuple[int, int], b: tuple[int, int], colour) -> None:
+    n = max(abs(b[0] - a[0]), abs(b[1] - a[1]), 1)
+    rows = np.linspace(a[0], b[0], n + 1).round().astype(int)
+    cols = np.linspace(a[1], b[1], n + 1).round().astype(int)
+    img[rows, cols] = colour
