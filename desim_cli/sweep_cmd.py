@@ -6,7 +6,6 @@ import argparse
 import sys
 
 from desim_cli.args import nonneg_int, positive_int
-from desim_uav.errors import DesimError
 
 DESCRIPTION = """\
 Three subcommands:
