@@ -59,7 +59,7 @@ def _train(job: tuple) -> tuple[str, int, Path, float]:
 
     case, seed, settings, out = job
     over, predictor, steps = CASES[case]
-    cfg = DqnConfig.from_recipe("tuned", total_timesteps=steps, seed=seed, **settings)
+    cfg = DqnConfig.from_recipe("tuned", **{"total_timesteps": steps, "seed": seed, **settings})  # --set wins
     run = Path(out) / f"{case}_s{seed}"
     train(preset("paper").override(over), predictor, cfg, run)
     with open(run / "log.csv") as fh:  # the training's own rate (its last row), also for a run trained before
