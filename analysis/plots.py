@@ -20,7 +20,7 @@ BAR_METRICS = (
 )
 
 
-def save_figure(fig, path: str | Path, formats=("png",)) -> list[Path]:
+def save_figure(fig, path: str | Path, formats=("png", "pdf")) -> list[Path]:
     """Save ``fig`` atomically under ``path`` with each suffix in ``formats``; close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -147,7 +147,7 @@ def _plot(case: str, runs, rw: dict, greedy: dict, path: Path) -> None:
                  fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    save_figure(fig, path.with_suffix(""), ("png",))
+    save_figure(fig, path.with_suffix(""))
 
 
 if __name__ == "__main__":

@@ -149,7 +149,7 @@ def cmd_compare(args) -> int:
 
     paired_differences(results, ("ergodic_age", "ergodic_power_w", "accumulative_regret", "mean_reward"))
     title = f"{sc.name}: {slots} slots x {args.replications} replications (seeds {seed}..{seed + args.replications - 1})"
-    save_figure(compare_figure(results, title), out / "compare", formats=("png", "pdf"))
+    save_figure(compare_figure(results, title), out / "compare")
     buf = io.StringIO()
     keys = ["policy", "ergodic_age", "ergodic_power_w", "accumulative_regret", "mean_reward",
             "deliveries", "delivery_ratio", "recharge_trips", "energy_j"]

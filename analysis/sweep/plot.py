@@ -70,7 +70,7 @@ def plot_sweep(root: str | Path, metrics=DEFAULT_METRICS, out: str | Path | None
         n_seeds = len({r["seed"] for r in records})
         fig.suptitle(f"{label}: mean over {n_seeds} seeds, 95% t-interval")
         fig.tight_layout()
-        written += save_figure(fig, out / metric, formats=("png", "pdf"))
+        written += save_figure(fig, out / metric)
     return written
 
 
