@@ -112,6 +112,8 @@ class GreedyAoI(Policy):
             # sorted() is stable: among equal scores the lower index comes first
             top = sorted(range(self._D), key=score.__getitem__, reverse=True)[: self._U]
             chosen = [d for d in top if score[d] > 0]
+            if self._U == 2 and len(chosen) == 2:  # the paper's case: the two matchings compared directly
+                return self._two(chosen, obs.tolist("uav_cell"), obs.tolist("away"))
         else:
             score = obs.aoi * self._activity(obs)
             top = np.argsort(-score, kind="stable")[: self._U]
@@ -131,17 +133,31 @@ class GreedyAoI(Policy):
                 action[u][1] = self._move(cells[u], d)
         return np.array(action, dtype=np.int64)
 
+    def _two(self, chosen: list[int], cells, away) -> np.ndarray:
+        """Two UAVs, two devices: what :func:`assign` on :meth:`_cost` gives (the same sums; a tie keeps
+        the first device with the first UAV), without building the matrix."""
+        r0 = self._bs_cost if away[0] else self._row(cells[0])
+        r1 = self._bs_cost if away[1] else self._row(cells[1])
+        a, b = chosen
+        if r0[b] + r1[a] < r0[a] + r1[b]:
+            a, b = b, a
+        return np.array([[a, self._move(cells[0], a)], [b, self._move(cells[1], b)]], dtype=np.int64)
+
+    def _row(self, cell) -> list[float]:
+        row = self._links.get(cell)
+        if row is None:
+            row = self._links[cell] = self._link_row(cell)
+        return row
+
     def _cost(self, chosen: list[int], cells, away) -> list[list[float]]:
         """(U, len(chosen)) squared link lengths L^2 + h^2; the BS link for an away UAV."""
-        bs, links = self._bs_cost, self._links
+        bs = self._bs_cost
         cost = []
         for u in range(self._U):
             if away[u]:
                 cost.append([bs[d] for d in chosen])
             else:
-                row = links.get(cells[u])
-                if row is None:
-                    row = links[cells[u]] = self._link_row(cells[u])
+                row = self._row(cells[u])
                 cost.append([row[d] for d in chosen])
         return cost
 
