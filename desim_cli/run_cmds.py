@@ -21,14 +21,16 @@ def _common(p, policy: bool = True) -> None:
     if policy:
         p.add_argument(
             "--policy", "-p", required=True,
-            help="policy name (see `desim-uav policies`), optionally with a predictor: greedy@fa",
+            help="policy name (see `desim-uav policies`), optionally with a predictor (greedy@bayes), "
+            "a trained run folder, or sb3:MODEL.zip (a Stable-Baselines3 model of the Gymnasium env)",
         )
     p.add_argument("--slots", "-n", type=positive_int, help="slots to simulate (default: the scenario's sim.slots)")
     p.add_argument("--seed", type=nonneg_int, help="master seed (default: the scenario's seed)")
     p.add_argument(
         "--predictor",
         choices=predictor_names(),
-        help="traffic predictor feeding the policy's `prob` (default: the scenario's observation.predictor)",
+        help="traffic predictor feeding the policy's `prob` (default: the policy's own, e.g. fa for greedy "
+        "and the training predictor for a run folder, else the scenario's observation.predictor)",
     )
     p.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
 

@@ -9,7 +9,7 @@ activity block during training: give the one it was trained with
 Like the environment, it passes the model's action on unmasked (a device taken
 by an earlier UAV or a move off the grid falls under the scenario's conflict rules).
 
-Stable-Baselines3 is an optional dependency (``pip install stable-baselines3``).
+Stable-Baselines3 is an optional extra (``pip install -e .[sb3]``).
 """
 
 from __future__ import annotations
@@ -46,7 +46,8 @@ def _load(path: Path, algorithm: str | None):
     try:
         import stable_baselines3 as sb3
     except ImportError:
-        raise DesimError("sb3: policies need Stable-Baselines3; install it with `pip install stable-baselines3`") from None
+        raise DesimError("sb3: policies need Stable-Baselines3; install it with `pip install -e .[sb3]` "
+                         "(or `pip install stable-baselines3`)") from None
     classes = {name: getattr(sb3, name) for name in ALGORITHMS if hasattr(sb3, name)}
     try:
         import sb3_contrib

@@ -256,25 +256,26 @@ def test_failing_run_is_recorded_retried_a_bounded_number_of_times_and_resumed(t
     assert len(SweepStore(tmp_path / "o").status().done) == 4
 
 
-@pytest.mark.slow
 def test_killed_or_interrupted_sweep_resumes_to_the_same_results(tmp_path):
-    # enough runs that a test process descheduled for a second on a loaded machine still signals
-    # the sweep before its last run (5 runs of 2 500 slots once finished in that window)
-    n_runs = 12
-    spec = write_spec(tmp_path, policies=("greedy@fa",), seeds=tuple(range(n_runs)), slots=4000, vary={})
+    """The driver is held after its first run (the runner's test hook), so the signal always lands mid-way."""
+    from analysis.sweep.runner import PAUSE_ENV
+
+    n_runs = 4
+    spec = write_spec(tmp_path, policies=("greedy@fa",), seeds=tuple(range(n_runs)), slots=600, vary={})
     sweep(spec, tmp_path / "ref")
     reference = (tmp_path / "ref" / "results.csv").read_bytes()
     for sig, out in ((signal.SIGKILL, tmp_path / "killed"), (signal.SIGINT, tmp_path / "interrupted")):
         proc = subprocess.Popen(EXE + ["sweep", spec, "--out", str(out), "--no-progress"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        deadline = time.monotonic() + 60
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env={**os.environ, PAUSE_ENV: "1"})
+        deadline = time.monotonic() + 120
         while not list((out / "runs").glob("*.npz")) if (out / "runs").exists() else True:
             assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
             time.sleep(0.005)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
         done = len(SweepStore(out).status().done)
-        assert 1 <= done < n_runs, f"the sweep should have been stopped mid-way ({done} done)"
+        assert done == 1, f"the sweep should have been stopped after its first run ({done} done)"
         leftover = [f.name for f in (out / "runs").iterdir() if not f.name.endswith(".npz")]
         # only whole .npz files count as runs; SIGKILL mid-write may leave a hidden temporary of the
         # atomic writer (desim_uav/atomic.py), which the resumed sweep ignores; SIGINT cleans up

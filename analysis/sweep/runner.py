@@ -11,6 +11,7 @@ on disk, so a killed driver loses at most the runs in flight.
 
 from __future__ import annotations
 
+import os
 import time
 from collections import deque
 from collections.abc import Callable
@@ -22,6 +23,9 @@ from analysis.sweep.store import PINNED, SweepStore
 
 #: results.csv is rewritten at most this often while the sweep runs (and always at the end)
 CSV_EVERY_S = 2.0
+#: test hook: with this environment variable set to N, the driver stops still after N settled runs until
+#: it is signalled, so the kill/interrupt tests hit a sweep mid-way whatever the machine's load
+PAUSE_ENV = "DESIM_UAV_SWEEP_PAUSE_AFTER"
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -63,6 +67,7 @@ class Sweep:
         driver_versions = store.manifest()["versions"]
         records = store.records()
         queue = deque((run, 0) for run in self.todo)
+        pause_after = int(os.environ.get(PAUSE_ENV, "0") or 0)
         inflight: dict[Any, tuple[RunSpec, int]] = {}
         done = failed = 0
         last_csv = time.monotonic()
@@ -87,6 +92,9 @@ class Sweep:
                         failed += 1
                     if progress:
                         progress(done + failed)
+                    if pause_after and done + failed >= pause_after:
+                        while True:  # until SIGINT or SIGKILL (the test hook above)
+                            time.sleep(3600)
                     if time.monotonic() - last_csv > CSV_EVERY_S:
                         store.write_csv(records)
                         last_csv = time.monotonic()
