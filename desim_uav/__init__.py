@@ -5,7 +5,11 @@ Proactive UAV Trajectory Planning for Data Uplink in Markovian IoT Models".
 See ``docs/MODEL.md`` for every modelling choice.
 
 Data flows one way: scenario -> world -> SimPy processes -> recorder ->
-``analysis``.
+ergodic metrics (:mod:`desim_uav.metrics`). This package is the bottom layer:
+it imports nothing from ``policies``, ``analysis``, ``paper_figures`` or the
+``desim-uav`` command (``desim_cli``); ``simulate()`` resolves policy names
+through the ``desim_uav.policy_specs`` entry point instead (import-linter
+contracts in ``setup.cfg``).
 """
 
 from __future__ import annotations

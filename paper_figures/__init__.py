@@ -1,5 +1,7 @@
 """One script per figure and table of the paper, run through the profiles of :mod:`paper_figures.profiles`.
 
+It sits above ``analysis``, ``policies`` and ``desim_uav``; only the command line imports it.
+
 Each module has ``run(profile, out_dir, progress=None) -> list[Path]`` and runs
 alone as ``python -m paper_figures.fig8 --profile quick --out DIR``; the
 ``desim-uav figures`` command runs them in the order of :data:`FIGURES`, which
