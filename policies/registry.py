@@ -61,7 +61,7 @@ def policy_class(name: str) -> type:
     if name in _USER:
         return _USER[name]
     if name not in BUILTINS:
-        raise DesimError(f"unknown policy {name!r}; choose one of {', '.join(policy_names())} or give a trained run folder")
+        raise DesimError(f"unknown policy {name!r}; choose one of {', '.join(policy_names())} or give a trained run folder or sb3:MODEL.zip")
     return _load(BUILTINS[name])
 
 
