@@ -37,21 +37,14 @@ def load_results(folder: str | Path, per_slot: bool = False) -> Any:
     table = pd.read_csv(store.csv_path, keep_default_na=False, na_values=[""])
     if not per_slot:
         return table
+    from desim_uav.metrics import SUMMARY_METRICS
+
+    labels = [c for c in table.columns if c not in SUMMARY_METRICS]  # what names a run, not what it measured
     frames = []
     for row in table.to_dict("records"):
         series = store.series(row["run_id"])
         n = len(next(iter(series.values())))
-        frame = pd.DataFrame({"slot": range(n), **series})
-        for key in reversed([c for c in table.columns if c in _label_columns(table)]):
-            frame.insert(0, key, row[key])
-        frames.append(frame)
+        frames.append(pd.DataFrame({**{k: row[k] for k in labels}, "slot": range(n), **series}))
     if not frames:
-        return pd.DataFrame(columns=[*_label_columns(table), "slot"])
+        return pd.DataFrame(columns=[*labels, "slot"])
     return pd.concat(frames, ignore_index=True)
-
-
-def _label_columns(table) -> list[str]:
-    """Every column of results.csv that labels a run rather than measuring it."""
-    from desim_uav.metrics import SUMMARY_METRICS
-
-    return [c for c in table.columns if c not in SUMMARY_METRICS]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from desim_cli.args import nonneg_int, positive_int
+from desim_cli.args import Parser, nonneg_int, positive_int
 
 DESCRIPTION = """\
 Three subcommands:
@@ -58,8 +58,6 @@ def metric_list(text: str) -> list[str]:
 
 
 def add_parser(sub) -> None:
-    from desim_cli.args import Parser
-
     p = sub.add_parser(
         "sweep",
         help="resumable parameter sweep: scenario keys x policies x seeds, local pool or Ray",
@@ -92,9 +90,8 @@ def add_parser(sub) -> None:
 
 def with_default_subcommand(argv: list[str]) -> list[str]:
     """``sweep SPEC --out DIR`` is ``sweep run SPEC --out DIR``."""
-    i = argv.index("sweep") if "sweep" in argv[:1] else -1
-    if i == 0 and len(argv) > 1 and argv[1] not in (*SUBCOMMANDS, "-h", "--help"):
-        return [argv[0], "run", *argv[1:]]
+    if argv[:1] == ["sweep"] and len(argv) > 1 and argv[1] not in (*SUBCOMMANDS, "-h", "--help"):
+        return ["sweep", "run", *argv[1:]]
     return argv
 
 

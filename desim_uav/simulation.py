@@ -236,7 +236,8 @@ def simulate(
     """
     if isinstance(policy, str):
         policy, named = resolve_spec(policy, predictor if isinstance(predictor, str) else None)
-        predictor = predictor if predictor is not None and not isinstance(predictor, str) else named
+        if predictor is None or isinstance(predictor, str):  # a name comes back checked; an object is kept
+            predictor = named
     elif predictor is None:
         predictor = getattr(policy, "predictor", None)
     world = scenario if isinstance(scenario, World) else build_world(scenario, seed)

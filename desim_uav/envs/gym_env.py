@@ -20,6 +20,7 @@ from gymnasium import spaces
 
 from desim_uav.envs.core import EnvCore
 from desim_uav.envs.features import StateLayout, decode, n_actions
+from desim_uav.envs.render import RENDER_MODES, check_render_mode
 
 
 class UavAoIEnv(gym.Env):
@@ -40,13 +41,11 @@ class UavAoIEnv(gym.Env):
     ``info["action_mask"]`` (and :meth:`action_masks`) give the valid actions.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
 
     def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None,
                  render_mode: str | None = None):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.render_mode = render_mode
+        self.render_mode = check_render_mode(render_mode)
         self.core = EnvCore(scenario, predictor, horizon)
         d, u = self.core.n_devices, self.core.n_uavs
         self.action_space = spaces.Discrete(n_actions(d))

@@ -10,6 +10,7 @@ from pettingzoo import ParallelEnv
 
 from desim_uav.envs.core import EnvCore
 from desim_uav.envs.features import StateLayout, decode, n_actions
+from desim_uav.envs.render import RENDER_MODES, check_render_mode
 
 
 class UavAoIParallelEnv(ParallelEnv):
@@ -25,13 +26,11 @@ class UavAoIParallelEnv(ParallelEnv):
     lower-index UAV serves). Truncated after ``horizon`` slots.
     """
 
-    metadata = {"name": "desim_uav_parallel_v0", "render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"name": "desim_uav_parallel_v0", "render_modes": RENDER_MODES, "render_fps": 4}
 
     def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None,
                  render_mode: str | None = None):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.render_mode = render_mode
+        self.render_mode = check_render_mode(render_mode)
         self.core = EnvCore(scenario, predictor, horizon)
         d, u = self.core.n_devices, self.core.n_uavs
         self.possible_agents = [f"uav_{i}" for i in range(u)]

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+#: the environments' render modes (``metadata["render_modes"]``)
+RENDER_MODES = ["rgb_array"]
 #: pixels per grid cell
 CELL_PX = 32
 _BACKGROUND, _LINE = (255, 255, 255), (225, 225, 225)
@@ -20,6 +22,13 @@ _BS, _DEPOT = (20, 20, 20), (150, 150, 150)
 _ACTIVE, _SILENT = (30, 160, 60), (205, 205, 205)
 _UAVS = ((214, 39, 40), (31, 119, 180), (255, 127, 14), (148, 103, 189), (140, 86, 75), (227, 119, 194),
          (23, 190, 207), (188, 189, 34))
+
+
+def check_render_mode(render_mode: str | None) -> str | None:
+    """``render_mode`` if an environment here can render it (None: no rendering); ValueError otherwise."""
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode: expected None or one of {RENDER_MODES}, got {render_mode!r}")
+    return render_mode
 
 
 def _tile_masks(px: int) -> dict[str, np.ndarray]:

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from desim_uav.scenario.build import apply_dotted, scenario_from_dict
+from desim_uav.scenario.build import apply_dotted, scenario_from_dict, sections_of
 from desim_uav.scenario.validate import validate_scenario
 
 
@@ -210,23 +210,6 @@ class SimSpec:
     )
 
 
-SECTIONS: dict[str, type] = {
-    "grid": GridSpec,
-    "bs": BaseStationSpec,
-    "uav": UavSpec,
-    "rotor": RotorSpec,
-    "channel": ChannelSpec,
-    "charging": ChargingSpec,
-    "devices": DeviceSpec,
-    "events": EventSpec,
-    "aoi": AoiSpec,
-    "reward": RewardSpec,
-    "conflicts": ConflictSpec,
-    "observation": ObservationSpec,
-    "sim": SimSpec,
-}
-
-
 @dataclass(frozen=True)
 class Scenario:
     """A validated, immutable scenario.
@@ -279,6 +262,9 @@ class Scenario:
         apply_dotted(data, changes)
         return scenario_from_dict(data, None, type(self))
 
+
+#: section name -> section dataclass, in the order of :class:`Scenario`'s fields
+SECTIONS: dict[str, type] = sections_of(Scenario)
 
 def _plain(value: Any) -> Any:
     if isinstance(value, tuple):
