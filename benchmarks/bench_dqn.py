@@ -2,13 +2,19 @@
 
     python benchmarks/bench_dqn.py [--steps 6000] [--scenario paper]
 
-Both train on ``desim_uav/UavAoI-v0`` with the FA predictor, an MLP
-(64, 128, 128, 64), batch 64, one gradient step every ``--train-frequency``
-environment steps after 1 000 learning-starts steps, one torch thread (our ``table1`` recipe; its gamma
-is per slot, SB3's per step, which changes the targets, not the cost). Reports environment steps per
-second of each and the ratio, and ours with the ``tuned`` recipe (what ``desim-uav train`` runs by
-default) with and without its held-out evaluations and its decomposed Q. SB3 is a benchmark-only
-dependency.
+Two pairs, each timed in the same run, one torch thread, 1 000 learning-starts steps, both on
+``desim_uav/UavAoI-v0`` with the FA predictor:
+
+* Table I's MLP (64, 128, 128, 64), batch 64, one gradient step every ``--train-frequency``
+  environment steps (our ``table1`` recipe);
+* the default recipe's per-device network (``policies/dqn/device_network.py``, width 64), with its
+  batch, gradient-step frequency, reward scale and gamma: ours is ``tuned`` without the two
+  things SB3 has no counterpart for (the decomposed Q and the held-out evaluations), SB3's DQN
+  gets the same module as its Q-network through a policy class.
+
+Our gamma is per slot, SB3's per step, and ours masks invalid actions in acting and in the targets
+while SB3 does not: that changes the targets, not the cost. Also reports ``tuned`` as ``desim-uav
+train`` runs it. SB3 is a benchmark-only dependency.
 """
 
 from __future__ import annotations
@@ -36,23 +42,58 @@ def ours(scenario: str, steps: int, freq: int | None, recipe: str = "table1", **
         shutil.rmtree(d)
 
 
-def sb3(scenario: str, steps: int, freq: int) -> float:
+def _device_policy(env):
+    """An SB3 DQN policy class whose Q-network is our per-device network for ``env``'s world."""
+    from stable_baselines3.dqn.policies import DQNPolicy
+
+    from desim_uav.envs.features import cell_fraction
+    from policies.dqn.device_network import DeviceQNetwork
+
+    core = env.unwrapped.core
+    cells = cell_fraction(core.device_cell, core.scenario.grid.cells)
+
+    class DevicePolicy(DQNPolicy):
+        def make_q_net(self):
+            net = super().make_q_net()
+            net.q_net = DeviceQNetwork(core.n_devices, core.n_uavs, 64, cells).to(self.device)
+            return net
+
+    return DevicePolicy
+
+
+def sb3(scenario: str, steps: int, freq: int, network: str = "mlp") -> float:
     import stable_baselines3 as sb
 
     from desim_uav.envs import UavAoIEnv
 
     env = UavAoIEnv(scenario=scenario, predictor="fa", horizon=200)
+    if network == "mlp":
+        policy, kwargs = "MlpPolicy", {"batch_size": 64, "gamma": 0.99,
+                                       "policy_kwargs": {"net_arch": [64, 128, 128, 64]}}
+    else:  # the default recipe's network, batch, gamma and reward scale
+        from policies.dqn.config import DqnConfig
+
+        tuned = DqnConfig.from_recipe("tuned")
+        env = _scaled_reward(env, tuned.reward_scale)
+        policy, kwargs = _device_policy(env), {"batch_size": tuned.batch_size, "gamma": tuned.gamma}
     model = sb.DQN(
-        "MlpPolicy", env, learning_rate=4e-4, gamma=0.99, buffer_size=100_000, batch_size=64,
-        learning_starts=1000, train_freq=freq, gradient_steps=1, target_update_interval=500,
-        policy_kwargs={"net_arch": [64, 128, 128, 64]}, seed=0, verbose=0, device="cpu",
+        policy, env, learning_rate=4e-4, buffer_size=100_000, learning_starts=1000, train_freq=freq,
+        gradient_steps=1, target_update_interval=500, seed=0, verbose=0, device="cpu", **kwargs,
     )
     t = time.perf_counter()
     model.learn(total_timesteps=steps)
     return steps / (time.perf_counter() - t)
 
 
+def _scaled_reward(env, scale: float):
+    import gymnasium as gym
+
+    return gym.wrappers.TransformReward(env, lambda r: r * scale)
+
+
 def main() -> None:
+    from policies.dqn.config import DqnConfig
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=6000)
     ap.add_argument("--scenario", default="paper")
@@ -63,13 +104,14 @@ def main() -> None:
     b = sb3(args.scenario, args.steps, args.train_frequency)
     print(f"| trainer | env steps/s |\n| --- | ---: |\n| desim-uav DQN | {a:,.0f} |\n| Stable-Baselines3 DQN | {b:,.0f} |")
     print(f"\nratio {a / b:.2f}x ({args.steps} steps, {args.scenario}, train_frequency {args.train_frequency})")
-    print("\n| desim-uav DQN, `tuned` recipe (per-device network, train_frequency 8, batch 128) | env steps/s |")
-    print("| --- | ---: |")
-    for label, settings in (("as `desim-uav train` runs it (decomposed Q, held-out evaluations)", {}),
-                            ("without the held-out evaluations (`eval_every=0`)", {"eval_every": 0}),
-                            ("without the decomposition either (`decompose=false`)", {"eval_every": 0, "decompose": False})):
-        c = ours(args.scenario, args.steps, None, "tuned", **settings)
-        print(f"| {label} | {c:,.0f} |")
+    c = ours(args.scenario, args.steps, None, "tuned", eval_every=0, decompose=False)
+    d = sb3(args.scenario, args.steps, DqnConfig.from_recipe("tuned").train_frequency, network="device")
+    e = ours(args.scenario, args.steps, None, "tuned")
+    print("\n| the default recipe's per-device network | env steps/s |\n| --- | ---: |")
+    print(f"| desim-uav DQN, `tuned` without decomposition and evaluations | {c:,.0f} |")
+    print(f"| Stable-Baselines3 DQN, same module | {d:,.0f} |")
+    print(f"| desim-uav DQN, `tuned` as `desim-uav train` runs it | {e:,.0f} |")
+    print(f"\nratio, same network {c / d:.2f}x; the default recipe against SB3 on the same network {e / d:.2f}x")
 
 
 if __name__ == "__main__":
