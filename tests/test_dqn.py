@@ -47,12 +47,14 @@ def test_save_load_gives_identical_actions(tmp_path):
     assert log[0].startswith("step,episode,episode_reward") and len(log) == 1 + 1200 // 80
 
 
-def test_resume_in_process_is_bit_identical(tmp_path):
-    train("paper", "fa", DqnConfig(**TINY), tmp_path / "a")
+@pytest.mark.parametrize("lr_schedule", ["constant", "linear"])
+def test_resume_in_process_is_bit_identical(tmp_path, lr_schedule):
+    cfg = DqnConfig(**TINY, lr_schedule=lr_schedule)
+    train("paper", "fa", cfg, tmp_path / "a")
     # stop mid-run after the 400-step checkpoint (steps 400..479 are lost), then resume
-    train("paper", "fa", DqnConfig(**TINY), tmp_path / "b", stop_after=470)
+    train("paper", "fa", cfg, tmp_path / "b", stop_after=470)
     assert checkpoint.load(tmp_path / "b")["step"] == 400
-    res = train("paper", "fa", DqnConfig(**TINY), tmp_path / "b")
+    res = train("paper", "fa", cfg, tmp_path / "b")
     assert res.resumed_from == 400
     for (k, a), b in zip(weights(tmp_path / "a").items(), weights(tmp_path / "b").values(), strict=True):
         assert torch.equal(a, b), k
@@ -232,6 +234,20 @@ def test_linear_epsilon_schedule_is_part_of_the_run(tmp_path):
     with pytest.raises(DesimError, match="other settings"):
         train("paper", "fa", DqnConfig(**{**TINY, "epsilon_schedule": "linear", "end_e": 0.1}), tmp_path / "lin")
     assert DqnConfig(**TINY).digest() != DqnConfig(**{**TINY, "end_e": 0.1}).digest()
+
+
+def test_linear_learning_rate_falls_to_zero_at_the_last_step(tmp_path):
+    cfg = DqnConfig(**{**TINY, "lr_schedule": "linear", "train_frequency": 4})
+    train("paper", "fa", cfg, tmp_path / "lin")
+    last = max(s for s in range(cfg.learning_starts, cfg.total_timesteps) if s % cfg.train_frequency == 0)
+    lr = checkpoint.load(tmp_path / "lin")["optimizer"]["lr"]
+    assert lr == pytest.approx(cfg.learning_rate * (1 - last / cfg.total_timesteps), rel=1e-12)
+    assert 0 < lr < cfg.learning_rate / 100
+    train("paper", "fa", DqnConfig(**{**TINY, "train_frequency": 4}), tmp_path / "const")
+    assert not all(torch.equal(a, b) for a, b in zip(weights(tmp_path / "lin").values(),
+                                                      weights(tmp_path / "const").values(), strict=True))
+    with pytest.raises(DesimError, match="lr_schedule"):
+        DqnConfig(lr_schedule="cosine")
 
 
 def test_a_run_of_another_scenario_is_refused(tmp_path):

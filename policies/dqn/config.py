@@ -21,6 +21,9 @@ class DqnConfig:
     """environment steps to train for (one step = one UAV's decision)"""
     learning_rate: float = 4e-4
     """Adam learning rate (Table I: alpha = 0.0004)"""
+    lr_schedule: str = "constant"
+    """'constant': learning_rate throughout (Table I); 'linear': from learning_rate at the first
+    gradient step down to 0 at the last, so the weights settle instead of jittering at the end"""
     gamma: float = 0.99
     """discount factor per slot (Table I): a slot is U environment steps, one per UAV; the steps
     inside a slot are not discounted, the step that completes the slot is (docs/MODEL.md L1)"""
@@ -100,6 +103,8 @@ class DqnConfig:
             errors.append(f"gamma: expected a value in [0, 1], got {self.gamma!r}")
         if not (self.reward_scale > 0 and self.reward_scale < float("inf")):
             errors.append(f"reward_scale: expected a finite value > 0, got {self.reward_scale!r}")
+        if self.lr_schedule not in ("constant", "linear"):
+            errors.append(f"lr_schedule: expected 'constant' or 'linear', got {self.lr_schedule!r}")
         if self.epsilon_schedule not in ("episode", "linear"):
             errors.append(f"epsilon_schedule: expected 'episode' or 'linear', got {self.epsilon_schedule!r}")
         if not 0 < self.exploration_fraction <= 1:
@@ -191,20 +196,21 @@ def _default(name: str) -> Any:
 
 #: Named starting points (``desim-uav train --recipe``; ``tuned`` when none is given); explicit
 #: settings override them. 'table1' is the paper's Table I, literally (the field defaults).
-#: 'tuned' is what learns on our model (docs/MODEL.md L14-L16, L23): rewards scaled by 0.01 (the optimal
-#: policy is unchanged; Q of order 1 instead of 10^3 under MSE), gamma 0.9 per slot, the per-device
-#: network with 'nobody' scored by the same head and Q decomposed into one part per term of r(t),
-#: CleanRL's per-step epsilon over the first 30 % of the steps, an update every
-#: 8 steps on 128 transitions, and the best of held-out evaluations every 5 000 steps (L20).
+#: 'tuned' is what learns on our model (docs/MODEL.md L14-L15, L18, L20, L23, L24): rewards scaled by 0.01
+#: (the optimal policy is unchanged; Q of order 1 instead of 10^3 under MSE), gamma 0.9 per slot, the
+#: per-device network with 'nobody' scored by the same head, the post-move distances, and Q decomposed
+#: into one part per term of r(t), CleanRL's per-step epsilon over the first 30 % of the steps, an update
+#: every 8 steps on 128 transitions with a learning rate falling linearly to 0, and the best of held-out
+#: evaluations every 5 000 steps.
 RECIPES: dict[str, dict[str, Any]] = {
     "table1": {},
-    "tuned": {"reward_scale": 0.01, "gamma": 0.9, "network": "device", "decompose": True, "epsilon_schedule": "linear",
-              "exploration_fraction": 0.3, "train_frequency": 8, "batch_size": 128,
-              "eval_every": 5_000},
+    "tuned": {"reward_scale": 0.01, "gamma": 0.9, "network": "device", "move_features": True, "decompose": True,
+              "epsilon_schedule": "linear", "exploration_fraction": 0.3, "train_frequency": 8, "batch_size": 128,
+              "lr_schedule": "linear", "eval_every": 5_000},
 }
-#: 'dqfd': 'tuned' plus post-move distances, shaping c = 10 (= 1/(1 - gamma) per slot, the role c = 50
+#: 'dqfd': 'tuned' plus shaping c = 10 (= 1/(1 - gamma) per slot, the role c = 50
 #: had under gamma 0.99 per UAV step), and 20k steps of greedy-AoI
 #: demonstrations with margin 0.1, then epsilon 0.05 (docs/MODEL.md L17-L22). Not the paper's method:
 #: the learner starts from greedy's schedule.
-RECIPES["dqfd"] = {**RECIPES["tuned"], "move_features": True, "shaping": 10.0, "demo": "greedy",
+RECIPES["dqfd"] = {**RECIPES["tuned"], "shaping": 10.0, "demo": "greedy",
                    "demo_margin": 0.1, "start_e": 0.05}

@@ -240,6 +240,8 @@ def train(
             if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
                 # (y = r + discount max_a' Q(s', a' | theta_2); gradient_step above)
                 batch = memory.sample(cfg.batch_size, rng)
+                if cfg.lr_schedule == "linear":
+                    optimizer.lr = cfg.learning_rate * (1.0 - step / cfg.total_timesteps)
                 loss_value = gradient_step(batch)
                 if not np.isfinite(loss_value):
                     raise TrainingDiverged(f"step {step}: the loss is {loss_value}; lower the learning rate or the reward scale")
