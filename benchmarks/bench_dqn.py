@@ -7,8 +7,8 @@ Two pairs, each timed in the same run, one torch thread, 1 000 learning-starts s
 
 * Table I's MLP (64, 128, 128, 64), batch 64, one gradient step every ``--train-frequency``
   environment steps (our ``table1`` recipe);
-* the default recipe's per-device network (``policies/dqn/device_network.py``, width 64), with its
-  batch, gradient-step frequency, reward scale and gamma: ours is ``tuned`` without the two
+* the default recipe's per-device network (``policies/dqn/device_network.py``, its width and post-move
+  distances), with its batch, gradient-step frequency, reward scale and gamma: ours is ``tuned`` without the two
   things SB3 has no counterpart for (the decomposed Q and the held-out evaluations), SB3's DQN
   gets the same module as its Q-network through a policy class.
 
@@ -47,15 +47,19 @@ def _device_policy(env):
     from stable_baselines3.dqn.policies import DQNPolicy
 
     from desim_uav.envs.features import cell_fraction
+    from policies.dqn.config import DqnConfig
     from policies.dqn.device_network import DeviceQNetwork
 
     core = env.unwrapped.core
-    cells = cell_fraction(core.device_cell, core.scenario.grid.cells)
+    grid = core.scenario.grid.cells
+    cells = cell_fraction(core.device_cell, grid)
+    tuned = DqnConfig.from_recipe("tuned")
 
     class DevicePolicy(DQNPolicy):
         def make_q_net(self):
             net = super().make_q_net()
-            net.q_net = DeviceQNetwork(core.n_devices, core.n_uavs, 64, cells).to(self.device)
+            net.q_net = DeviceQNetwork(core.n_devices, core.n_uavs, tuned.device_width, cells, tuned.move_features,
+                                       grid).to(self.device)
             return net
 
     return DevicePolicy
