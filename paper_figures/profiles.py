@@ -97,10 +97,10 @@ PAPER = Profile(
 PROFILES = {p.name: p for p in (SMOKE, QUICK, PAPER)}
 
 #: DQN training speed on the paper scenario (D = 10, U = 2) with the 'tuned' recipe (per-device
-#: network, decomposed Q, its held-out evaluations included), environment steps per second: the rate
-#: in the last row of each Fig. 8 agent's log.csv in a quick run with two figure processes and a
-#: benchmark sharing the 2 cores (620-920).
-MEASURED_STEPS_PER_S = {"fa": 920.0, "bayes": 620.0, "genie": 740.0, "lstm": 650.0}
+#: network with post-move distances, decomposed Q, its held-out evaluations included), environment
+#: steps per second: the rate in the last row of each Fig. 8 agent's log.csv in a quick run with two
+#: figure processes and two other trainings sharing the 2 cores (575-705).
+MEASURED_STEPS_PER_S = {"fa": 576.0, "bayes": 705.0, "genie": 690.0, "lstm": 594.0}
 #: evaluation cost per simulated slot (s): baselines (desim-uav bench: 53-77 k slots/s), and the
 #: DQN test episodes of Table II (per-device network: FA-/Bayes-DRL 0.32-0.33 ms, LSTM-DRL 0.41 ms
 #: per slot on a shared machine; the LSTM's one-off training per traffic model is counted in 'lstm')
