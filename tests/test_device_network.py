@@ -279,10 +279,16 @@ def test_env_reward_parts_sum_to_the_reward(tmp_path):
     assert slots == 60
 
 
-def test_decomposed_targets_sum_to_the_plain_target():
+@pytest.mark.parametrize("same_world", [False, True])
+def test_decomposed_targets_sum_to_the_plain_target(same_world):
+    """Also with the target network on the estimate network's world, where the device features of s and s'
+    come from one call (update._rows): the loss must be the same number as the by-hand one below."""
     from policies.dqn.update import td_loss_decomposed
 
-    q, tgt = _net(0, decomposed=True), _net(1, decomposed=True)
+    q, tgt = _net(0, decomposed=True, move_features=same_world), _net(1, decomposed=True, move_features=same_world)
+    if same_world:
+        tgt.device_cells.copy_(q.device_cells)
+    assert q.same_inputs(tgt) == same_world
     rng = np.random.default_rng(4)
     b = 16
     s = torch.from_numpy(np.stack([_state(rng) for _ in range(b)]))
@@ -308,3 +314,25 @@ def test_decompose_settings_are_checked():
         DqnConfig(decompose=True)
     with pytest.raises(DesimError, match="decompose: expected true or false"):
         DqnConfig(network="device", decompose="yes")
+
+
+def test_plain_td_loss_of_the_device_network_equals_the_formula():
+    """td_loss on the per-device network (features of s and s' from one call) against y = r + δ max Q(s', ·)."""
+    from policies.dqn.layers import masked_max
+    from policies.dqn.update import td_loss
+
+    q, tgt = _net(0, move_features=True), _net(1, move_features=True)
+    tgt.device_cells.copy_(q.device_cells)
+    rng = np.random.default_rng(5)
+    b = 16
+    s = torch.from_numpy(np.stack([_state(rng) for _ in range(b)]))
+    s2 = torch.from_numpy(np.stack([_state(rng, turn=1) for _ in range(b)]))
+    a = torch.from_numpy(rng.integers(0, 5 * (D + 1), b))
+    m2 = torch.from_numpy(rng.random((b, 5 * (D + 1))) < 0.7)
+    r = torch.from_numpy(rng.normal(size=b).astype(np.float32))
+    disc = torch.full((b,), 0.9)
+    loss = td_loss(q, tgt, (s, a, r, s2, disc, m2))
+    with torch.no_grad():
+        y = r + disc * masked_max(tgt(s2), m2)
+        want = ((q(s).gather(1, a[:, None])[:, 0] - y) ** 2).mean()
+    torch.testing.assert_close(loss.detach(), want)

@@ -127,27 +127,41 @@ class DeviceQNetwork(nn.Module):
         off = self.device_cells[None, :, None, :] - after[:, None]  # (B, D, 5, 2)
         return torch.stack([off.abs().sum(-1), (off * off).sum(-1)], -1)
 
-    def rows(self, s: torch.Tensor) -> torch.Tensor:
+    def inputs(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """What :meth:`rows` derives from ``s`` without parameters: phi_d(s) and, with ``move_features``,
+        the post-move distances. A batch of states and next states can share one call (update.py)."""
+        return self.features(s), self.move_distances(s) if self.move_features else None
+
+    def same_inputs(self, other: DeviceQNetwork) -> bool:
+        """Whether :meth:`inputs` of ``other`` equal this network's for every state (same buffers)."""
+        return (self.move_features == other.move_features and torch.equal(self.device_cells, other.device_cells)
+                and (not self.move_features or torch.equal(self.move_steps, other.move_steps)))
+
+    def rows(self, s: torch.Tensor, inputs: tuple | None = None) -> torch.Tensor:
         """The head's outputs for every row (B, D + 1, 5), row 0 'nobody'; decomposed: (B, D + 1, 15),
-        [serve | skip | glob]. The move term (``move_features``) is already on the device rows' serve values."""
+        [serve | skip | glob]. The move term (``move_features``) is already on the device rows' serve values.
+        ``inputs``: :meth:`inputs` of ``s``, if already computed."""
         c = self.ctx(s)
-        phi = self.features(s)
+        phi, moves = self.inputs(s) if inputs is None else inputs
         none = torch.zeros_like(phi[:, :1])  # the virtual device 'nobody': only the deciding UAV's Delta, away
         none[..., 8:10] = phi[:, :1, 8:10]
         e = torch.relu(self.enc(torch.cat([none, phi], 1)) + c[:, None, :])  # (B, D + 1, h)
         q = self.head(e)
         if self.move_features:  # on the device rows' serve values only: 'nobody' serves no one
-            move = (self.move_coef(e[:, 1:])[:, :, None, :] * self.move_distances(s)).sum(-1)  # (B, D, 5)
+            move = (self.move_coef(e[:, 1:])[:, :, None, :] * moves).sum(-1)  # (B, D, 5)
             q = torch.cat([q[:, :1], torch.cat([q[:, 1:, :5] + move, q[:, 1:, 5:]], 2)], 1)
         return q
 
     def forward(self, s: torch.Tensor) -> torch.Tensor:
         if s.dim() == 1:  # one state, as QNetwork accepts
             return self.forward(s[None])[0]
-        q = self.rows(s)
+        return self.values(self.rows(s))
+
+    def values(self, q: torch.Tensor) -> torch.Tensor:
+        """Q(s, .) (B, 5 (D + 1)) from :meth:`rows`."""
         if self.decomposed:
             return self.total(q)
-        return q.reshape(s.shape[0], 5 * (self.n_devices + 1))
+        return q.reshape(q.shape[0], 5 * (self.n_devices + 1))
 
     def total(self, q: torch.Tensor) -> torch.Tensor:
         """Q(s, .) (B, 5 (D + 1)) from :meth:`rows`: Q(s, (d', m)) = sum_d skip_d(m) + glob_d'(m), plus

@@ -20,14 +20,35 @@ from policies.dqn.demo import margin_loss
 from policies.dqn.layers import masked_argmax, masked_max
 
 
+def _rows(q: nn.Module, target: nn.Module, s: torch.Tensor, s2: torch.Tensor):
+    """The per-device network's rows of s (estimate network, with gradient) and of s' (target network).
+    The parameter-free part of both passes (the device features) comes from one call on s and s' when the
+    two networks hold the same world (the trainer's: the target is a copy of the estimate network)."""
+    first = second = None
+    if q.same_inputs(target):
+        inputs = q.inputs(torch.cat([s, s2]))
+        n = s.shape[0]
+        first = tuple(None if x is None else x[:n] for x in inputs)
+        second = tuple(None if x is None else x[n:] for x in inputs)
+    with torch.no_grad():
+        rows2 = target.rows(s2, second)
+    return q.rows(s, first), rows2
+
+
 def td_loss(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor, ...],
             demo: tuple[float, float] | None = None):
     """L of the module docstring; with ``demo = (margin, weight)`` and a seventh batch column of expert
     actions, plus weight x DQfD's large-margin loss (``policies/dqn/demo.py``)."""
     s, a, r, s2, discount, m2 = batch[:6]
+    if hasattr(q, "inputs"):  # the per-device network
+        rows, rows2 = _rows(q, target, s, s2)
+        q_s, q_s2 = q.values(rows), target.values(rows2)
+    else:
+        with torch.no_grad():
+            q_s2 = target(s2)
+        q_s = q(s)
     with torch.no_grad():
-        y = r + discount * masked_max(target(s2), m2)
-    q_s = q(s)
+        y = r + discount * masked_max(q_s2, m2)
     q_sa = q_s.gather(1, a[:, None]).squeeze(1)
     value = nn.functional.mse_loss(q_sa, y)
     if demo is not None:
@@ -46,11 +67,10 @@ def td_loss_decomposed(q: nn.Module, target: nn.Module, batch: tuple[torch.Tenso
     """
     s, a, _, s2, discount, m2 = batch[:6]
     r_parts = batch[-1]
+    rows, rows2 = _rows(q, target, s, s2)
     with torch.no_grad():
-        rows2 = target.rows(s2)
         pick = masked_argmax(target.total(rows2), m2)
         y = r_parts + discount[:, None] * target.parts(s2, pick, rows2)
-    rows = q.rows(s)
     pred = q.parts(s, a, rows)
     value = ((pred - y) ** 2).sum(1).mean()
     if demo is not None:
