@@ -25,12 +25,12 @@ def add_parsers(sub) -> None:
     t.add_argument("--seed", type=nonneg_int, default=0, help="seed (network, exploration, replay, environment)")
     t.add_argument("--recipe", choices=tuple(RECIPES), default="tuned",
                    help="starting settings: tuned (default) = rewards scaled by 0.01, gamma 0.9 per slot, the "
-                   "per-device network with Q split into one part per term of the reward, linear epsilon over "
-                   "the first 30%% of the steps, MSE, an update every 8 steps on 128 transitions, acting with the "
-                   "best of held-out evaluations every 5000 steps: what learns on "
-                   "our model (docs/MODEL.md L15, L20, L23); table1 = the paper's "
-                   "Table I settings, literally; dqfd = tuned plus 20k steps of greedy-AoI demonstrations "
-                   "(DQfD, not the paper's method), post-move distances and shaping "
+                   "per-device network with post-move distances and Q split into one part per term of the reward, "
+                   "linear epsilon over the first 30%% of the steps, MSE, an update every 8 steps on 128 "
+                   "transitions with the learning rate falling linearly to 0, acting with the best of held-out "
+                   "evaluations every 5000 steps: what learns on our model (docs/MODEL.md L15, L18, L20, L23, "
+                   "L24); table1 = the paper's Table I settings, literally; dqfd = tuned plus 20k steps of "
+                   "greedy-AoI demonstrations (DQfD, not the paper's method) and shaping "
                    "(docs/MODEL.md L22). Flags and --set override any of them")
     t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (default 200)")
     t.add_argument("--reward-scale", type=float, default=None, help="multiply rewards in the TD targets (tuned: 0.01, table1: 1)")
