@@ -279,6 +279,15 @@ def test_env_reward_parts_sum_to_the_reward(tmp_path):
     assert slots == 60
 
 
+def _transitions(rng, b: int):
+    """b random (s, a, s', mask(s')) for the TD-loss checks: s for UAV 0, s' for UAV 1."""
+    s = torch.from_numpy(np.stack([_state(rng) for _ in range(b)]))
+    s2 = torch.from_numpy(np.stack([_state(rng, turn=1) for _ in range(b)]))
+    a = torch.from_numpy(rng.integers(0, 5 * (D + 1), b))
+    m2 = torch.from_numpy(rng.random((b, 5 * (D + 1))) < 0.7)
+    return s, a, s2, m2
+
+
 @pytest.mark.parametrize("same_world", [False, True])
 def test_decomposed_targets_sum_to_the_plain_target(same_world):
     """Also with the target network on the estimate network's world, where the device features of s and s'
@@ -291,10 +300,7 @@ def test_decomposed_targets_sum_to_the_plain_target(same_world):
     assert q.same_inputs(tgt) == same_world
     rng = np.random.default_rng(4)
     b = 16
-    s = torch.from_numpy(np.stack([_state(rng) for _ in range(b)]))
-    s2 = torch.from_numpy(np.stack([_state(rng, turn=1) for _ in range(b)]))
-    a = torch.from_numpy(rng.integers(0, 5 * (D + 1), b))
-    m2 = torch.from_numpy(rng.random((b, 5 * (D + 1))) < 0.7)
+    s, a, s2, m2 = _transitions(rng, b)
     disc = torch.full((b,), 0.9)
     parts_r = torch.from_numpy(rng.normal(size=(b, D + 1)).astype(np.float32))
     batch = (s, a, parts_r.sum(1), s2, disc, m2, parts_r)
@@ -325,10 +331,7 @@ def test_plain_td_loss_of_the_device_network_equals_the_formula():
     tgt.device_cells.copy_(q.device_cells)
     rng = np.random.default_rng(5)
     b = 16
-    s = torch.from_numpy(np.stack([_state(rng) for _ in range(b)]))
-    s2 = torch.from_numpy(np.stack([_state(rng, turn=1) for _ in range(b)]))
-    a = torch.from_numpy(rng.integers(0, 5 * (D + 1), b))
-    m2 = torch.from_numpy(rng.random((b, 5 * (D + 1))) < 0.7)
+    s, a, s2, m2 = _transitions(rng, b)
     r = torch.from_numpy(rng.normal(size=b).astype(np.float32))
     disc = torch.full((b,), 0.9)
     loss = td_loss(q, tgt, (s, a, r, s2, disc, m2))
