@@ -42,18 +42,17 @@ def ours(scenario: str, steps: int, freq: int | None, recipe: str = "table1", **
         shutil.rmtree(d)
 
 
-def _device_policy(env):
-    """An SB3 DQN policy class whose Q-network is our per-device network for ``env``'s world."""
+def _device_policy(env, tuned):
+    """An SB3 DQN policy class whose Q-network is our per-device network for ``env``'s world, shaped as
+    the recipe ``tuned`` (a DqnConfig) shapes it."""
     from stable_baselines3.dqn.policies import DQNPolicy
 
     from desim_uav.envs.features import cell_fraction
-    from policies.dqn.config import DqnConfig
     from policies.dqn.device_network import DeviceQNetwork
 
     core = env.unwrapped.core
     grid = core.scenario.grid.cells
     cells = cell_fraction(core.device_cell, grid)
-    tuned = DqnConfig.from_recipe("tuned")
 
     class DevicePolicy(DQNPolicy):
         def make_q_net(self):
@@ -65,21 +64,19 @@ def _device_policy(env):
     return DevicePolicy
 
 
-def sb3(scenario: str, steps: int, freq: int, network: str = "mlp") -> float:
+def sb3(scenario: str, steps: int, freq: int, tuned=None) -> float:
+    """SB3's DQN with Table I's MLP, or with ``tuned`` (a DqnConfig) the default recipe's network."""
     import stable_baselines3 as sb
 
     from desim_uav.envs import UavAoIEnv
 
     env = UavAoIEnv(scenario=scenario, predictor="fa", horizon=200)
-    if network == "mlp":
+    if tuned is None:
         policy, kwargs = "MlpPolicy", {"batch_size": 64, "gamma": 0.99,
                                        "policy_kwargs": {"net_arch": [64, 128, 128, 64]}}
     else:  # the default recipe's network, batch, gamma and reward scale
-        from policies.dqn.config import DqnConfig
-
-        tuned = DqnConfig.from_recipe("tuned")
         env = _scaled_reward(env, tuned.reward_scale)
-        policy, kwargs = _device_policy(env), {"batch_size": tuned.batch_size, "gamma": tuned.gamma}
+        policy, kwargs = _device_policy(env, tuned), {"batch_size": tuned.batch_size, "gamma": tuned.gamma}
     model = sb.DQN(
         policy, env, learning_rate=4e-4, buffer_size=100_000, learning_starts=1000, train_freq=freq,
         gradient_steps=1, target_update_interval=500, seed=0, verbose=0, device="cpu", **kwargs,
@@ -109,7 +106,8 @@ def main() -> None:
     print(f"| trainer | env steps/s |\n| --- | ---: |\n| desim-uav DQN | {a:,.0f} |\n| Stable-Baselines3 DQN | {b:,.0f} |")
     print(f"\nratio {a / b:.2f}x ({args.steps} steps, {args.scenario}, train_frequency {args.train_frequency})")
     c = ours(args.scenario, args.steps, None, "tuned", eval_every=0, decompose=False)
-    d = sb3(args.scenario, args.steps, DqnConfig.from_recipe("tuned").train_frequency, network="device")
+    tuned = DqnConfig.from_recipe("tuned")
+    d = sb3(args.scenario, args.steps, tuned.train_frequency, tuned)
     e = ours(args.scenario, args.steps, None, "tuned")
     print("\n| the default recipe's per-device network | env steps/s |\n| --- | ---: |")
     print(f"| desim-uav DQN, `tuned` without decomposition and evaluations | {c:,.0f} |")

@@ -6,6 +6,7 @@ import sys
 
 from desim_cli.args import nonneg_int, positive_int
 from desim_uav.errors import DesimError
+from desim_uav.prediction import predictor_names
 
 
 def add_parsers(sub) -> None:
@@ -19,7 +20,7 @@ def add_parsers(sub) -> None:
         "checkpoint (taken at an episode end after every 10%% of the steps, and at the end).",
     )
     t.add_argument("--scenario", "-s", required=True, help="preset name or .toml file")
-    t.add_argument("--predictor", default="fa", choices=("fa", "bayes", "lstm", "genie", "stationary"),
+    t.add_argument("--predictor", default="fa", choices=predictor_names(),
                    help="traffic predictor in the state (default fa: FA-DRL)")
     t.add_argument("--steps", type=positive_int, default=40_000, help="environment steps (one UAV decision each; default 40000)")
     t.add_argument("--seed", type=nonneg_int, default=0, help="seed (network, exploration, replay, environment)")
@@ -51,7 +52,7 @@ def add_parsers(sub) -> None:
         "and the inner runs (reused on a rerun) to --out.",
     )
     u.add_argument("--scenario", "-s", required=True, help="preset name or .toml file")
-    u.add_argument("--predictor", default="fa", choices=("fa", "bayes", "lstm", "genie", "stationary"))
+    u.add_argument("--predictor", default="fa", choices=predictor_names())
     u.add_argument("--grid", default="0,25,100x0,500,1000", help="zeta1 values x zeta2 values (default 0,25,100x0,500,1000)")
     u.add_argument("--steps", type=positive_int, default=4000, help="training steps per inner DQN (default 4000)")
     u.add_argument("--episodes", "-e", type=positive_int, default=30, help="outer DQN episodes (arm pulls)")
