@@ -28,7 +28,7 @@ def add_parsers(sub) -> None:
                    help="starting settings: tuned (default) = rewards scaled by 0.01, gamma 0.9 per slot, the "
                    "per-device network with post-move distances and Q split into one part per term of the reward, "
                    "linear epsilon over the first 30%% of the steps, MSE, an update every 8 steps on 128 "
-                   "transitions with the learning rate falling linearly to 0, acting with the best of held-out "
+                   "transitions with the learning rate falling linearly from 0.0024 to 0, acting with the best of held-out "
                    "evaluations every 5000 steps: what learns on our model (docs/MODEL.md L15, L18, L20, L23, "
                    "L24); table1 = the paper's Table I settings, literally; dqfd = tuned plus 20k steps of "
                    "greedy-AoI demonstrations (DQfD, not the paper's method) and shaping "

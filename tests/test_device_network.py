@@ -176,7 +176,7 @@ def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):
                  "--horizon", "50", "--set", "learning_starts=100", "--no-progress", "--out", str(out)]) == 0
     cfg = json.loads((out / "config.json").read_text())
     assert (cfg["network"], cfg["epsilon_schedule"], cfg["decompose"], cfg["move_features"]) == ("device", "linear", True, True)
-    assert (cfg["lr_schedule"], cfg["learning_rate"]) == ("linear", 4e-4)
+    assert (cfg["lr_schedule"], cfg["learning_rate"]) == ("linear", 2.4e-3)
     assert (cfg["reward_scale"], cfg["gamma"], cfg["train_frequency"], cfg["batch_size"]) == (0.01, 0.9, 8, 128)
     assert (cfg["exploration_fraction"], cfg["horizon"], cfg["learning_starts"], cfg["eval_every"]) == (0.3, 50, 100, 5000)
     plain = tmp_path / "p"  # no --recipe: tuned

@@ -200,13 +200,13 @@ def _default(name: str) -> Any:
 #: (the optimal policy is unchanged; Q of order 1 instead of 10^3 under MSE), gamma 0.9 per slot, the
 #: per-device network with 'nobody' scored by the same head, the post-move distances, and Q decomposed
 #: into one part per term of r(t), CleanRL's per-step epsilon over the first 30 % of the steps, an update
-#: every 8 steps on 128 transitions with a learning rate falling linearly to 0, and the best of held-out
+#: every 8 steps on 128 transitions with a learning rate falling linearly from 0.0024 (6x Table I's) to 0, and the best of held-out
 #: evaluations every 5 000 steps.
 RECIPES: dict[str, dict[str, Any]] = {
     "table1": {},
     "tuned": {"reward_scale": 0.01, "gamma": 0.9, "network": "device", "move_features": True, "decompose": True,
               "epsilon_schedule": "linear", "exploration_fraction": 0.3, "train_frequency": 8, "batch_size": 128,
-              "lr_schedule": "linear", "eval_every": 5_000},
+              "learning_rate": 2.4e-3, "lr_schedule": "linear", "eval_every": 5_000},
 }
 #: 'dqfd': 'tuned' plus shaping c = 10 (= 1/(1 - gamma) per slot, the role c = 50
 #: had under gamma 0.99 per UAV step), and 20k steps of greedy-AoI
