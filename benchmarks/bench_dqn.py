@@ -72,13 +72,12 @@ def sb3(scenario: str, steps: int, freq: int, tuned=None) -> float:
 
     env = UavAoIEnv(scenario=scenario, predictor="fa", horizon=200)
     if tuned is None:
-        policy, kwargs = "MlpPolicy", {"batch_size": 64, "gamma": 0.99,
+        policy, kwargs = "MlpPolicy", {"batch_size": 64, "gamma": 0.99, "learning_rate": 4e-4,
                                        "policy_kwargs": {"net_arch": [64, 128, 128, 64]}}
-    else:  # the default recipe's network, batch, gamma and reward scale
+    else:  # the default recipe's network, batch, gamma, learning rate and reward scale
         env = _scaled_reward(env, tuned.reward_scale)
         policy, kwargs = _device_policy(env, tuned), {"batch_size": tuned.batch_size, "gamma": tuned.gamma,
                                                      "learning_rate": tuned.learning_rate}
-    kwargs.setdefault("learning_rate", 4e-4)
     model = sb.DQN(
         policy, env, buffer_size=100_000, learning_starts=1000, train_freq=freq,
         gradient_steps=1, target_update_interval=500, seed=0, verbose=0, device="cpu", **kwargs,
