@@ -189,10 +189,12 @@ class Simulation:
         d = self.world.n_devices
         return aoi_sum / d, power_sum / d, regret
 
-    def last_slot_devices(self) -> tuple[list[int], list[int], list[float]]:
-        """The last slot's A_d(t) (after the update), the devices that delivered, and their P_d in W."""
+    def last_slot_devices(self) -> tuple[list[int], list[int], list[float], list[int], int]:
+        """The last slot's A_d(t) (after the update), the devices that delivered, their P_d in W, the
+        devices scheduled, and the resources omega_t counts (U, or the scheduled devices without
+        ``reward.idle_regret``)."""
         ctl = self.controller
-        return ctl.A, ctl.last_delivered, ctl.last_powers
+        return ctl.A, ctl.last_delivered, ctl.last_powers, ctl.last_taken, ctl.last_resources
 
     @property
     def done(self) -> bool:

@@ -260,9 +260,12 @@ def test_env_reward_parts_sum_to_the_reward(tmp_path):
 
     env = UavAoIEnv(scenario="paper", predictor="fa", horizon=60)
     env.core.decompose = True
+    D = env.core.n_devices
+    r = env.core.scenario.reward
+    assert (r.zeta1, r.zeta2, r.power_unit, r.regret_per_device) == (25.0, 500.0, "nW", True)
     obs, info = env.reset(seed=3)
     rng = np.random.default_rng(0)
-    slots = 0
+    slots = seen_regret = seen_split = 0
     for _ in range(120):
         valid = np.flatnonzero(info["action_mask"])
         obs, reward, _, truncated, info = env.step(int(valid[rng.integers(len(valid))]))
@@ -271,12 +274,27 @@ def test_env_reward_parts_sum_to_the_reward(tmp_path):
             parts = info["reward_parts"]
             assert parts.shape == (env.core.n_devices + 1,)
             assert parts.sum() == pytest.approx(reward, rel=1e-9, abs=1e-9)
-            assert parts[-1] == pytest.approx(-env.core.scenario.reward.zeta2 / env.core.n_devices * info["regret"])
+            # R(t)'s weighted share sits with the scheduled silent devices and the idle UAVs (MODEL L23)
+            aoi, delivered, powers, taken, resources = env.core.sim.last_slot_devices()
+            regret = info["regret"]
+            omega = resources - len(delivered)
+            silent = [x for x in taken if x not in delivered]
+            own = parts[:-1] + np.asarray(aoi) / D
+            own[delivered] += 25.0 * np.asarray(powers) * 1e9 / D  # zeta1 P_d in nW, per device
+            w = 500.0 / D
+            expect = np.zeros(D)
+            if regret:
+                expect[silent] = -w * regret / omega
+            np.testing.assert_allclose(own, expect, atol=1e-9)
+            assert parts[-1] == pytest.approx(-w * regret * (omega - len(silent)) / omega if regret else 0.0)
+            seen_regret += regret
+            seen_split += bool(regret and silent)
         else:
             assert "reward_parts" not in info
         if truncated:
             break
     assert slots == 60
+    assert seen_regret and seen_split  # random actions waste resources: the split above was exercised
 
 
 def _transitions(rng, b: int):

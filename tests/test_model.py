@@ -18,6 +18,7 @@ from desim_uav.model import (
     device_tx_power_w,
     immediate_reward,
     regret,
+    regret_shares,
     regret_weight,
     relay_energy_quanta,
     rotor_power_w,
@@ -163,6 +164,23 @@ def test_regret_counts_idle_resources():
     assert regret([False, False], [False, False], resources=2) == 0
     # both serve silent devices while one is active: min(2, 1) either way
     assert regret([False, True, True], [True, False, False], resources=2) == 1
+
+
+def test_regret_shares_split_regret_over_the_wasted_resources():
+    # three UAVs: d0 delivered, d1 and d2 scheduled silent (resources 3): omega = 2, and with
+    # one active device missed R = min(2, 1) = 1, so each wasted resource carries 1/2
+    assert regret_shares(1, [0, 1, 2], [0], 3) == ([1, 2], 0.5, 0.0)
+    # two UAVs, one idle, the other on silent d4, two active devices missed: R = min(2, 2) = 2, the
+    # silent device carries 1 and the idle resource 1
+    assert regret_shares(2, [4], [], 2) == ([4], 1.0, 1.0)
+    # both idle: all of R(t) is the idle resources'
+    assert regret_shares(1, [], [], 2) == ([], 0.5, 1.0)
+    # without idle counting (resources = the scheduled devices) only silent devices carry it
+    assert regret_shares(1, [3, 5], [5], 2) == ([3], 1.0, 0.0)
+    assert regret_shares(0, [3], [], 2) == ([], 0.0, 0.0)
+    # the shares add up to R(t)
+    silent, share, idle = regret_shares(2, [1, 2, 6], [6], 4)
+    assert len(silent) * share + idle == pytest.approx(2)
 
 
 def test_reward():

@@ -13,7 +13,7 @@ from desim_uav.envs.features import (
     moved_positions,
     with_turn,
 )
-from desim_uav.model.reward import immediate_reward, power_in_reward_unit, regret_weight
+from desim_uav.model.reward import immediate_reward, power_in_reward_unit, regret_shares, regret_weight
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import Simulation
 from desim_uav.world import build_world
@@ -82,17 +82,22 @@ class EnvCore:
         return reward, info
 
     def reward_parts(self, regret: int) -> np.ndarray:
-        """r(t) split into D + 1 terms that sum to it: -(A_d(t) + zeta1 P_d(t)) / D for each device d,
-        then the regret term (eq. (reward_function); P_d in the reward's power unit, 0 if d did not send)."""
+        """r(t) split into D + 1 terms that sum to it (eq. (reward_function); docs/MODEL.md L23): for
+        each device d, -(A_d(t) + zeta1 P_d(t)) / D (P_d in the reward's power unit, 0 if d did not
+        send) minus the weighted share of R(t) its own resource carries if it was scheduled and silent;
+        last, the idle resources' share (``model.reward.regret_shares``)."""
         r = self.scenario.reward
-        aoi, delivered, powers = self.sim.last_slot_devices()
+        aoi, delivered, powers, taken, resources = self.sim.last_slot_devices()
         d = self.n_devices
         parts = np.zeros(d + 1)
         parts[:d] = aoi
         if delivered:
             parts[delivered] += r.zeta1 * power_in_reward_unit(np.asarray(powers), r.power_unit, self._ref_w)
         parts[:d] /= -d
-        parts[d] = -self._regret_w * regret
+        silent, share, idle = regret_shares(regret, taken, delivered, resources)
+        if silent:
+            parts[silent] -= self._regret_w * share
+        parts[d] = -self._regret_w * idle
         return parts
 
     def encode(self, turn: int | None, taken, moves=()) -> np.ndarray:

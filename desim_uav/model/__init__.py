@@ -15,6 +15,7 @@ eq. (activation_Prop)       :func:`activation_probability`               ``traff
 stationary pi_k             :func:`stationary_on`                        ``traffic``
 eq. (AoI_update)            :func:`aoi_update`                           ``aoi``
 R(t) = min(omega, eta)      :func:`regret`                               ``aoi``
+R(t) per wasted resource    :func:`regret_shares`                        ``reward``
 eq. (reward_function)       :func:`immediate_reward`                     ``reward``
 zeta2 (per device)          :func:`regret_weight`                        ``reward``
 ==========================  ===========================================  =====================
@@ -32,7 +33,7 @@ from desim_uav.model.channel import (
 )
 from desim_uav.model.energy import SlotCosts, battery_step, delta_u, rotor_power_w, slot_costs
 from desim_uav.model.grid import MOVES, apply_move, slot_duration_s
-from desim_uav.model.reward import immediate_reward, regret_weight
+from desim_uav.model.reward import immediate_reward, regret_shares, regret_weight
 from desim_uav.model.traffic import activation_probability, stationary_activity, stationary_on
 
 __all__ = [
@@ -48,6 +49,7 @@ __all__ = [
     "delta_u",
     "device_tx_power_w",
     "immediate_reward",
+    "regret_shares",
     "regret_weight",
     "regret",
     "relay_energy_quanta",

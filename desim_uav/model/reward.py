@@ -27,6 +27,23 @@ def immediate_reward(mean_aoi: float, mean_power: float, regret: float, zeta1: f
     return -(mean_aoi + zeta1 * mean_power) - zeta2 * regret
 
 
+def regret_shares(regret: int, taken: list[int], delivered: list[int], resources: int) -> tuple[list[int], float, float]:
+    """R(t) of Sec. II-C.2 split over the wasted resources it counts, for reward decomposition.
+
+    omega_t = ``resources`` - |delivered| resources carried no packet (``resources`` is U with
+    ``reward.idle_regret``, else the number of scheduled devices) and R(t) = min(omega_t, eta_t), so
+    each wasted resource carries R(t) / omega_t. Returns the scheduled devices that were silent
+    (one wasted resource each), that share, and the idle resources' total share; the shares sum to
+    R(t) (docs/MODEL.md L23).
+    """
+    if not regret:
+        return [], 0.0, 0.0
+    omega = resources - len(delivered)
+    silent = [d for d in taken if d not in delivered]
+    share = regret / omega
+    return silent, share, share * (omega - len(silent))
+
+
 def regret_weight(zeta2: float, per_device: bool, n_devices: int) -> float:
     """The weight of R(t) in r(t): zeta2 / D with ``reward.regret_per_device`` (R(t) averaged over the
     devices as A_d and P_d are, docs/MODEL.md row 3b), else zeta2 as eq. (reward_function) prints it."""

@@ -230,7 +230,8 @@ class Controller:
             A[d] = 1
         resources = U if self.idle_regret else len(taken)
         self.log.slot(t, A, w, self.traffic.S, taken, delivered, powers, n_active, uav_rows, resources)
-        self.last_delivered, self.last_powers = delivered, powers  # the slot's per-device terms (EnvCore)
+        # the slot's per-device terms (EnvCore.reward_parts)
+        self.last_taken, self.last_delivered, self.last_powers, self.last_resources = taken, delivered, powers, resources
         if self.feed_predictor:
             wa = np.array(w, dtype=bool)
             if self.seen_only_served:

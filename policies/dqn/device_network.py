@@ -31,10 +31,12 @@ layer instead of asking the head to learn |dx - m_x| from dx.
 
 With ``decomposed`` (``DqnConfig.decompose``, reward decomposition) the head
 gives 15 values per row instead of 5, and Q is a sum of D + 1 parts, one per
-term of r(t) (the device terms -(A_d + zeta1 P_d)/D, then -zeta2 R(t)):
+term of r(t): device d's term -(A_d + zeta1 P_d)/D less the weighted share of R(t) that
+its own resource carries when it was scheduled silent, then the idle resources' share of
+R(t) (``desim_uav.model.reward.regret_shares``, docs/MODEL.md L23):
 
     Q_d(s, (d', m)) = serve_d(m) if d' = d, else skip_d(m)      (device d's part)
-    Q_R(s, (d', m)) = glob_d'(m)                                 (the regret part; d' may be nobody)
+    Q_R(s, (d', m)) = glob_d'(m)                                 (the idle part; d' may be nobody)
     Q(s, a) = sum_d Q_d(s, a) + Q_R(s, a)
 
 where serve, skip and glob are the three 5-vectors of a row. Each part is
