@@ -10,7 +10,10 @@ Each repeat times one whole replication with ``time.perf_counter``: building
 the world, running every slot and summarising the record (the metrics of
 :func:`desim_uav.metrics.summarize` when that module is importable). The best
 of the repeats is kept, and main and naive repeats alternate so that a noisy
-neighbour slows both alike. Numbers are for reading, never for asserting.
+neighbour slows both alike. Both models run the same policy class, so its
+cost sits on both sides of the ratio; the time inside its ``predict`` is
+measured too, and ``ratio_without_policy`` compares the two simulators alone.
+Numbers are for reading, never for asserting.
 """
 
 from __future__ import annotations
@@ -28,10 +31,26 @@ from desim_uav.world import build_world
 from policies import make_policy
 
 
-def _best_time(fn: Callable[[], Any], results: list[float]) -> None:
+def _best_time(fn: Callable[[], Any], results: list[tuple[float, float]]) -> None:
+    """Append (wall time of ``fn()``, time spent inside the policy it ran)."""
     t0 = time.perf_counter()
-    fn()
-    results.append(time.perf_counter() - t0)
+    inside = fn()
+    results.append((time.perf_counter() - t0, inside))
+
+
+def _timed_policy(name: str) -> tuple[Any, list[float]]:
+    """A fresh policy whose ``predict`` adds its own wall time to the returned one-element list."""
+    policy = make_policy(name)
+    predict, clock, inside = policy.predict, time.perf_counter, [0.0]
+
+    def timed(observation, *args, **kwargs):
+        t0 = clock()
+        out = predict(observation, *args, **kwargs)
+        inside[0] += clock() - t0
+        return out
+
+    policy.predict = timed
+    return policy, inside
 
 
 def bench(
@@ -58,28 +77,36 @@ def bench(
     Returns
     -------
     dict (JSON-able) with ``scenario``, ``policy``, ``slots``, ``D``, ``U``,
-    ``K``, ``slots_per_s``, ``us_per_slot``, ``us_per_slot_per_du``, and with
-    ``reference`` also ``naive_slots``, ``naive_slots_per_s`` and ``ratio``
-    (simulator over naive; ``None`` otherwise).
+    ``K``, ``slots_per_s``, ``us_per_slot``, ``us_per_slot_per_du``,
+    ``policy_us_per_slot`` (the time inside the policy's ``predict``), and with
+    ``reference`` also ``naive_slots``, ``naive_slots_per_s``,
+    ``naive_policy_us_per_slot``, ``ratio`` (simulator over naive) and
+    ``ratio_without_policy`` (the same with each model's time inside the
+    policy taken out: the two simulators alone; ``None`` otherwise).
     """
     sc = load_scenario(scenario)
     world = build_world(sc, seed)
     D, U, K = world.n_devices, world.n_uavs, world.n_events
     n_naive = slots if naive_slots is None else int(naive_slots)
 
-    def main() -> None:  # fed as the naive model feeds it: the stationary law, whatever the policy's default
-        summarize(simulate(sc, make_policy(policy_name), slots=slots, seed=seed, predictor="stationary"))
+    def main() -> float:  # fed as the naive model feeds it: the stationary law, whatever the policy's default
+        policy, inside = _timed_policy(policy_name)
+        summarize(simulate(sc, policy, slots=slots, seed=seed, predictor="stationary"))
+        return inside[0]
 
-    def naive() -> None:
-        summarize(simulate_naive(sc, make_policy(policy_name), n_naive, seed=seed))
+    def naive() -> float:
+        policy, inside = _timed_policy(policy_name)
+        summarize(simulate_naive(sc, policy, n_naive, seed=seed))
+        return inside[0]
 
-    main_t: list[float] = []
-    naive_t: list[float] = []
+    main_t: list[tuple[float, float]] = []
+    naive_t: list[tuple[float, float]] = []
     for _ in range(max(1, repeats)):
         _best_time(main, main_t)
         if reference:
             _best_time(naive, naive_t)
-    rate = slots / min(main_t)
+    best, best_policy = min(main_t)
+    rate = slots / best
     us = 1e6 / rate
     out: dict[str, Any] = {
         "scenario": sc.name,
@@ -93,13 +120,19 @@ def bench(
         "slots_per_s": rate,
         "us_per_slot": us,
         "us_per_slot_per_du": us / (D * U),
+        "policy_us_per_slot": 1e6 * best_policy / slots,
         "naive_slots": n_naive if reference else None,
         "naive_slots_per_s": None,
+        "naive_policy_us_per_slot": None,
         "ratio": None,
+        "ratio_without_policy": None,
         "python": platform.python_version(),
     }
     if reference:
-        naive_rate = n_naive / min(naive_t)
+        naive_best, naive_policy = min(naive_t)
+        naive_rate = n_naive / naive_best
         out["naive_slots_per_s"] = naive_rate
+        out["naive_policy_us_per_slot"] = 1e6 * naive_policy / n_naive
         out["ratio"] = rate / naive_rate
+        out["ratio_without_policy"] = (1e6 / naive_rate - out["naive_policy_us_per_slot"]) / (us - out["policy_us_per_slot"])
     return out

@@ -5,7 +5,9 @@
 Rows: the ``paper`` preset with ``greedy``, then ``paper`` overridden to
 D in {10, 100, 1000} x U in {2, 8} (``devices.count``, ``uav.count``), also
 with ``greedy``. The last column is the simulator's cost per slot divided by
-D * U: flat or falling means the cost grows no faster than D * U.
+D * U: flat or falling means the cost grows no faster than D * U. The
+last two: the time inside the policy's ``predict`` in each model, and the
+ratio with it taken out of both (the two simulators alone).
 """
 
 from __future__ import annotations
@@ -35,14 +37,16 @@ def rows(quick: bool) -> list[dict]:
 
 def table(results: list[dict]) -> str:
     lines = [
-        "| scenario | policy | D | U | slots/s | naive slots/s | ratio | us/slot | us/slot/(D*U) |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| scenario | policy | D | U | slots/s | naive slots/s | ratio | us/slot | us/slot/(D*U) "
+        "| policy us/slot (ours / naive) | ratio without the policy |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for r in results:
         lines.append(
             f"| {r['scenario']} | {r['policy']} | {r['D']} | {r['U']} | {r['slots_per_s']:,.0f} | "
             f"{r['naive_slots_per_s']:,.0f} | {r['ratio']:.1f}x | {r['us_per_slot']:.1f} | "
-            f"{r['us_per_slot_per_du']:.3f} |"
+            f"{r['us_per_slot_per_du']:.3f} | {r['policy_us_per_slot']:.1f} / {r['naive_policy_us_per_slot']:.1f} | "
+            f"{r['ratio_without_policy']:.1f}x |"
         )
     return "\n".join(lines)
 

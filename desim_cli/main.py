@@ -93,7 +93,9 @@ def cmd_bench(args) -> int:
     else:
         line = f"{res['policy']} on {res['scenario']}: {res['slots_per_s']:,.0f} slots/s"
         if res.get("naive_slots_per_s"):
-            line += f"; naive SimPy reference {res['naive_slots_per_s']:,.0f} slots/s; ratio {res['ratio']:.2f}x"
+            line += (f"; naive SimPy reference {res['naive_slots_per_s']:,.0f} slots/s; ratio {res['ratio']:.2f}x"
+                     f" ({res['ratio_without_policy']:.2f}x without the time inside the policy, "
+                     f"{res['policy_us_per_slot']:.1f} us/slot here)")
         print(line)
     return 0
 

@@ -23,11 +23,10 @@ def assign(cost) -> list[int]:
     if n_rows > 3:
         from scipy.optimize import linear_sum_assignment  # large problems only; not at start-up
 
-        r, c = linear_sum_assignment(np.asarray(cost))
-        out = [0] * n_rows
-        for i, j in zip(r.tolist(), c.tolist(), strict=True):
-            out[i] = j
-        return out
+        # rows <= columns: every row is assigned and scipy returns the rows in order, 0..n_rows - 1
+        return linear_sum_assignment(np.asarray(cost))[1].tolist()
+    if isinstance(cost, np.ndarray):
+        cost = cost.tolist()
     best, best_perm = np.inf, None
     if n_rows == 1:
         (r0,) = cost
@@ -97,6 +96,10 @@ class GreedyAoI(Policy):
         self._spacing = float(context.spacing_m)
         self._links: dict[tuple[int, int], list[float]] = {}
         self._moves: dict[tuple[tuple[int, int], int], int] = {}
+        # the numpy path's link costs: row 0 the BS link of an away UAV, then one row per visited cell
+        self._table = np.empty((context.cells**2 + 1, self._D))
+        self._table[0] = self._bs_cost
+        self._cells: dict[tuple[int, int], tuple[int, list[int]]] = {}
 
     # -- what "P(active)" is: overridden by the genie ---------------------------------
     def _activity(self, obs: Observation) -> np.ndarray:
@@ -116,8 +119,10 @@ class GreedyAoI(Policy):
                 return self._two(chosen, obs.tolist("uav_cell"), obs.tolist("away"))
         else:
             score = obs.aoi * self._activity(obs)
-            top = np.argsort(-score, kind="stable")[: self._U]
-            chosen = top[score[top] > 0].tolist()
+            top = np.argsort(-score, kind="stable")[: self._U].tolist()
+            chosen = [d for d in top if score[d] > 0]
+            if chosen:
+                return self._matched(chosen, obs.tolist("uav_cell"), obs.tolist("away"))
         action = [[-1, 0] for _ in range(self._U)]
         if chosen:
             cells = obs.tolist("uav_cell")
@@ -132,6 +137,35 @@ class GreedyAoI(Policy):
                 action[u][0] = d
                 action[u][1] = self._move(cells[u], d)
         return np.array(action, dtype=np.int64)
+
+    def _matched(self, chosen: list[int], cells, away) -> np.ndarray:
+        """The numpy path's matching and moves (large D or U): the assignment on :meth:`_cost`'s matrix,
+        gathered from a table of link rows and per-cell move lists that fill as the UAVs visit cells."""
+        U = self._U
+        info = [self._cell_info(c) for c in cells]
+        cost = self._table.take([0 if away[u] else info[u][0] for u in range(U)], 0).take(chosen, 1)
+        if len(chosen) >= U:
+            pairs = zip(range(U), [chosen[c] for c in assign(cost)], strict=True)
+        else:  # fewer devices than UAVs: give each device its best UAV
+            pairs = zip(assign(cost.T), chosen, strict=True)
+        action = [[-1, 0] for _ in range(U)]
+        for u, d in pairs:
+            moves = info[u][1]
+            mv = moves[d]
+            if mv < 0:
+                mv = moves[d] = move_toward(cells[u], self._dev_cell_l[d])
+            action[u] = [d, mv]
+        return np.array(action, dtype=np.int64)
+
+    def _cell_info(self, cell) -> tuple[int, list[int]]:
+        """The row of ``self._table`` that holds :meth:`_link_row` of ``cell``, and the cell's list of
+        :func:`move_toward` per device (-1: not yet computed); both filled on first use."""
+        info = self._cells.get(cell)
+        if info is None:
+            i = len(self._cells) + 1
+            self._table[i] = self._link_row(cell)
+            info = self._cells[cell] = (i, [-1] * self._D)
+        return info
 
     def _two(self, chosen: list[int], cells, away) -> np.ndarray:
         """Two UAVs, two devices: what :func:`assign` on :meth:`_cost` gives (the same sums; a tie keeps

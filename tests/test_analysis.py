@@ -112,3 +112,18 @@ def test_a_single_run_does_not_import_scipy_stats_or_networkx():
             "'-n', '50', '--json']); print(sorted(m for m in ('scipy.stats', 'networkx', 'torch') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout
     assert out.strip().splitlines()[-1] == "[]", out
+
+
+def test_bench_reports_both_models_and_the_time_inside_the_policy():
+    from analysis.bench import bench
+
+    r = bench("paper", "greedy", slots=300, repeats=1, naive_slots=100)
+    assert r["ratio"] == pytest.approx(r["slots_per_s"] / r["naive_slots_per_s"])
+    # the policy ran inside both timings, and each model's time inside it is part of that model's slot time
+    assert 0 < r["policy_us_per_slot"] < r["us_per_slot"]
+    naive_us = 1e6 / r["naive_slots_per_s"]
+    assert 0 < r["naive_policy_us_per_slot"] < naive_us
+    assert r["ratio_without_policy"] == pytest.approx(
+        (naive_us - r["naive_policy_us_per_slot"]) / (r["us_per_slot"] - r["policy_us_per_slot"]))
+    alone = bench("paper", "greedy", slots=300, repeats=1, reference=False)
+    assert alone["ratio"] is None and alone["ratio_without_policy"] is None and alone["policy_us_per_slot"] > 0

@@ -222,6 +222,43 @@ def test_greedy_list_and_numpy_paths_agree(u):
         np.testing.assert_array_equal(a, b)
 
 
+def test_greedy_with_many_uavs_finds_the_cheapest_matching():
+    """U = 6 (the numpy path only): the chosen devices are the top scores, and the matching's summed
+    squared link length equals the brute-force minimum, with fewer devices than UAVs too."""
+    from itertools import permutations
+
+    u = 6
+    world = build_world(preset("paper").override({"uav.count": u}))
+    p = make_policy("greedy")
+    p.reset(0, policy_context(world))
+    assert not p._lists
+    rng = np.random.default_rng(5)
+    fewer = 0
+    for _ in range(60):
+        aoi = rng.integers(1, 6, world.n_devices)
+        prob = rng.choice([0.0, 0.3, 1.0], world.n_devices, p=[0.5, 0.2, 0.3])
+        cells = rng.integers(0, world.cells, (u, 2))
+        away = rng.random(u) < 0.3
+        obs = Observation(t=0, aoi=aoi, prob=prob, uav_cell=cells, uav_xy=(cells - 5) * 100.0,
+                          battery=np.full(u, 200), delta=np.full(u, 200), away=away,
+                          valid_moves=np.ones((u, 5), bool))
+        action, _ = p.predict(obs)
+        score = aoi * prob
+        want = [d for d in sorted(range(world.n_devices), key=lambda d: -score[d])[:u] if score[d] > 0]
+        served = [int(d) for d in action[:, 0] if d >= 0]
+        assert sorted(served) == sorted(want)
+        # (U, D) squared link lengths L^2 + h^2, the BS link for an away UAV
+        uxy = (cells - (world.cells - 1) / 2.0) * world.scenario.grid.spacing_m
+        dxy = np.asarray(policy_context(world).device_xy, dtype=float)
+        link = np.where(away[:, None], (dxy**2).sum(1)[None] + world.scenario.bs.height_m**2,
+                        ((dxy[None] - uxy[:, None]) ** 2).sum(2) + world.scenario.uav.height_m**2)
+        got = sum(link[v, action[v, 0]] for v in range(u) if action[v, 0] >= 0)
+        best = min(sum(link[v, d] for v, d in zip(perm, want, strict=True)) for perm in permutations(range(u), len(want)))
+        assert got == pytest.approx(best, rel=1e-12)
+        fewer += len(want) < u
+    assert fewer > 10  # the fewer-devices-than-UAVs branch was exercised
+
+
 def test_greedy_ties_go_to_the_lower_index():
     world = build_world("paper")
     p = make_policy("greedy")

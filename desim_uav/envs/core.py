@@ -13,7 +13,12 @@ from desim_uav.envs.features import (
     moved_positions,
     with_turn,
 )
-from desim_uav.model.reward import immediate_reward, power_in_reward_unit, regret_shares, regret_weight
+from desim_uav.model.reward import (
+    immediate_reward,
+    power_in_reward_unit,
+    regret_shares,
+    regret_weight,
+)
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import Simulation
 from desim_uav.world import build_world
