@@ -1,6 +1,6 @@
 """Training throughput: our DQN trainer vs Stable-Baselines3's DQN, same env, network and training frequency.
 
-    python benchmarks/bench_dqn.py [--steps 6000] [--scenario paper]
+    python benchmarks/bench_dqn.py [--steps 6000] [--scenario paper] [--profile]
 
 Two pairs, each timed in the same run, one torch thread, 1 000 learning-starts steps, both on
 ``desim_uav/UavAoI-v0`` with the FA predictor:
@@ -11,6 +11,9 @@ Two pairs, each timed in the same run, one torch thread, 1 000 learning-starts s
   distances), with its batch, gradient-step frequency, reward scale and gamma: ours is ``tuned`` without the two
   things SB3 has no counterpart for (the decomposed Q and the held-out evaluations), SB3's DQN
   gets the same module as its Q-network through a policy class.
+
+``--profile`` instead runs ``tuned`` once (without held-out evaluations) under cProfile and prints where
+its time goes: gradient steps, environment steps, the acting forward pass, the rest.
 
 Our gamma is per slot, SB3's per step, and ours masks invalid actions in acting and in the targets
 while SB3 does not: that changes the targets, not the cost. Also reports ``tuned`` as ``desim-uav
@@ -93,6 +96,33 @@ def _scaled_reward(env, scale: float):
     return gym.wrappers.TransformReward(env, lambda r: r * scale)
 
 
+def profile(scenario: str, steps: int) -> None:
+    """Shares of a ``tuned`` run's time (cProfile's cumulative times of the named functions)."""
+    import cProfile
+    import pstats
+
+    pr = cProfile.Profile()
+    pr.enable()
+    rate = ours(scenario, steps, None, "tuned", eval_every=0)
+    pr.disable()
+    stats = pstats.Stats(pr).stats  # (file, line, name) -> (calls, primitive calls, own, cumulative, callers)
+    total = sum(v[2] for v in stats.values())
+
+    def cum(file_end: str, name: str) -> float:
+        return sum(v[3] for (f, _, n), v in stats.items() if f.endswith(file_end) and n == name)
+
+    parts = {
+        "gradient steps (policies/dqn/train.py::gradient_step)": cum("dqn/train.py", "gradient_step"),
+        "environment steps (UavAoIEnv.step)": cum("envs/gym_env.py", "step"),
+        "acting: the numpy forward pass (device_network.py)": cum("dqn/device_network.py", "forward"),
+    }
+    print(f"`tuned`, {steps} steps on {scenario}, no held-out evaluations: {rate:,.0f} env steps/s under cProfile\n")
+    print("| where | share |\n| --- | ---: |")
+    for what, t in parts.items():
+        print(f"| {what} | {t / total:.0%} |")
+    print(f"| the rest (replay, ε-greedy, states, masks, bookkeeping) | {1 - sum(parts.values()) / total:.0%} |")
+
+
 def main() -> None:
     from policies.dqn.config import DqnConfig
 
@@ -100,8 +130,12 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=6000)
     ap.add_argument("--scenario", default="paper")
     ap.add_argument("--train-frequency", type=int, default=4)
+    ap.add_argument("--profile", action="store_true", help="only profile `tuned` and print where its time goes")
     args = ap.parse_args()
     torch.set_num_threads(1)
+    if args.profile:
+        profile(args.scenario, args.steps)
+        return
     a = ours(args.scenario, args.steps, args.train_frequency)
     b = sb3(args.scenario, args.steps, args.train_frequency)
     print(f"| trainer | env steps/s |\n| --- | ---: |\n| desim-uav DQN | {a:,.0f} |\n| Stable-Baselines3 DQN | {b:,.0f} |")
