@@ -50,6 +50,22 @@ def test_numpy_forward_equals_the_torch_module(move_features, decomposed):
         np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5)
 
 
+@pytest.mark.parametrize("move_features, decomposed", [(False, False), (True, True)])
+def test_numpy_forward_keeps_per_cell_constants_right(move_features, decomposed):
+    """One acting function over many states whose UAVs revisit grid cells (its per-cell values are kept):
+    every state still agrees with the torch module."""
+    net, rng = _net(3, move_features=move_features, decomposed=decomposed), np.random.default_rng(3)
+    f = net.numpy_forward()
+    xs = []
+    for i in range(200):
+        x = _state(rng, turn=None if i % 9 == 0 else i % U, taken=(i % D,) if i % 3 else ())
+        x[2 * D : 2 * D + 2 * U] = rng.integers(0, 4, 2 * U) / 10.0  # few cells: most calls reuse a cell's values
+        xs.append(x)
+    want = net(torch.from_numpy(np.stack(xs))).detach().numpy()
+    for x, w in zip(xs, want, strict=True):
+        np.testing.assert_allclose(f(x), w, rtol=1e-5, atol=1e-5)
+
+
 def test_move_distances_by_hand():
     """UAV 1 at cell (3, 4) decides; device 0 at (5, 4): after 'east' (+1, 0) it is 1 cell away."""
     net = DeviceQNetwork(2, 2, 8, np.array([[0.5, 0.4], [0.3, 0.0]]), move_features=True, grid_cells=11)

@@ -193,12 +193,13 @@ class DeviceQNetwork(nn.Module):
         Written for few numpy calls (each costs ≈ 1 µs here, more than its arithmetic at D ≈ 10): the
         per-device columns go into one preallocated block, and the features that are the same for
         every device (the deciding UAV's Δ and away flag) or constant (the device cells) enter the
-        encoder as one vector and one matrix product instead of as columns.
+        encoder as one vector and one matrix product instead of as columns. What depends only on a
+        UAV's cell and the network's device cells (the offsets, the Manhattan distances, and the
+        post-move distances) is computed once per cell and kept, with the same operations.
         """
         net, lay = self, self.layout
         d, u = net.n_devices, net.n_uavs
         dev = net.device_cells.numpy()
-        dev_b = np.ascontiguousarray(dev[None])  # (1, D, 2)
         (c1, cb1), (c2, cb2) = linear_views(net.ctx)
         we, be = net.enc.weight.detach().numpy().T, net.enc.bias.detach().numpy()
         w_var, w_delta, w_away, w_cells = we[:8], we[8], we[9], we[10:12]
@@ -215,19 +216,38 @@ class DeviceQNetwork(nn.Module):
             steps = net.move_steps.numpy()
             dev_m = np.ascontiguousarray(dev[:, None, :] - steps[None])  # (D, 5, 2): device minus move, per pair
 
+        at_cell: dict[bytes, tuple] = {}  # a UAV position's constants (below), by the position's float32 bytes
+
+        def cell(p: np.ndarray) -> tuple:
+            """For a UAV at position p (2,): device offsets dev - p (D, 2), their Manhattan lengths (D,),
+            and with the move term the post-move Manhattan and squared distances (D, 5)."""
+            key = p.tobytes()
+            hit = at_cell.get(key)
+            if hit is None:
+                rel = dev - p
+                hit = (rel, np.abs(rel).sum(1))
+                if moves:
+                    off = dev_m - p  # (D, 5, 2)
+                    hit += (np.abs(off).sum(-1), (off * off).sum(-1))
+                at_cell[key] = hit
+            return hit
+
         def forward(x: np.ndarray) -> np.ndarray:
             pos = x[o_pos:o_delta].reshape(u, 2)
             turn = x[o_turn:o_taken]
-            rel = dev - turn @ pos
+            me = cell(turn @ pos)
             phi[0] = x[s_aoi]
             phi[1] = x[s_prob]
             phi[2] = x[o_taken:]
             np.multiply(phi[0], phi[1], out=phi[3])
-            phi[4:6] = rel.T
-            np.abs(rel).sum(1, out=phi[6])
-            dist = np.abs(dev_b - pos[:, None]).sum(-1)
-            dist += turn[:, None] * _OTHER_FAR
-            np.minimum(dist.min(0), _OTHER_CAP, out=phi[7])
+            phi[4:6] = me[0].T
+            phi[6] = me[1]
+            # the nearest other UAV: the deciding one's own distance + 4 exceeds the cap of 2, so it never counts
+            others = [cell(pos[v])[1] for v in range(u) if not turn[v]]
+            if not others:
+                phi[7] = _OTHER_CAP
+            else:
+                np.minimum(np.minimum.reduce(others) if len(others) > 1 else others[0], _OTHER_CAP, out=phi[7])
             c = relu(x @ c1 + cb1, 0.0) @ c2 + cb2
             shared = c + be + (turn @ x[o_delta:o_away]) * w_delta + (turn @ x[o_away:o_turn]) * w_away
             pre[0] = shared  # 'nobody': all its features are 0 but Delta and away, which 'shared' holds
@@ -235,9 +255,8 @@ class DeviceQNetwork(nn.Module):
             e = relu(pre, 0.0)
             q = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3  # (D + 1, 5), or (D + 1, 15) decomposed
             if moves:
-                off = dev_m - turn @ pos  # (D, 5, 2)
                 k = e[1:] @ mk + mkb  # (D, 2)
-                q[1:, :5] += np.abs(off).sum(-1) * k[:, :1] + (off * off).sum(-1) * k[:, 1:]
+                q[1:, :5] += me[2] * k[:, :1] + me[3] * k[:, 1:]
             if decomposed:  # DeviceQNetwork.total for one state
                 total = q[:, 10:] + q[1:, 5:10].sum(0)
                 total[1:] += q[1:, :5] - q[1:, 5:10]
