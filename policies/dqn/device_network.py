@@ -195,7 +195,9 @@ class DeviceQNetwork(nn.Module):
         every device (the deciding UAV's Δ and away flag) or constant (the device cells) enter the
         encoder as one vector and one matrix product instead of as columns. What depends only on a
         UAV's cell and the network's device cells (the offsets, the Manhattan distances, and the
-        post-move distances) is computed once per cell and kept, with the same operations.
+        post-move distances) is computed once per cell and kept, with the same operations; so the
+        parameters are followed, but the device cells and move steps (buffers) are those of the time the
+        function is built (build it after ``load_state_dict``, as training and ``DqnPolicy`` do).
         """
         net, lay = self, self.layout
         d, u = net.n_devices, net.n_uavs
