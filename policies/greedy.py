@@ -94,12 +94,11 @@ class GreedyAoI(Policy):
         self._dev_cell_l = [tuple(c) for c in self._dev_cell.tolist()]
         self._origin = (context.cells - 1) / 2.0
         self._spacing = float(context.spacing_m)
-        self._links: dict[tuple[int, int], list[float]] = {}
-        self._moves: dict[tuple[tuple[int, int], int], int] = {}
-        # the numpy path's link costs: row 0 the BS link of an away UAV, then one row per visited cell
+        # per visited cell (_cell_info): its row of the link table, the same links as a list, its moves;
+        # the table's row 0 is the BS link of an away UAV
         self._table = np.empty((context.cells**2 + 1, self._D))
         self._table[0] = self._bs_cost
-        self._cells: dict[tuple[int, int], tuple[int, list[int]]] = {}
+        self._cells: dict[tuple[int, int], tuple[int, list[float], list[int]]] = {}
 
     # -- what "P(active)" is: overridden by the genie ---------------------------------
     def _activity(self, obs: Observation) -> np.ndarray:
@@ -142,29 +141,26 @@ class GreedyAoI(Policy):
         """The numpy path's matching and moves (large D or U): the assignment on :meth:`_cost`'s matrix,
         gathered from a table of link rows and per-cell move lists that fill as the UAVs visit cells."""
         U = self._U
-        info = [self._cell_info(c) for c in cells]
-        cost = self._table.take([0 if away[u] else info[u][0] for u in range(U)], 0).take(chosen, 1)
+        cost = self._table.take([0 if away[u] else self._cell_info(cells[u])[0] for u in range(U)], 0).take(chosen, 1)
         if len(chosen) >= U:
             pairs = zip(range(U), [chosen[c] for c in assign(cost)], strict=True)
         else:  # fewer devices than UAVs: give each device its best UAV
             pairs = zip(assign(cost.T), chosen, strict=True)
         action = [[-1, 0] for _ in range(U)]
         for u, d in pairs:
-            moves = info[u][1]
-            mv = moves[d]
-            if mv < 0:
-                mv = moves[d] = move_toward(cells[u], self._dev_cell_l[d])
-            action[u] = [d, mv]
+            action[u] = [d, self._move(cells[u], d)]
         return np.array(action, dtype=np.int64)
 
-    def _cell_info(self, cell) -> tuple[int, list[int]]:
-        """The row of ``self._table`` that holds :meth:`_link_row` of ``cell``, and the cell's list of
-        :func:`move_toward` per device (-1: not yet computed); both filled on first use."""
+    def _cell_info(self, cell) -> tuple[int, list[float], list[int]]:
+        """For grid point ``cell``, filled on first use: the row of ``self._table`` that holds
+        :meth:`_link_row` of ``cell``, the same links as a list, and the cell's list of
+        :func:`move_toward` per device (-1: not yet computed)."""
         info = self._cells.get(cell)
         if info is None:
             i = len(self._cells) + 1
-            self._table[i] = self._link_row(cell)
-            info = self._cells[cell] = (i, [-1] * self._D)
+            links = self._link_row(cell)
+            self._table[i] = links
+            info = self._cells[cell] = (i, links, [-1] * self._D)
         return info
 
     def _two(self, chosen: list[int], cells, away) -> np.ndarray:
@@ -178,10 +174,7 @@ class GreedyAoI(Policy):
         return np.array([[a, self._move(cells[0], a)], [b, self._move(cells[1], b)]], dtype=np.int64)
 
     def _row(self, cell) -> list[float]:
-        row = self._links.get(cell)
-        if row is None:
-            row = self._links[cell] = self._link_row(cell)
-        return row
+        return self._cell_info(cell)[1]
 
     def _cost(self, chosen: list[int], cells, away) -> list[list[float]]:
         """(U, len(chosen)) squared link lengths L^2 + h^2; the BS link for an away UAV."""
@@ -202,11 +195,11 @@ class GreedyAoI(Policy):
         return (np.sum(diff * diff, axis=1) + self._h_u2).tolist()
 
     def _move(self, cell, d: int) -> int:
-        """:func:`move_toward` from ``cell`` to device ``d``'s grid point, memoised."""
-        key = (cell, d)
-        mv = self._moves.get(key)
-        if mv is None:
-            mv = self._moves[key] = move_toward(cell, self._dev_cell_l[d])
+        """:func:`move_toward` from ``cell`` to device ``d``'s grid point, memoised per cell."""
+        moves = self._cell_info(cell)[2]
+        mv = moves[d]
+        if mv < 0:
+            mv = moves[d] = move_toward(cell, self._dev_cell_l[d])
         return mv
 
 
