@@ -85,6 +85,15 @@ def move_toward(cell, target) -> int:
     return NORTH if dy > 0 else SOUTH
 
 
+def moves_toward(cell, targets: np.ndarray) -> list[int]:
+    """:func:`move_toward` from ``cell`` to each row of ``targets`` (N, 2), as a list."""
+    dx = targets[:, 0] - int(cell[0])
+    dy = targets[:, 1] - int(cell[1])
+    moves = np.where(np.abs(dx) >= np.abs(dy), np.where(dx > 0, EAST, WEST), np.where(dy > 0, NORTH, SOUTH))
+    moves[(dx == 0) & (dy == 0)] = HOVER
+    return moves.tolist()
+
+
 def empty_action(n_uavs: int) -> np.ndarray:
     """(U, 2) action that schedules nobody and hovers."""
     a = np.zeros((n_uavs, 2), dtype=np.int64)

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from functools import cache
 from itertools import permutations
 from operator import mul
 
 import numpy as np
 
 from desim_uav.observation import Observation, PolicyContext
-from policies.base import Policy, move_toward
+from policies.base import Policy, move_toward, moves_toward
 
 
 def assign(cost) -> list[int]:
@@ -19,14 +20,12 @@ def assign(cost) -> list[int]:
     permutation in lexicographic order wins; the Hungarian method (scipy's
     ``linear_sum_assignment``) beyond.
     """
-    n_rows, n_cols = len(cost), len(cost[0])
-    if n_rows > 3:
-        from scipy.optimize import linear_sum_assignment  # large problems only; not at start-up
-
+    if len(cost) > 3:
         # rows <= columns: every row is assigned and scipy returns the rows in order, 0..n_rows - 1
-        return linear_sum_assignment(np.asarray(cost))[1].tolist()
+        return _hungarian()(np.asarray(cost))[1].tolist()
     if isinstance(cost, np.ndarray):
         cost = cost.tolist()
+    n_rows, n_cols = len(cost), len(cost[0])
     best, best_perm = np.inf, None
     if n_rows == 1:
         (r0,) = cost
@@ -47,6 +46,14 @@ def assign(cost) -> list[int]:
             if c < best:
                 best, best_perm = c, perm
     return list(best_perm)
+
+
+@cache
+def _hungarian():
+    """scipy's ``linear_sum_assignment``, imported on first use (large problems only; not at start-up)."""
+    from scipy.optimize import linear_sum_assignment
+
+    return linear_sum_assignment
 
 
 _PERMS: dict[tuple[int, int], list[tuple[int, ...]]] = {}
@@ -91,7 +98,6 @@ class GreedyAoI(Policy):
         self._h_u2 = sc.uav.height_m**2
         self._bs_cost = (np.sum(self._dev_xy**2, axis=1) + sc.bs.height_m**2).tolist()
         self._lists = self._U <= 3 and self._D <= self.LIST_LIMIT
-        self._dev_cell_l = [tuple(c) for c in self._dev_cell.tolist()]
         self._origin = (context.cells - 1) / 2.0
         self._spacing = float(context.spacing_m)
         # per visited cell (_cell_info): its row of the link table, the same links as a list, its moves;
@@ -118,8 +124,8 @@ class GreedyAoI(Policy):
                 return self._two(chosen, obs.tolist("uav_cell"), obs.tolist("away"))
         else:
             score = obs.aoi * self._activity(obs)
-            top = np.argsort(-score, kind="stable")[: self._U].tolist()
-            chosen = [d for d in top if score[d] > 0]
+            top = np.argsort(-score, kind="stable")[: self._U]
+            chosen = [d for d, s in zip(top.tolist(), score.take(top).tolist(), strict=True) if s > 0]
             if chosen:
                 return self._matched(chosen, obs.tolist("uav_cell"), obs.tolist("away"))
         action = [[-1, 0] for _ in range(self._U)]
@@ -140,27 +146,27 @@ class GreedyAoI(Policy):
     def _matched(self, chosen: list[int], cells, away) -> np.ndarray:
         """The numpy path's matching and moves (large D or U): the assignment on :meth:`_cost`'s matrix,
         gathered from a table of link rows and per-cell move lists that fill as the UAVs visit cells."""
-        U = self._U
-        cost = self._table.take([0 if away[u] else self._cell_info(cells[u])[0] for u in range(U)], 0).take(chosen, 1)
-        if len(chosen) >= U:
-            pairs = zip(range(U), [chosen[c] for c in assign(cost)], strict=True)
+        info = [self._cell_info(c) for c in cells]
+        cost = self._table.take([0 if a else i[0] for a, i in zip(away, info, strict=True)], 0).take(chosen, 1)
+        if len(chosen) >= self._U:
+            devs = [chosen[c] for c in assign(cost)]
+            action = [[d, i[2][d]] for d, i in zip(devs, info, strict=True)]
         else:  # fewer devices than UAVs: give each device its best UAV
-            pairs = zip(assign(cost.T), chosen, strict=True)
-        action = [[-1, 0] for _ in range(U)]
-        for u, d in pairs:
-            action[u] = [d, self._move(cells[u], d)]
+            action = [[-1, 0] for _ in info]
+            for u, d in zip(assign(cost.T), chosen, strict=True):
+                action[u] = [d, info[u][2][d]]
         return np.array(action, dtype=np.int64)
 
     def _cell_info(self, cell) -> tuple[int, list[float], list[int]]:
         """For grid point ``cell``, filled on first use: the row of ``self._table`` that holds
-        :meth:`_link_row` of ``cell``, the same links as a list, and the cell's list of
-        :func:`move_toward` per device (-1: not yet computed)."""
+        :meth:`_link_row` of ``cell``, the same links as a list, and :func:`move_toward` from
+        ``cell`` to every device."""
         info = self._cells.get(cell)
         if info is None:
             i = len(self._cells) + 1
             links = self._link_row(cell)
             self._table[i] = links
-            info = self._cells[cell] = (i, links, [-1] * self._D)
+            info = self._cells[cell] = (i, links, moves_toward(cell, self._dev_cell))
         return info
 
     def _two(self, chosen: list[int], cells, away) -> np.ndarray:
@@ -195,12 +201,8 @@ class GreedyAoI(Policy):
         return (np.sum(diff * diff, axis=1) + self._h_u2).tolist()
 
     def _move(self, cell, d: int) -> int:
-        """:func:`move_toward` from ``cell`` to device ``d``'s grid point, memoised per cell."""
-        moves = self._cell_info(cell)[2]
-        mv = moves[d]
-        if mv < 0:
-            mv = moves[d] = move_toward(cell, self._dev_cell_l[d])
-        return mv
+        """:func:`move_toward` from ``cell`` to device ``d``'s grid point (memoised per cell)."""
+        return self._cell_info(cell)[2][d]
 
 
 class BlindGreedyAoI(GreedyAoI):

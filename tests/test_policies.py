@@ -11,6 +11,7 @@ from desim_uav.scenario import preset
 from desim_uav.simulation import policy_context, simulate
 from desim_uav.world import build_world
 from policies import Policy, make_policy, policy_names, register
+from policies.base import move_toward, moves_toward
 from policies.greedy import assign
 from policies.tdma import split_by_angle, tour
 
@@ -153,6 +154,12 @@ def test_assignment_is_optimal_not_first_come():
     best = min(sum(big[r, p[r]] for r in range(5)) for p in permutations(range(7), 5))
     cols = assign(big)
     assert sum(big[r, cols[r]] for r in range(5)) == pytest.approx(best)
+
+
+def test_moves_toward_is_move_toward_for_every_pair_of_cells():
+    grid = np.array([(x, y) for x in range(7) for y in range(7)])
+    for cell in grid.tolist():
+        assert moves_toward(cell, grid) == [move_toward(cell, t) for t in grid.tolist()]
 
 
 def test_greedy_picks_largest_expected_aoi_reduction():
