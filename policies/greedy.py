@@ -146,7 +146,8 @@ class GreedyAoI(Policy):
     def _matched(self, chosen: list[int], cells, away) -> np.ndarray:
         """The numpy path's matching and moves (large D or U): the assignment on :meth:`_cost`'s matrix,
         gathered from a table of link rows and per-cell move lists that fill as the UAVs visit cells."""
-        info = [self._cell_info(c) for c in cells]
+        known, fill = self._cells.get, self._cell_info
+        info = [known(c) or fill(c) for c in cells]
         cost = self._table.take([0 if a else i[0] for a, i in zip(away, info, strict=True)], 0).take(chosen, 1)
         if len(chosen) >= self._U:
             devs = [chosen[c] for c in assign(cost)]

@@ -167,6 +167,7 @@ def encode_shared(obs, a_max: int, cells: int, battery_quanta: int) -> np.ndarra
 
 _ZEROS = [0.0] * 256
 _HOVER_ONLY = [True, False, False, False, False]
+_MASKS: dict[tuple, np.ndarray] = {}
 
 
 def action_mask(obs, turn: int, taken, n_devices: int) -> np.ndarray:
@@ -177,7 +178,11 @@ def action_mask(obs, turn: int, taken, n_devices: int) -> np.ndarray:
     straight to the BS).
     """
     moves = _HOVER_ONLY if obs.tolist("away")[turn] else obs.tolist("valid_moves")[turn]
-    out = np.array(moves * (n_devices + 1), dtype=np.int8)
+    key = (*moves, n_devices)
+    base = _MASKS.get(key)
+    if base is None:  # one array per pattern of valid moves and D, copied for each decision
+        base = _MASKS[key] = np.array(moves * (n_devices + 1), dtype=np.int8)
+    out = base.copy()
     for dev in taken:
         out[5 * (dev + 1) : 5 * (dev + 2)] = 0
     return out

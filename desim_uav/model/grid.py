@@ -8,6 +8,7 @@ HOVER, NORTH, SOUTH, EAST, WEST = 0, 1, 2, 3, 4
 MOVE_NAMES = ("hover", "north", "south", "east", "west")
 #: Cell offsets (dx, dy) of each move beta_u, eq. (directions): north is +y, east is +x.
 MOVES = np.array([(0, 0), (0, 1), (0, -1), (1, 0), (-1, 0)], dtype=np.int64)
+_STEPS = [(int(dx), int(dy)) for dx, dy in MOVES]  # the same offsets as Python ints, for one move at a time
 
 
 def slot_duration_s(spacing_m: float, speed_mps: float) -> float:
@@ -28,8 +29,8 @@ def xy_to_cell(xy: np.ndarray, cells: int, spacing_m: float) -> np.ndarray:
 
 def apply_move(cell: tuple[int, int], move: int, cells: int) -> tuple[tuple[int, int], bool]:
     """l_u(t+1) of eq. (directions) on grid indices; returns (new cell, stayed on grid)."""
-    dx, dy = MOVES[move]
-    x, y = cell[0] + int(dx), cell[1] + int(dy)
+    dx, dy = _STEPS[move]
+    x, y = cell[0] + dx, cell[1] + dy
     if 0 <= x < cells and 0 <= y < cells:
         return (x, y), True
     return cell, False

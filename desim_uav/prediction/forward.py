@@ -197,7 +197,7 @@ class OnlineFilter:
         """Condition on the slot's activity (only ``seen`` devices, if given) and step forward."""
         if seen is None:  # the common case, in a few vector operations
             weights, offset = self.chain.emission_weights
-            ll = np.asarray(w, dtype=float) @ weights + offset
+            ll = np.dot(np.asarray(w, dtype=float), weights) + offset  # np.dot: `@` without the ufunc dispatch
             top = ll.max()
             if top < -1e200:
                 _emissions(self.chain, np.asarray(w)[None], None, 0)  # raises the message
@@ -206,5 +206,5 @@ class OnlineFilter:
             lik, _ = _emissions(self.chain, np.asarray(w)[None], np.asarray(seen)[None], 0)
             f = self.pred * lik[0]
         f /= f.sum()
-        self.pred = f @ self._dense if self._dense is not None else self.chain.propagate(f)
-        self._prob = self.pred @ self.chain.q if self.method == "bayes" else self._fa[int(np.argmax(f))]
+        self.pred = np.dot(f, self._dense) if self._dense is not None else self.chain.propagate(f)
+        self._prob = np.dot(self.pred, self.chain.q) if self.method == "bayes" else self._fa[int(np.argmax(f))]

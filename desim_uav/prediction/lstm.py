@@ -271,7 +271,7 @@ class LstmModel:
         x = np.asarray(prev_w, dtype=np.float32)
         for i, (w, b) in enumerate(self._cells):
             n = self._h[i].shape[0]
-            z = np.concatenate((x, self._h[i])) @ w + b
+            z = np.dot(np.concatenate((x, self._h[i])), w) + b  # np.dot: `@` without the ufunc dispatch
             z[:2 * n] *= 0.5
             z[3 * n:] *= 0.5
             g = np.tanh(z)
@@ -282,7 +282,7 @@ class LstmModel:
             c = g[n:2 * n] * self._c[i] + g[:n] * g[2 * n:3 * n]
             x = g[3 * n:] * np.tanh(c)
             self._h[i], self._c[i] = x, c
-        logits = x @ self._head[0] + self._head[1]
+        logits = np.dot(x, self._head[0]) + self._head[1]
         return 1.0 / (1.0 + np.exp(-logits.astype(np.float64)))
 
     def step(self, w: np.ndarray) -> np.ndarray:

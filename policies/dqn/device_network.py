@@ -206,7 +206,7 @@ class DeviceQNetwork(nn.Module):
         we, be = net.enc.weight.detach().numpy().T, net.enc.bias.detach().numpy()
         w_var, w_delta, w_away, w_cells = we[:8], we[8], we[9], we[10:12]
         (h1, hb1), (h2, hb2), (h3, hb3) = linear_views(net.head)
-        relu = np.maximum
+        relu, dot = np.maximum, np.dot  # np.dot: the same BLAS call as `@` without the ufunc dispatch
         o_pos, o_delta, o_away, o_turn, o_taken = (lay.pos.start, lay.delta.start, lay.away.start, lay.turn.start,
                                                     lay.taken.start)
         s_aoi, s_prob = lay.aoi, lay.prob
@@ -237,7 +237,7 @@ class DeviceQNetwork(nn.Module):
         def forward(x: np.ndarray) -> np.ndarray:
             pos = x[o_pos:o_delta].reshape(u, 2)
             turn = x[o_turn:o_taken]
-            me = cell(turn @ pos)
+            me = cell(dot(turn, pos))
             phi[0] = x[s_aoi]
             phi[1] = x[s_prob]
             phi[2] = x[o_taken:]
@@ -250,14 +250,14 @@ class DeviceQNetwork(nn.Module):
                 phi[7] = _OTHER_CAP
             else:
                 np.minimum(np.minimum.reduce(others) if len(others) > 1 else others[0], _OTHER_CAP, out=phi[7])
-            c = relu(x @ c1 + cb1, 0.0) @ c2 + cb2
-            shared = c + be + (turn @ x[o_delta:o_away]) * w_delta + (turn @ x[o_away:o_turn]) * w_away
+            c = dot(relu(dot(x, c1) + cb1, 0.0), c2) + cb2
+            shared = c + be + dot(turn, x[o_delta:o_away]) * w_delta + dot(turn, x[o_away:o_turn]) * w_away
             pre[0] = shared  # 'nobody': all its features are 0 but Delta and away, which 'shared' holds
-            pre[1:] = phi.T @ w_var + dev @ w_cells + shared
+            pre[1:] = dot(phi.T, w_var) + dot(dev, w_cells) + shared
             e = relu(pre, 0.0)
-            q = relu(relu(e @ h1 + hb1, 0.0) @ h2 + hb2, 0.0) @ h3 + hb3  # (D + 1, 5), or (D + 1, 15) decomposed
+            q = dot(relu(dot(relu(dot(e, h1) + hb1, 0.0), h2) + hb2, 0.0), h3) + hb3  # (D + 1, 5), or (D + 1, 15) decomposed
             if moves:
-                k = e[1:] @ mk + mkb  # (D, 2)
+                k = dot(e[1:], mk) + mkb  # (D, 2)
                 q[1:, :5] += me[2] * k[:, :1] + me[3] * k[:, 1:]
             if decomposed:  # DeviceQNetwork.total for one state
                 total = q[:, 10:] + q[1:, 5:10].sum(0)

@@ -29,11 +29,12 @@ class QNetwork(nn.Module):
         """x -> Q(x, .) for one float32 state in numpy, on views of the current parameters
         (:func:`~policies.dqn.layers.linear_views`): the forward pass without torch's per-call dispatch."""
         *hidden, (w_out, b_out) = linear_views(self.net)
+        dot, relu = np.dot, np.maximum  # np.dot: the same BLAS call as `@` without the ufunc dispatch
 
         def forward(x: np.ndarray) -> np.ndarray:
             for w, b in hidden:
-                x = np.maximum(x @ w + b, 0.0)
-            return x @ w_out + b_out
+                x = relu(dot(x, w) + b, 0.0)
+            return dot(x, w_out) + b_out
 
         return forward
 
