@@ -113,6 +113,24 @@ def test_online_equals_batch(method):
         np.testing.assert_allclose(np.array(online), predict(ch, w, method, seen=mask), rtol=1e-9, atol=1e-12)
 
 
+def test_online_filter_likelihoods_kept_per_pattern_change_nothing(monkeypatch):
+    """The emission likelihoods kept per activity pattern give bit for bit what computing them every slot gives."""
+    rng = np.random.default_rng(8)
+    ch = random_chain(rng, 3, 4)
+    w = rng.random((300, 4)) < 0.3  # at most 16 patterns: almost every slot reuses a kept one
+    runs = []
+    for limit in (fw.LIKELIHOOD_PATTERNS, 0):
+        monkeypatch.setattr(fw, "LIKELIHOOD_PATTERNS", limit)
+        f = OnlineFilter(ch, "bayes")
+        out = []
+        for t in range(300):
+            f.update(w[t])
+            out.append(f.prob().copy())
+        assert len(f._lik) == (len({row.tobytes() for row in w}) if limit else 0)
+        runs.append(np.array(out))
+    assert np.array_equal(runs[0], runs[1])
+
+
 def test_fa_is_eq_activation_t_1():
     ch = random_chain(np.random.default_rng(6), 2, 3)
     table = fa_table(ch)

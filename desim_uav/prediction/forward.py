@@ -173,6 +173,10 @@ def predict(chain: JointChain, w, method: str = "bayes", seen=None) -> np.ndarra
     raise DesimError(f"unknown forward-algorithm method {method!r}; choose fa or bayes")
 
 
+#: activity patterns whose emission likelihoods an OnlineFilter keeps (D = 10 on `paper`: ~50 occur)
+LIKELIHOOD_PATTERNS = 4096
+
+
 class OnlineFilter:
     """The same recursion, one slot at a time (inside a simulation)."""
 
@@ -183,6 +187,7 @@ class OnlineFilter:
         self.method = method
         self._dense = chain.dense_transition() if chain.n_states <= DENSE_LIMIT else None
         self._fa = fa_table(chain) if method == "fa" else None
+        self._lik: dict[tuple[str, bytes], np.ndarray] = {}
         self.reset()
 
     def reset(self) -> None:
@@ -196,12 +201,19 @@ class OnlineFilter:
     def update(self, w: np.ndarray, seen: np.ndarray | None = None) -> None:
         """Condition on the slot's activity (only ``seen`` devices, if given) and step forward."""
         if seen is None:  # the common case, in a few vector operations
-            weights, offset = self.chain.emission_weights
-            ll = np.dot(np.asarray(w, dtype=float), weights) + offset  # np.dot: `@` without the ufunc dispatch
-            top = ll.max()
-            if top < -1e200:
-                _emissions(self.chain, np.asarray(w)[None], None, 0)  # raises the message
-            f = self.pred * np.exp(ll - top)
+            a = np.asarray(w)
+            key = (a.dtype.char, a.tobytes())
+            lik = self._lik.get(key)
+            if lik is None:  # P(W | state) up to a factor, kept per activity pattern (few recur)
+                weights, offset = self.chain.emission_weights
+                ll = np.dot(np.asarray(a, dtype=float), weights) + offset  # np.dot: `@` without the ufunc dispatch
+                top = ll.max()
+                if top < -1e200:
+                    _emissions(self.chain, a[None], None, 0)  # raises the message
+                lik = np.exp(ll - top)
+                if len(self._lik) < LIKELIHOOD_PATTERNS:
+                    self._lik[key] = lik
+            f = self.pred * lik
         else:
             lik, _ = _emissions(self.chain, np.asarray(w)[None], np.asarray(seen)[None], 0)
             f = self.pred * lik[0]
