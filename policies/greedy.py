@@ -9,7 +9,7 @@ from operator import mul
 import numpy as np
 
 from desim_uav.observation import Observation, PolicyContext
-from policies.base import Policy, move_toward, moves_toward
+from policies.base import Policy, moves_toward
 
 
 def assign(cost) -> list[int]:

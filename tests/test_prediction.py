@@ -114,21 +114,23 @@ def test_online_equals_batch(method):
 
 
 def test_online_filter_likelihoods_kept_per_pattern_change_nothing(monkeypatch):
-    """The emission likelihoods kept per activity pattern give bit for bit what computing them every slot gives."""
-    rng = np.random.default_rng(8)
-    ch = random_chain(rng, 3, 4)
-    w = rng.random((300, 4)) < 0.3  # at most 16 patterns: almost every slot reuses a kept one
+    """The emission likelihoods kept per activity pattern (shared by the filters of one chain object) give
+    bit for bit what computing them every slot gives."""
+    w = np.random.default_rng(9).random((300, 4)) < 0.3  # at most 16 patterns: almost every slot reuses a kept one
     runs = []
     for limit in (fw.LIKELIHOOD_PATTERNS, 0):
         monkeypatch.setattr(fw, "LIKELIHOOD_PATTERNS", limit)
-        f = OnlineFilter(ch, "bayes")
-        out = []
-        for t in range(300):
-            f.update(w[t])
-            out.append(f.prob().copy())
+        ch = random_chain(np.random.default_rng(8), 3, 4)  # the same chain, a fresh object: nothing kept yet
+        for _ in range(2):  # a second filter of the same chain starts from the first one's patterns
+            f = OnlineFilter(ch, "bayes")
+            out = []
+            for t in range(300):
+                f.update(w[t])
+                out.append(f.prob().copy())
+            runs.append(np.array(out))
         assert len(f._lik) == (len({row.tobytes() for row in w}) if limit else 0)
-        runs.append(np.array(out))
-    assert np.array_equal(runs[0], runs[1])
+    for run in runs[1:]:
+        assert np.array_equal(run, runs[0])
 
 
 def test_fa_is_eq_activation_t_1():

@@ -14,7 +14,7 @@ A predictor answers P(w_d(t) = 1 | what the BS has seen before slot t) with
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -54,6 +54,24 @@ class StationaryPredictor:
         return None
 
 
+_CHAINS: dict[int, tuple[Any, Any]] = {}
+
+
+def _world_chain(world):
+    """The world's own traffic model as a JointChain, once per world object (worlds are frozen; the
+    chain keeps the tables its filters share, so a short episode does not rebuild them)."""
+    hit = _CHAINS.get(id(world))
+    if hit is not None and hit[0] is world:
+        return hit[1]
+    if len(_CHAINS) > 16:
+        _CHAINS.clear()
+    from desim_uav.prediction.joint import JointChain
+
+    chain = JointChain.from_params(world.eps_on, world.eps_off, world.activation)
+    _CHAINS[id(world)] = (world, chain)
+    return chain
+
+
 class ForwardPredictor:
     """``fa`` or ``bayes`` over the world's own parameters (or ``chain``, e.g. fitted ones)."""
 
@@ -66,9 +84,8 @@ class ForwardPredictor:
 
     def reset(self, world) -> None:
         from desim_uav.prediction.forward import OnlineFilter
-        from desim_uav.prediction.joint import JointChain
 
-        chain = self.chain or JointChain.from_params(world.eps_on, world.eps_off, world.activation)
+        chain = self.chain or _world_chain(world)
         if chain.n_devices != world.n_devices:
             raise DesimError(f"predictor model has {chain.n_devices} devices but the scenario has {world.n_devices}")
         self._filter = OnlineFilter(chain, self.method)

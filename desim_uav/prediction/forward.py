@@ -173,8 +173,20 @@ def predict(chain: JointChain, w, method: str = "bayes", seen=None) -> np.ndarra
     raise DesimError(f"unknown forward-algorithm method {method!r}; choose fa or bayes")
 
 
-#: activity patterns whose emission likelihoods an OnlineFilter keeps (D = 10 on `paper`: ~50 occur)
+#: activity patterns whose emission likelihoods are kept per chain of at most DENSE_LIMIT states
+#: (at most 2 MB; D = 10 on `paper`: ~50 patterns occur)
 LIKELIHOOD_PATTERNS = 4096
+
+
+def _online_tables(chain: JointChain) -> tuple[np.ndarray | None, np.ndarray, dict]:
+    """What every :class:`OnlineFilter` of ``chain`` reads and never changes, built once per chain object:
+    the dense transition matrix (small 2^K), the FA table, and the emission likelihoods by activity pattern."""
+    cached = chain.__dict__.get("_online_cache")
+    if cached is None:
+        dense = chain.dense_transition() if chain.n_states <= DENSE_LIMIT else None
+        cached = (dense, fa_table(chain), {})
+        object.__setattr__(chain, "_online_cache", cached)
+    return cached
 
 
 class OnlineFilter:
@@ -185,9 +197,9 @@ class OnlineFilter:
             raise DesimError(f"unknown method {method!r}; choose fa or bayes")
         self.chain = chain
         self.method = method
-        self._dense = chain.dense_transition() if chain.n_states <= DENSE_LIMIT else None
-        self._fa = fa_table(chain) if method == "fa" else None
-        self._lik: dict[tuple[str, bytes], np.ndarray] = {}
+        dense, fa, self._lik = _online_tables(chain)
+        self._dense = dense
+        self._fa = fa if method == "fa" else None
         self.reset()
 
     def reset(self) -> None:
@@ -211,7 +223,7 @@ class OnlineFilter:
                 if top < -1e200:
                     _emissions(self.chain, a[None], None, 0)  # raises the message
                 lik = np.exp(ll - top)
-                if len(self._lik) < LIKELIHOOD_PATTERNS:
+                if len(self._lik) < LIKELIHOOD_PATTERNS and self._dense is not None:
                     self._lik[key] = lik
             f = self.pred * lik
         else:
