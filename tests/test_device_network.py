@@ -72,7 +72,7 @@ def test_move_distances_by_hand():
     x = np.zeros(3 * 2 + 5 * 2, dtype=np.float32)
     x[4:8] = [0.9, 0.9, 0.3, 0.4]  # UAV 0 at (9, 9), UAV 1 at (3, 4)
     x[4 + 4 * 2 + 1] = 1.0  # UAV 1's turn
-    g = net.move_distances(torch.from_numpy(x)[None])[0].numpy() * np.array([10.0, 100.0])
+    g = net.move_distances(torch.from_numpy(x)[None])[0].numpy().transpose(1, 2, 0) * np.array([10.0, 100.0])  # (D, 5, 2)
     # moves: hover, north (0, +1), south (0, -1), east (+1, 0), west (-1, 0)
     np.testing.assert_allclose(g[0, :, 0], [2, 3, 3, 1, 3], atol=1e-4)  # Manhattan, in cells
     np.testing.assert_allclose(g[0, :, 1], [4, 5, 5, 1, 9], atol=1e-4)  # squared Euclidean, in cells^2
@@ -88,10 +88,10 @@ def test_move_term_changes_only_the_device_rows_and_each_by_its_pair():
         before = net(xt)[0].reshape(D + 1, 5).clone()
         net.move_coef.bias.add_(torch.tensor([0.0, 1.0]))  # + 1 x the squared distance of each pair
         after = net(xt)[0].reshape(D + 1, 5)
-        g = net.move_distances(xt)[0]
+        g = net.move_distances(xt)[0][1]  # L2 (D, 5)
     torch.testing.assert_close(after[0], before[0])  # 'nobody' has no device, so no pair term
-    torch.testing.assert_close(after[1:] - before[1:], g[..., 1], atol=1e-5, rtol=1e-5)
-    assert g[..., 1].std() > 0.01  # the pairs differ, so the check has teeth
+    torch.testing.assert_close(after[1:] - before[1:], g, atol=1e-5, rtol=1e-5)
+    assert g.std() > 0.01  # the pairs differ, so the check has teeth
 
 
 def test_numpy_forward_follows_in_place_updates():

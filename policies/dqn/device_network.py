@@ -102,37 +102,47 @@ class DeviceQNetwork(nn.Module):
         if self.move_features:
             self.move_coef = nn.Linear(h, 2)
 
-    def features(self, s: torch.Tensor) -> torch.Tensor:
-        """phi_d(s) of the module docstring, (B, D, N_FEATURES)."""
+    def _per_uav(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The deciding-UAV one-hot (B, U); every UAV's x, y, Delta, away (B, U, 4); the deciding UAV's
+        four (B, 4), picked by one product with the one-hot (exact: one term, or none in the global view)."""
+        lay, b, u = self.layout, s.shape[0], self.n_uavs
+        turn = s[:, lay.turn]
+        per = torch.cat([s[:, lay.pos].reshape(b, u, 2), s[:, lay.delta, None], s[:, lay.away, None]], 2)
+        return turn, per, torch.bmm(turn[:, None, :], per)[:, 0]
+
+    def features(self, s: torch.Tensor, per_uav: tuple | None = None) -> torch.Tensor:
+        """phi_d(s) of the module docstring, (B, D, N_FEATURES); ``per_uav``: :meth:`_per_uav` of ``s``.
+
+        Written per coordinate, as sums of two terms rather than reductions over a last axis of 2:
+        the same float32 operations, without torch's slow kernels for tiny trailing axes.
+        """
         d, u, lay = self.n_devices, self.n_uavs, self.layout
         b = s.shape[0]
+        turn, per, me = self._per_uav(s) if per_uav is None else per_uav
         aoi, prob, taken = s[:, lay.aoi], s[:, lay.prob], s[:, lay.taken]
-        pos = s[:, lay.pos].reshape(b, u, 2)
-        delta, away, turn = s[:, lay.delta], s[:, lay.away], s[:, lay.turn]
-        dev = self.device_cells
-        me = (turn[:, :, None] * pos).sum(1)
-        rel = dev[None] - me[:, None]
-        dist = (dev[None, None] - pos[:, :, None]).abs().sum(-1)  # (B, U, D)
-        other = (dist + turn[:, :, None] * _OTHER_FAR).amin(1).clamp(max=_OTHER_CAP)
-        my_delta = (turn * delta).sum(1, keepdim=True).expand(b, d)
-        my_away = (turn * away).sum(1, keepdim=True).expand(b, d)
-        cols = [aoi, prob, taken, aoi * prob, rel[..., 0], rel[..., 1], rel.abs().sum(-1), other, my_delta, my_away,
-                dev[None, :, 0].expand(b, d), dev[None, :, 1].expand(b, d)]
+        dx, dy = self.device_cells[:, 0], self.device_cells[:, 1]
+        rx, ry = dx[None] - me[:, 0:1], dy[None] - me[:, 1:2]
+        far = (dx - per[..., 0:1]).abs() + (dy - per[..., 1:2]).abs() + turn[:, :, None] * _OTHER_FAR  # (B, U, D)
+        other = far[:, 0]
+        for v in range(1, u):
+            other = torch.minimum(other, far[:, v])
+        cols = [aoi, prob, taken, aoi * prob, rx, ry, rx.abs() + ry.abs(), other.clamp(max=_OTHER_CAP),
+                me[:, 2:3].expand(b, d), me[:, 3:4].expand(b, d), dx[None].expand(b, d), dy[None].expand(b, d)]
         return torch.stack(cols, -1)
 
-    def move_distances(self, s: torch.Tensor) -> torch.Tensor:
-        """(B, D, 5, 2): [L1_dm, L2_dm] of the module docstring (``move_features`` only)."""
-        pos = s[:, self.layout.pos].reshape(s.shape[0], self.n_uavs, 2)
-        turn = s[:, self.layout.turn]
-        me = (turn[:, :, None] * pos).sum(1)
-        after = me[:, None, :] + self.move_steps[None]  # (B, 5, 2)
-        off = self.device_cells[None, :, None, :] - after[:, None]  # (B, D, 5, 2)
-        return torch.stack([off.abs().sum(-1), (off * off).sum(-1)], -1)
+    def move_distances(self, s: torch.Tensor, per_uav: tuple | None = None) -> torch.Tensor:
+        """(B, 2, D, 5): L1_dm, then L2_dm, of the module docstring (``move_features`` only)."""
+        _, _, me = self._per_uav(s) if per_uav is None else per_uav
+        after = me[:, None, 0:2] + self.move_steps[None]  # (B, 5, 2)
+        ox = self.device_cells[None, :, 0, None] - after[:, None, :, 0]  # (B, D, 5)
+        oy = self.device_cells[None, :, 1, None] - after[:, None, :, 1]
+        return torch.stack([ox.abs() + oy.abs(), ox * ox + oy * oy], 1)
 
     def inputs(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
         """What :meth:`rows` derives from ``s`` without parameters: phi_d(s) and, with ``move_features``,
         the post-move distances. A batch of states and next states can share one call (update.py)."""
-        return self.features(s), self.move_distances(s) if self.move_features else None
+        per_uav = self._per_uav(s)
+        return self.features(s, per_uav), self.move_distances(s, per_uav) if self.move_features else None
 
     def same_inputs(self, other: DeviceQNetwork) -> bool:
         """Whether :meth:`inputs` of ``other`` equal this network's for every state (same buffers)."""
@@ -150,8 +160,9 @@ class DeviceQNetwork(nn.Module):
         e = torch.relu(self.enc(torch.cat([none, phi], 1)) + c[:, None, :])  # (B, D + 1, h)
         q = self.head(e)
         if self.move_features:  # on the device rows' serve values only: 'nobody' serves no one
-            move = (self.move_coef(e[:, 1:])[:, :, None, :] * moves).sum(-1)  # (B, D, 5)
-            q = torch.cat([q[:, :1], torch.cat([q[:, 1:, :5] + move, q[:, 1:, 5:]], 2)], 1)
+            k = self.move_coef(e[:, 1:])  # (B, D, 2)
+            move = k[..., 0:1] * moves[:, 0] + k[..., 1:2] * moves[:, 1]  # (B, D, 5)
+            q = q + nn.functional.pad(move, (0, q.shape[2] - 5, 1, 0))  # zeros: 'nobody', skip and glob
         return q
 
     def forward(self, s: torch.Tensor) -> torch.Tensor:
