@@ -8,16 +8,17 @@ Two pairs, each timed in the same run, one torch thread, 1 000 learning-starts s
 * Table I's MLP (64, 128, 128, 64), batch 64, one gradient step every ``--train-frequency``
   environment steps (our ``table1`` recipe);
 * the default recipe's per-device network (``policies/dqn/device_network.py``, its width and post-move
-  distances), with its batch, gradient-step frequency, reward scale and gamma: ours is ``tuned`` without the two
-  things SB3 has no counterpart for (the decomposed Q and the held-out evaluations), SB3's DQN
-  gets the same module as its Q-network through a policy class.
+  distances), with its batch, gradient-step frequency, reward scale and gamma: ours is ``tuned`` without the
+  decomposed Q (SB3 has no counterpart) and without the held-out evaluations, SB3's DQN gets the same
+  module as its Q-network through a policy class.
 
 ``--profile`` instead runs ``tuned`` once (without held-out evaluations) under cProfile and prints where
 its time goes: gradient steps, environment steps, the acting forward pass, the rest.
 
 Our gamma is per slot, SB3's per step, and ours masks invalid actions in acting and in the targets
 while SB3 does not: that changes the targets, not the cost. Also reports ``tuned`` as ``desim-uav
-train`` runs it. SB3 is a benchmark-only dependency.
+train`` runs it (decomposed, with its held-out evaluations), against SB3 both without evaluations and with
+the same ones through its ``EvalCallback``. SB3 is a benchmark-only dependency.
 """
 
 from __future__ import annotations
@@ -67,9 +68,17 @@ def _device_policy(env, tuned):
     return DevicePolicy
 
 
-def sb3(scenario: str, steps: int, freq: int, tuned=None) -> float:
-    """SB3's DQN with Table I's MLP, or with ``tuned`` (a DqnConfig) the default recipe's network."""
+def sb3(scenario: str, steps: int, freq: int, tuned=None, evaluate: bool = False) -> float:
+    """SB3's DQN with Table I's MLP, or with ``tuned`` (a DqnConfig) the default recipe's network.
+
+    ``evaluate``: also the held-out evaluations the default recipe runs (``eval_every``,
+    ``eval_episodes`` of ``eval_slots`` slots, policies/dqn/selection.py), through SB3's own
+    ``EvalCallback`` and one more ``evaluate_policy`` at the end, as ours does.
+    """
     import stable_baselines3 as sb
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
 
     from desim_uav.envs import UavAoIEnv
 
@@ -85,8 +94,14 @@ def sb3(scenario: str, steps: int, freq: int, tuned=None) -> float:
         policy, env, buffer_size=100_000, learning_starts=1000, train_freq=freq,
         gradient_steps=1, target_update_interval=500, seed=0, verbose=0, device="cpu", **kwargs,
     )
+    callback = None
+    if evaluate:
+        held_out = Monitor(UavAoIEnv(scenario=scenario, predictor="fa", horizon=tuned.eval_slots))
+        callback = EvalCallback(held_out, n_eval_episodes=tuned.eval_episodes, eval_freq=tuned.eval_every, verbose=0)
     t = time.perf_counter()
-    model.learn(total_timesteps=steps)
+    model.learn(total_timesteps=steps, callback=callback)
+    if evaluate:
+        evaluate_policy(model, held_out, n_eval_episodes=tuned.eval_episodes)
     return steps / (time.perf_counter() - t)
 
 
@@ -144,11 +159,14 @@ def main() -> None:
     tuned = DqnConfig.from_recipe("tuned")
     d = sb3(args.scenario, args.steps, tuned.train_frequency, tuned)
     e = ours(args.scenario, args.steps, None, "tuned")
+    f = sb3(args.scenario, args.steps, tuned.train_frequency, tuned, evaluate=True)
     print("\n| the default recipe's per-device network | env steps/s |\n| --- | ---: |")
     print(f"| desim-uav DQN, `tuned` without decomposition and evaluations | {c:,.0f} |")
     print(f"| Stable-Baselines3 DQN, same module | {d:,.0f} |")
     print(f"| desim-uav DQN, `tuned` as `desim-uav train` runs it | {e:,.0f} |")
-    print(f"\nratio, same network {c / d:.2f}x; the default recipe against SB3 on the same network {e / d:.2f}x")
+    print(f"| Stable-Baselines3 DQN, same module, with the same held-out evaluations (EvalCallback) | {f:,.0f} |")
+    print(f"\nratio, same network {c / d:.2f}x; the default recipe against SB3 on the same network {e / d:.2f}x, "
+          f"against SB3 with the same evaluations {e / f:.2f}x")
 
 
 if __name__ == "__main__":
