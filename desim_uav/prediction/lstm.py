@@ -262,7 +262,7 @@ class LstmModel:
     def _step(self, prev_w: np.ndarray) -> np.ndarray:
         """One time step of the stacked LSTM for one sequence, as numpy float32 products.
 
-        torch.nn.LSTM's gate equations (gate order i, f, g, o):
+        torch.nn.LSTM's gate equations (gates here in the order i, f, o, g, :func:`_numpy_cells`):
         c' = sigma(f) c + sigma(i) tanh(g), h' = sigma(o) tanh(c'), with
         sigma(z) = (1 + tanh(z / 2)) / 2 so that one tanh serves all four gates.
         For B = 1 this is ~10x faster than torch's per-call dispatch, and
@@ -272,15 +272,12 @@ class LstmModel:
         for i, (w, b) in enumerate(self._cells):
             n = self._h[i].shape[0]
             z = np.dot(np.concatenate((x, self._h[i])), w) + b  # np.dot: `@` without the ufunc dispatch
-            z[:2 * n] *= 0.5
-            z[3 * n:] *= 0.5
+            z[:3 * n] *= 0.5
             g = np.tanh(z)
-            g[:2 * n] += 1.0
-            g[:2 * n] *= 0.5
-            g[3 * n:] += 1.0
-            g[3 * n:] *= 0.5
-            c = g[n:2 * n] * self._c[i] + g[:n] * g[2 * n:3 * n]
-            x = g[3 * n:] * np.tanh(c)
+            g[:3 * n] += 1.0
+            g[:3 * n] *= 0.5
+            c = g[n:2 * n] * self._c[i] + g[:n] * g[3 * n:]
+            x = g[2 * n:3 * n] * np.tanh(c)
             self._h[i], self._c[i] = x, c
         logits = np.dot(x, self._head[0]) + self._head[1]
         return 1.0 / (1.0 + np.exp(-logits.astype(np.float64)))
@@ -302,12 +299,15 @@ def _ema_fn(decay: float):
 
 
 def _numpy_cells(net: LstmNet) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per LSTM layer ([W_ih W_hh]^T, b_ih + b_hh) as float32 arrays."""
+    """Per LSTM layer ([W_ih W_hh]^T, b_ih + b_hh) as float32 arrays, the gates reordered from torch's
+    (i, f, g, o) to (i, f, o, g) so that the three sigmoid gates are one slice."""
     cells = []
     for layer in net.layers:
-        w = torch.cat([layer.weight_ih_l0, layer.weight_hh_l0], dim=1).detach().numpy().T.copy()
-        b = (layer.bias_ih_l0 + layer.bias_hh_l0).detach().numpy().copy()
-        cells.append((w, b))
+        w = torch.cat([layer.weight_ih_l0, layer.weight_hh_l0], dim=1).detach().numpy().T
+        b = (layer.bias_ih_l0 + layer.bias_hh_l0).detach().numpy()
+        n = b.shape[0] // 4
+        order = np.r_[0 : 2 * n, 3 * n : 4 * n, 2 * n : 3 * n]
+        cells.append((np.ascontiguousarray(w[:, order]), b[order].copy()))
     return cells
 
 
