@@ -125,7 +125,9 @@ class GreedyAoI(Policy):
         else:
             score = obs.aoi * self._activity(obs)
             top = np.argsort(-score, kind="stable")[: self._U]
-            chosen = [d for d, s in zip(top.tolist(), score.take(top).tolist(), strict=True) if s > 0]
+            chosen = top.tolist()
+            if chosen and not score[chosen[-1]] > 0:  # the last is the smallest: only then can any be 0
+                chosen = [d for d, s in zip(chosen, score.take(top).tolist(), strict=True) if s > 0]
             if chosen:
                 return self._matched(chosen, obs.tolist("uav_cell"), obs.tolist("away"))
         action = [[-1, 0] for _ in range(self._U)]
@@ -149,14 +151,16 @@ class GreedyAoI(Policy):
         known, fill = self._cells.get, self._cell_info
         info = [known(c) or fill(c) for c in cells]
         cost = self._table.take([0 if a else i[0] for a, i in zip(away, info, strict=True)], 0).take(chosen, 1)
-        if len(chosen) >= self._U:
-            devs = [chosen[c] for c in assign(cost)]
-            action = [[d, i[2][d]] for d, i in zip(devs, info, strict=True)]
-        else:  # fewer devices than UAVs: give each device its best UAV
+        if len(chosen) < self._U:  # fewer devices than UAVs: give each device its best UAV
             action = [[-1, 0] for _ in info]
             for u, d in zip(assign(cost.T), chosen, strict=True):
                 action[u] = [d, info[u][2][d]]
-        return np.array(action, dtype=np.int64)
+            return np.array(action, dtype=np.int64)
+        devs = [chosen[c] for c in assign(cost)]
+        flat = [0] * (2 * self._U)  # (device, move) per UAV as one flat list: cheaper to turn into an array
+        flat[0::2] = devs
+        flat[1::2] = [i[2][d] for d, i in zip(devs, info, strict=True)]
+        return np.array(flat, dtype=np.int64).reshape(self._U, 2)
 
     def _cell_info(self, cell) -> tuple[int, list[float], list[int]]:
         """For grid point ``cell``, filled on first use: the row of ``self._table`` that holds
