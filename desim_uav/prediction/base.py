@@ -54,21 +54,22 @@ class StationaryPredictor:
         return None
 
 
-_CHAINS: dict[int, tuple[Any, Any]] = {}
+_CHAINS: dict[tuple, Any] = {}
 
 
 def _world_chain(world):
-    """The world's own traffic model as a JointChain, once per world object (worlds are frozen; the
-    chain keeps the tables its filters share, so a short episode does not rebuild them)."""
-    hit = _CHAINS.get(id(world))
-    if hit is not None and hit[0] is world:
-        return hit[1]
-    if len(_CHAINS) > 16:
-        _CHAINS.clear()
-    from desim_uav.prediction.joint import JointChain
+    """The world's own traffic model as a JointChain, one per distinct (eps_on, eps_off, p_dk): the chain
+    keeps the tables and likelihoods its filters share, so the many short simulations of one traffic model
+    (held-out evaluations, test episodes) build them once."""
+    params = [np.ascontiguousarray(a, dtype=float) for a in (world.eps_on, world.eps_off, world.activation)]
+    key = tuple((a.shape, a.tobytes()) for a in params)
+    chain = _CHAINS.get(key)
+    if chain is None:
+        from desim_uav.prediction.joint import JointChain
 
-    chain = JointChain.from_params(world.eps_on, world.eps_off, world.activation)
-    _CHAINS[id(world)] = (world, chain)
+        if len(_CHAINS) >= 16:
+            _CHAINS.clear()
+        chain = _CHAINS[key] = JointChain.from_params(*params)
     return chain
 
 
