@@ -272,3 +272,19 @@ def test_shape_errors_are_clear():
     impossible = JointChain.from_params([0.1], [0.1], np.zeros((2, 1)))
     with pytest.raises(DesimError, match="slot 3: the observed activity is impossible"):
         forward(impossible, np.array([[0, 0]] * 3 + [[1, 0]]))
+
+
+def test_forward_predictors_of_one_traffic_model_share_one_chain():
+    """The chain (and so its filters' kept tables) is one per traffic model, whichever world object holds it."""
+    from desim_uav.prediction.base import make_predictor
+    from desim_uav.scenario import preset
+    from desim_uav.world import build_world
+
+    chains = []
+    for world in (build_world(preset("paper")), build_world(preset("paper")), build_world(preset("paper-slow"))):
+        p = make_predictor("fa")
+        p.reset(world)
+        chains.append(p._filter.chain)
+    assert chains[0] is chains[1]
+    assert chains[2] is not chains[0]
+    assert not np.array_equal(chains[2].eps_on, chains[0].eps_on)
