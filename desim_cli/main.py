@@ -1,4 +1,5 @@
-"""Entry point of ``desim-uav``: exit 0 on success, 2 on bad input (one line, no traceback)."""
+"""Entry point of ``desim-uav``: exit 0 on success, 2 on bad input (one line, no traceback),
+130 on Ctrl+C and 143 on SIGTERM (desim_cli/signals.py: the same clean stop, bounded in time)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from desim_cli import (
     sweep_cmd,
 )
 from desim_cli.args import Parser, positive_int
+from desim_cli.signals import exit_code, stopping_on_signals
 from desim_uav import __version__
 from desim_uav.errors import DesimError
 
@@ -110,17 +112,20 @@ def main(argv: list[str] | None = None) -> int:
         where = " ".join(["desim-uav", args.command, *filter(None, [getattr(args, "sweep_command", None)])])
         print(f"desim-uav: error: {' '.join(extra)}: not an option of `{where}` (see {where} --help)", file=sys.stderr)
         return 2
-    try:
-        return int(args.func(args) or 0)
-    except DesimError as exc:
-        for line in exc.lines():
-            print(f"desim-uav: error: {line}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("desim-uav: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        return 0
+    # called without argv, main() is the process's entry point: the watchdog then also bounds the exit
+    with stopping_on_signals(outlive=argv is None):
+        try:
+            return int(args.func(args) or 0)
+        except DesimError as exc:
+            for line in exc.lines():
+                print(f"desim-uav: error: {line}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            code = exit_code()
+            print(f"desim-uav: {'terminated' if code == 143 else 'interrupted'}", file=sys.stderr)
+            return code
+        except BrokenPipeError:
+            return 0
 
 
 if __name__ == "__main__":

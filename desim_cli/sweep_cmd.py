@@ -38,7 +38,8 @@ versions), runs/<id>.npz (summary and per-slot series, one per finished run),
 runs/<id>.error.json (a run that raised) and results.csv (one row per finished
 run; identical bytes whichever backend ran it; docs/FORMATS.md). A changed spec
 is refused unless --force: runs both specs share are kept, the rest go to DIR/stale/.
-Exit codes: 0 all runs done, 1 some runs failed, 2 bad input, 130 interrupted.
+Exit codes: 0 all runs done, 1 some runs failed, 2 bad input, 130 Ctrl+C, 143 SIGTERM
+(an interrupt at any moment leaves a DIR that the same command resumes).
 
 examples:
   desim-uav sweep scenarios/sweep_small.toml --out out/sweep --jobs 2
@@ -98,6 +99,7 @@ def with_default_subcommand(argv: list[str]) -> list[str]:
 def cmd_run(args) -> int:
     from analysis.sweep import SweepInterrupted, open_sweep
     from desim_cli.progress import slot_progress
+    from desim_cli.signals import exit_code
 
     sweep, notes = open_sweep(
         args.spec, args.out, backend=args.backend, jobs=args.jobs, address=args.address,
@@ -110,7 +112,7 @@ def cmd_run(args) -> int:
             res = sweep.run(cb)
     except SweepInterrupted as exc:
         print(f"desim-uav: {exc}", file=sys.stderr)
-        return 130
+        return exit_code()
     csv_path = sweep.store.csv_path
     print(
         f"sweep: {res.total} runs ({res.skipped} already done): {res.done} done, {res.failed} failed "

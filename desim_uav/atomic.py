@@ -3,18 +3,26 @@
 A reader (or a killed writer) never sees half a file, and two processes that
 write the same target at once (two ``compare`` runs into one default folder)
 each rename a whole file of their own instead of racing on one temporary name.
+The temporary file is created inside the block that removes it, so Ctrl+C at
+any moment leaves either the old file or the new one, and no temporary.
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
+import re
+import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-_UMASK = os.umask(0)
-os.umask(_UMASK)  # read once: the mode a plain open() would give (mkstemp's files are 0600)
+#: the names :func:`atomic_path` gives its temporary files: ``.<target name>.<16 hex digits><suffix>``
+TEMPORARY = re.compile(r"^\..+\.[0-9a-f]{16}(\.tmp(\.[A-Za-z0-9]+)?)$")
+
+
+def is_temporary(name: str) -> bool:
+    """Whether ``name`` is a temporary file of :func:`atomic_path` (left only by a killed writer)."""
+    return TEMPORARY.match(name) is not None
 
 
 @contextmanager
@@ -22,23 +30,23 @@ def atomic_path(path: str | Path, suffix: str = ".tmp", fsync: bool = False) -> 
     """Yield a fresh temporary path in ``path``'s folder; rename it onto ``path`` on success.
 
     The body writes the temporary file by name (``suffix`` lets writers that
-    pick a format by extension, such as Pillow, see the right one). On an
-    exception the temporary file is removed and ``path`` is left as it was.
-    ``fsync`` flushes the file to disk before the rename (checkpoints).
+    pick a format by extension, such as Pillow, see the right one). On any
+    exception, KeyboardInterrupt included, the temporary file is removed and
+    ``path`` is left as it was. ``fsync`` flushes the file to disk before the
+    rename (checkpoints). The file gets the mode a plain ``open()`` would give.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-    os.close(fd)
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(8)}{suffix}"
     try:
-        os.chmod(tmp, 0o666 & ~_UMASK)
-        yield Path(tmp)
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # the umask applies
+        yield tmp
         if fsync:
             with open(tmp, "rb") as fh:
                 os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -20,11 +21,10 @@ import analysis.sweep.backends
 from analysis.sweep import SweepStore, expand, load_spec, open_sweep
 from analysis.sweep.spec import parse_spec
 from desim_cli.main import main
+from desim_uav.atomic import is_temporary
 from desim_uav.errors import DesimError, ScenarioError
 from desim_uav.metrics import SUMMARY_METRICS
 from desim_uav.scenario import load_scenario
-
-EXE = [sys.executable, "-m", "desim_cli.main"]
 
 
 def spec_text(policies=("random", "greedy@fa"), seeds=(0, 1), slots=300, vary=None, extra="") -> str:
@@ -256,38 +256,120 @@ def test_failing_run_is_recorded_retried_a_bounded_number_of_times_and_resumed(t
     assert len(SweepStore(tmp_path / "o").status().done) == 4
 
 
-def test_killed_or_interrupted_sweep_resumes_to_the_same_results(tmp_path):
-    """The driver is held after its first run (the runner's test hook), so the signal always lands mid-way."""
+#: the interpreter with SIGINT and SIGTERM at their defaults, whatever this suite inherited (a background
+#: job of a non-interactive shell, or nohup, starts with SIGINT ignored, and an exec'd child keeps that)
+DEFAULT_SIGNALS = [sys.executable, "-c",
+                   "import os, signal, sys\n"
+                   "for s in (signal.SIGINT, signal.SIGTERM):\n"
+                   "    signal.signal(s, signal.SIG_DFL)\n"
+                   "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})\n"
+                   "os.execv(sys.executable, [sys.executable, *sys.argv[1:]])"]
+#: what the test allows a stopping sweep beyond the CLI's own bound (desim_cli.signals.GRACE_S); it is
+#: only reached when that bound is broken, so it never decides a pass
+SAFETY_S = 60
+
+
+def _stop_when_paused(cmd: list[str], sig: int) -> tuple[subprocess.Popen, str, float]:
+    """Start ``cmd`` held after its first run (the runner's test hook), signal it once it says so;
+    returns the process, its stderr and the seconds from the signal to its exit."""
     from analysis.sweep.runner import PAUSE_ENV
+
+    # a session of its own: its pool workers can be reaped with it, whatever the signal did to the driver
+    proc = subprocess.Popen(DEFAULT_SIGNALS + ["-m", "desim_cli.main", *cmd], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, PAUSE_ENV: "1"},
+                            start_new_session=True)
+    lines = []
+    try:
+        for line in proc.stderr:  # blocks until the driver is held; EOF if it died first
+            lines.append(line)
+            if line.startswith(PAUSE_ENV):
+                break
+        assert proc.poll() is None, "".join(lines)
+        t0 = time.monotonic()
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout=SAFETY_S)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"the sweep did not exit within {SAFETY_S} s of signal {sig}")
+        wait_s = time.monotonic() - t0
+        if sig != signal.SIGKILL:  # the driver ended its workers, so the pipe reaches its end
+            lines.append(proc.stderr.read())
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)  # a SIGKILLed driver's orphaned workers
+        proc.wait()
+        proc.stderr.close()
+    return proc, "".join(lines), wait_s
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_killed_or_interrupted_sweep_resumes_to_the_same_results(tmp_path, sig, jobs):
+    """Stopped mid-way by any signal, on both backends, a sweep keeps its finished runs and resumes
+    to the uninterrupted sweep's bytes; SIGINT and SIGTERM exit cleanly, within the CLI's bound."""
+    from desim_cli.signals import GRACE_S
 
     n_runs = 4
     spec = write_spec(tmp_path, policies=("greedy@fa",), seeds=tuple(range(n_runs)), slots=600, vary={})
     sweep(spec, tmp_path / "ref")
     reference = (tmp_path / "ref" / "results.csv").read_bytes()
-    for sig, out in ((signal.SIGKILL, tmp_path / "killed"), (signal.SIGINT, tmp_path / "interrupted")):
-        proc = subprocess.Popen(EXE + ["sweep", spec, "--out", str(out), "--no-progress"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                env={**os.environ, PAUSE_ENV: "1"})
-        deadline = time.monotonic() + 120
-        while not list((out / "runs").glob("*.npz")) if (out / "runs").exists() else True:
-            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-            time.sleep(0.005)
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=60)
-        done = len(SweepStore(out).status().done)
-        assert done == 1, f"the sweep should have been stopped after its first run ({done} done)"
-        leftover = [f.name for f in (out / "runs").iterdir() if not f.name.endswith(".npz")]
-        # only whole .npz files count as runs; SIGKILL mid-write may leave a hidden temporary of the
-        # atomic writer (desim_uav/atomic.py), which the resumed sweep ignores; SIGINT cleans up
-        assert all(n.startswith(".") and n.endswith(".tmp") for n in leftover), leftover
-        if sig == signal.SIGINT:
-            assert not leftover, leftover
-            assert proc.returncode == 130 and "rerun the same command to resume" in err, err
-            with open(out / "results.csv", newline="") as fh:  # written on the way out
-                assert len(list(csv.DictReader(fh))) == done
-        res, _ = sweep(spec, out)
-        assert res.skipped == done and res.done == n_runs - done
-        assert (out / "results.csv").read_bytes() == reference
+    out = tmp_path / "stopped"
+    proc, err, wait_s = _stop_when_paused(["sweep", spec, "--out", str(out), "--jobs", str(jobs), "--no-progress"], sig)
+    done = len(SweepStore(out).status().done)
+    # held after one settled run; with two workers a second may finish before the signal lands
+    assert 1 <= done <= min(jobs, n_runs - 1), done
+    leftover = [f.name for f in (out / "runs").iterdir() if not f.name.endswith(".npz")]
+    if sig == signal.SIGKILL:
+        # only whole .npz files count as runs; SIGKILL mid-write may leave a temporary of the atomic
+        # writer (desim_uav/atomic.py), which the resumed sweep removes
+        assert proc.returncode == -signal.SIGKILL
+        assert all(is_temporary(n) for n in leftover), leftover
+    else:
+        assert proc.returncode == 128 + sig, err
+        assert "rerun the same command to resume" in err, err
+        assert wait_s < GRACE_S + 2.0, f"{wait_s:.1f} s from the signal to the exit"
+        assert not leftover, leftover
+        with open(out / "results.csv", newline="") as fh:  # written on the way out
+            assert len(list(csv.DictReader(fh))) == done
+    res, _ = sweep(spec, out)
+    assert res.skipped == done and res.done == n_runs - done
+    assert (out / "results.csv").read_bytes() == reference
+    assert not [f for f in out.rglob("*") if is_temporary(f.name)]
+
+
+@pytest.mark.parametrize("state", ["runs folder only", "manifest temporary", "manifest only"])
+def test_a_store_whose_creation_was_interrupted_resumes(tmp_path, state):
+    """Whatever a creation cut short leaves (a hidden temporary, the manifest without runs/), the
+    same command goes on: the folder is not refused as foreign."""
+    spec = write_spec(tmp_path, seeds=(0,), vary={})
+    sweep(spec, tmp_path / "ref")
+    out = tmp_path / "o"
+    if state == "manifest only":
+        sw, _ = open_sweep(spec, str(out))
+        for f in (out / "runs").iterdir():
+            f.unlink()
+        (out / "runs").rmdir()
+    else:
+        (out / "runs").mkdir(parents=True)
+        if state == "manifest temporary":
+            (out / ".manifest.json.0123456789abcdef.tmp").write_text('{"spec": ')
+            (out / "runs" / ".x.npz.fedcba9876543210.tmp").write_bytes(b"PK")
+    res, _ = sweep(spec, out)
+    assert res.done == 2
+    assert (out / "results.csv").read_bytes() == (tmp_path / "ref" / "results.csv").read_bytes()
+    assert sorted(f.name for f in out.iterdir()) == ["manifest.json", "results.csv", "runs"]
+
+
+def test_a_folder_with_foreign_files_or_a_file_is_refused(tmp_path):
+    spec = write_spec(tmp_path, seeds=(0,), vary={})
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("x")
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(DesimError, match="not empty and holds no sweep"):
+        open_sweep(spec, str(tmp_path / "mine"))
+    with pytest.raises(DesimError, match="is a file"):
+        open_sweep(spec, str(tmp_path / "file"))
+    assert (tmp_path / "mine" / "notes.txt").read_text() == "x"
 
 
 # -- backends ------------------------------------------------------------------------------

@@ -12,6 +12,8 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import signal
+import time
 import traceback
 from typing import Any
 
@@ -19,6 +21,14 @@ from analysis.sweep.worker import execute
 from desim_uav.errors import DesimError
 
 BACKENDS = ("local", "ray")
+#: on Ctrl+C, how long a terminated pool worker may take to exit before it is killed
+TERMINATE_GRACE_S = 1.0
+
+
+def _worker_init() -> None:
+    """A pool worker leaves SIGINT to the driver: a Ctrl+C reaches the whole process group, and
+    the driver alone decides what happens to the runs in flight (it terminates the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class InProcess:
@@ -57,7 +67,9 @@ class LocalPool:
     """``--jobs N``: a :class:`~concurrent.futures.ProcessPoolExecutor` of N workers.
 
     Workers start with ``forkserver`` (``spawn`` where that is missing), never
-    ``fork``: a forked copy of a driver that has loaded torch can hang.
+    ``fork``: a forked copy of a driver that has loaded torch can hang. They
+    ignore SIGINT; on Ctrl+C the driver terminates them, and kills any that has
+    not exited after :data:`TERMINATE_GRACE_S`, so the interrupt never waits on a run.
     """
 
     name = "local"
@@ -68,9 +80,10 @@ class LocalPool:
         methods = multiprocessing.get_all_start_methods()
         self._ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
         self._pool = self._new_pool()
+        self._cancelled = False
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(max_workers=self._jobs, mp_context=self._ctx)
+        return cf.ProcessPoolExecutor(max_workers=self._jobs, mp_context=self._ctx, initializer=_worker_init)
 
     def submit(self, task: dict[str, Any]) -> cf.Future:
         try:
@@ -98,9 +111,17 @@ class LocalPool:
         self._pool.shutdown(wait=False, cancel_futures=True)
         for w in workers:
             w.terminate()
+        deadline = time.monotonic() + TERMINATE_GRACE_S
+        for w in workers:
+            w.join(max(0.0, deadline - time.monotonic()))
+            if w.is_alive():
+                w.kill()
+                w.join(TERMINATE_GRACE_S)
+        self._cancelled = True
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        # after cancel() the workers are gone: waiting would only wait on the pool's own thread
+        self._pool.shutdown(wait=not self._cancelled, cancel_futures=True)
 
 
 class RayTasks:

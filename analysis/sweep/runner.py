@@ -12,6 +12,7 @@ on disk, so a killed driver loses at most the runs in flight.
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections import deque
 from collections.abc import Callable
@@ -23,8 +24,8 @@ from analysis.sweep.store import PINNED, SweepStore
 
 #: results.csv is rewritten at most this often while the sweep runs (and always at the end)
 CSV_EVERY_S = 2.0
-#: test hook: with this environment variable set to N, the driver stops still after N settled runs until
-#: it is signalled, so the kill/interrupt tests hit a sweep mid-way whatever the machine's load
+#: test hook: with this environment variable set to N, the driver says so on stderr and stops still after
+#: N settled runs until it is signalled, so the kill/interrupt tests hit a sweep mid-way whatever the load
 PAUSE_ENV = "DESIM_UAV_SWEEP_PAUSE_AFTER"
 
 
@@ -93,7 +94,9 @@ class Sweep:
                     if progress:
                         progress(done + failed)
                     if pause_after and done + failed >= pause_after:
-                        while True:  # until SIGINT or SIGKILL (the test hook above)
+                        sys.stderr.write(f"{PAUSE_ENV}: paused after {done + failed} runs\n")
+                        sys.stderr.flush()
+                        while True:  # until a signal (the test hook above)
                             time.sleep(3600)
                     if time.monotonic() - last_csv > CSV_EVERY_S:
                         store.write_csv(records)

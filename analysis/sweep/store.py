@@ -11,7 +11,11 @@
 
 Every file is written to a temporary name and moved into place
 (``os.replace``), so a killed driver leaves only whole files; a run is
-*done* exactly when its ``.npz`` exists.
+*done* exactly when its ``.npz`` exists. The manifest is written first, so a
+folder is a sweep from the moment it holds one; a folder that an interrupted
+creation left without one (an empty ``runs/``, temporaries of the atomic
+writer) is taken as empty, so rerunning the same command always resumes.
+One driver writes a folder at a time.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ import numpy as np
 
 from analysis.sweep.spec import RunSpec, SweepSpec
 from desim_uav import __version__
-from desim_uav.atomic import atomic_write_text
+from desim_uav.atomic import atomic_path, atomic_write_text, is_temporary
 from desim_uav.errors import DesimError
 from desim_uav.metrics import SUMMARY_METRICS
 from desim_uav.recorder import atomic_savez
@@ -148,12 +152,8 @@ class SweepStore:
                     )
                 if diff:
                     notes.append(f"versions changed (--force): {', '.join(diff)}; earlier runs kept")
-        elif self.root.exists() and any(self.root.iterdir()):
+        elif not self._is_unstarted():
             raise DesimError(f"{str(self.root)!r} is not empty and holds no sweep; give a new or empty --out folder")
-        try:
-            self.runs.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise DesimError(f"cannot create {str(self.runs)!r}: {exc.strerror}; choose a writable --out") from None
         created = time.strftime("%Y-%m-%dT%H:%M:%S%z")
         if self.manifest_path.exists():
             created = self.manifest().get("created", created)
@@ -167,9 +167,37 @@ class SweepStore:
             "created": created,
             "plan": [_plan_entry(r) for r in plan],
         }
-        atomic_write_text(self.manifest_path, _json(manifest) + "\n")
+        try:
+            atomic_write_text(self.manifest_path, _json(manifest) + "\n")
+            self.runs.mkdir(exist_ok=True)
+        except OSError as exc:
+            raise DesimError(f"cannot write to {str(self.root)!r}: {exc.strerror}; choose a writable --out") from None
         self._manifest = json.loads(_json(manifest))
+        self._remove_temporaries()
         return notes
+
+    def _is_unstarted(self) -> bool:
+        """No manifest, and nothing but what an interrupted creation leaves: an empty ``runs/``,
+        temporaries of the atomic writer (in the folder or in ``runs/``)."""
+        if not self.root.exists():
+            return True
+        if not self.root.is_dir():
+            raise DesimError(f"{str(self.root)!r} is a file; give a new or empty folder as --out")
+        for f in self.root.iterdir():
+            if f == self.runs and f.is_dir():
+                if not all(is_temporary(g.name) for g in f.iterdir()):
+                    return False
+            elif not is_temporary(f.name):
+                return False
+        return True
+
+    def _remove_temporaries(self) -> None:
+        """Temporaries of the atomic writer that a killed driver left (only a live writer holds
+        one otherwise, and one driver writes a folder at a time)."""
+        for folder in (self.root, self.runs):
+            for f in folder.iterdir():
+                if f.is_file() and is_temporary(f.name):
+                    f.unlink(missing_ok=True)
 
     def _set_aside(self, old: dict[str, Any], keep: set[str]) -> str:
         dest = self.root / "stale" / str(old.get("spec_hash", "unknown"))[:12]
@@ -180,8 +208,8 @@ class SweepStore:
                 (dest / "runs").mkdir(parents=True, exist_ok=True)
                 shutil.move(str(f), dest / "runs" / f.name)
                 moved += 1
-        dest.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(self.manifest_path, dest / "manifest.json")
+        with atomic_path(dest / "manifest.json") as tmp:
+            shutil.copy2(self.manifest_path, tmp)
         kept = sum(1 for f in self.runs.glob("*.npz"))
         return f"spec changed (--force): kept {kept} finished runs the new spec shares, moved {moved} files to {dest}"
 

@@ -304,4 +304,4 @@ def _truncate_log(path: Path, rows: int) -> None:
         return
     lines = path.read_text().splitlines(keepends=True)
     keep = lines[: rows + 1] if rows else []
-    path.write_text("".join(keep))
+    atomic_write_text(path, "".join(keep))
