@@ -43,22 +43,31 @@ def test_online_prediction_inside_the_simulator_matches_batch(method):
 
 
 def test_prediction_helps_greedy():
-    """With slowly switching events, filtering the past beats the stationary marginal (paired seeds)."""
+    """Filtering the past beats the stationary marginal, and the exact filter is near the genie (paired seeds)."""
     def age(pred, s):
         rec = simulate("paper", make_policy("greedy"), slots=3000, seed=s, predictor=pred)
         return summarize(rec, warmup=200)["ergodic_age"]
 
-    seeds = range(4)
-    stat, bayes, genie = ([age(p, s) for s in seeds] for p in ("stationary", "bayes", "genie"))
-    assert t_interval(np.subtract(stat, bayes), 0.99).low > 0
-    assert t_interval(np.subtract(bayes, genie), 0.99).low > -0.5  # the exact filter is near the genie
+    seeds = range(8)
+    stat, bayes, genie = (np.array([age(p, s) for s in seeds]) for p in ("stationary", "bayes", "genie"))
+    # 99 % paired intervals over 8 seeds (measured: stationary - bayes 8.2 +- 0.7, bayes - genie 0.67 +- 0.21)
+    assert t_interval(stat - bayes, 0.99).low > 0
+    assert t_interval(bayes - genie, 0.99).low > 0  # the true activity is worth something over its estimate
+    # "near": the filter leaves less than a fifth of the stationary-to-genie gap (measured: 0.08 of it)
+    assert t_interval((bayes - genie) - 0.2 * (stat - genie), 0.99).high < 0
 
 
 def test_served_only_observation_runs_and_costs_information():
-    sc_all = "paper"
+    """Seeing only the served devices' activity ages the devices more than seeing all of it (paired seeds)."""
     from desim_uav.scenario import preset
 
     sc_served = preset("paper").override({"observation.history": "served"})
-    a = summarize(simulate(sc_all, make_policy("greedy"), slots=3000, seed=1, predictor="bayes"))
-    b = summarize(simulate(sc_served, make_policy("greedy"), slots=3000, seed=1, predictor="bayes"))
-    assert a["ergodic_age"] < b["ergodic_age"] * 1.05  # seeing everything is at least as good, give or take noise
+
+    def age(sc, s):
+        return summarize(simulate(sc, make_policy("greedy"), slots=3000, seed=s, predictor="bayes"), warmup=200)["ergodic_age"]
+
+    seeds = range(8)
+    full = np.array([age("paper", s) for s in seeds])
+    served = np.array([age(sc_served, s) for s in seeds])
+    # 99 % paired interval over 8 seeds (measured: served - all 0.63 +- 0.19)
+    assert t_interval(served - full, 0.99).low > 0, (served, full)
