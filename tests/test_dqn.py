@@ -187,7 +187,20 @@ def test_tune_grid_and_reward_function_2(tmp_path):
     d = res.as_dict()
     assert d["grid_choice"] == list(res.grid[int(np.argmax(res.grid_scores))])
     assert len(d["pulls"]) == 4 and len(d["outer_q"]) == 2 and (tmp_path / "tune.json").exists()
-    assert all(s <= 0 for s in res.grid_scores)
+    # each grid score is eq. (reward_function_2) of its agent's own evaluation (seed 10 000), worked out here
+    # from a fresh run of the cached inner agent: -A-bar * R * P-bar with the power in nW (the scenario's unit)
+    from desim_uav.metrics import summarize
+    from desim_uav.scenario import load_scenario
+
+    assert load_scenario(tiny).reward.power_unit == "nW"
+    for (z1, z2), score, m in zip(res.grid, res.grid_scores, res.metrics, strict=True):
+        sc = load_scenario(tiny).override({"reward.zeta1": z1, "reward.zeta2": z2})
+        agent = DqnPolicy.load(tmp_path / "inner" / f"z1={z1:g}_z2={z2:g}")
+        s = summarize(simulate(sc, agent, slots=100, seed=10_000, predictor="genie"))
+        assert (m["ergodic_age"], m["accumulative_regret"], m["ergodic_power_w"]) == (
+            s["ergodic_age"], s["accumulative_regret"], s["ergodic_power_w"])
+        assert s["accumulative_regret"] > 0 and s["ergodic_power_w"] > 0  # a product that is not 0 by a 0 factor
+        assert score == pytest.approx(-s["ergodic_age"] * s["accumulative_regret"] * s["ergodic_power_w"] * 1e9, rel=1e-12)
 
 
 def test_numpy_inference_matches_torch(tmp_path):

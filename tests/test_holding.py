@@ -253,10 +253,16 @@ def test_validation_errors_are_one_line_naming_the_field(changes, field, words):
 
 
 def test_valid_holding_scenarios():
-    preset("paper").override({"events.holding": "deterministic"})
-    preset("paper").override({"events.holding": "lognormal", "events.holding_cv": 2.0})
-    # an absorbing state is fine under the geometric law
-    preset("paper").override({"events.eps_off": [0.0, 0.0625, 0.0625]})
+    det = preset("paper").override({"events.holding": "deterministic"})  # 1/0.04 = 25 and 1/0.0625 = 16 slots
+    assert (det.events.holding, det.events.eps_on, det.events.eps_off) == ("deterministic", (0.04,) * 3, (0.0625,) * 3)
+    logn = preset("paper").override({"events.holding": "lognormal", "events.holding_cv": 2.0})
+    assert (logn.events.holding, logn.events.holding_cv) == ("lognormal", 2.0)
+    # an absorbing state is fine under the geometric law: pi_0 = eps_on / (eps_on + 0) = 1, so event 0 is on
+    # from slot 0 and never leaves, while the other events still switch
+    absorbing = preset("paper").override({"events.eps_off": [0.0, 0.0625, 0.0625]})
+    assert absorbing.events.eps_off == (0.0, 0.0625, 0.0625)
+    S = simulate(absorbing, make_policy("random"), slots=500, seed=3, full=True).arrays["S"]
+    assert S[:, 0].all() and all(np.diff(S[:, k]).any() for k in (1, 2))
 
 
 def test_exact_analysis_refuses_non_markov_events():
@@ -274,4 +280,14 @@ def test_simulate_cli_with_deterministic_holding(tmp_path, capsys):
     f.write_text('base = "paper"\n[events]\nholding = "deterministic"\n')
     assert main(["simulate", "-s", str(f), "-p", "greedy", "-n", "300", "--seed", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert "ergodic_age" in json.dumps(out)
+    # the command ran the file's deterministic law: its summary is that of the same run made here, and not
+    # that of the geometric law the file's base has
+    from desim_uav.metrics import summarize
+
+    det = summarize(simulate(preset("paper").override({"events.holding": "deterministic"}), make_policy("greedy"),
+                             slots=300, seed=1))
+    geo = summarize(simulate("paper", make_policy("greedy"), slots=300, seed=1))
+    for key in ("ergodic_age", "ergodic_power_w", "accumulative_regret", "deliveries"):
+        assert out[key] == det[key], key
+    assert (out["ergodic_age"], out["deliveries"]) != (geo["ergodic_age"], geo["deliveries"])
+    assert (out["scenario"], out["slots"], out["seed"], out["policy"]) == ("det", 300, 1, "greedy")
