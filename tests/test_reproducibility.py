@@ -49,8 +49,21 @@ def test_common_random_numbers_across_policies_and_uav_counts():
 
 
 def test_policy_stream_is_separate_from_traffic():
-    # two RW runs with the same seed are identical; the policy's draws do not shift the traffic
+    """A policy that draws more numbers from the stream it is given leaves the traffic as it was."""
+    from policies.random_walk import RandomWalk
+
+    class MoreDraws(RandomWalk):
+        name = "random-more-draws"
+
+        def _predict(self, obs, deterministic):
+            self.rng.random(7)  # seven more draws per slot than random walk, before its own
+            return super()._predict(obs, deterministic)
+
     a = simulate("paper", make_policy("random"), slots=700, seed=9, full=True)
     b = simulate("paper", make_policy("random"), slots=700, seed=9, full=True)
     for key in ("S", "W", "A", "served", "battery", "tx_power_w"):
-        assert np.array_equal(a.arrays[key], b.arrays[key])
+        assert np.array_equal(a.arrays[key], b.arrays[key]), key
+    c = simulate("paper", MoreDraws(), slots=700, seed=9, full=True)
+    assert not np.array_equal(c.arrays["served"], a.arrays["served"])  # its decisions did shift
+    for key in ("S", "W"):
+        assert np.array_equal(c.arrays[key], a.arrays[key]), key
