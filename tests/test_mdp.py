@@ -40,19 +40,29 @@ def test_optimal_policy_reaches_v_star_in_the_simulator(solved):
 
 
 def test_no_baseline_beats_the_optimum(solved):
+    """Each baseline's expected return is at most V*(s0), and on this instance each is measurably below the
+    optimum's: 99.9 % paired intervals over 150 seeds (measured: genie 1.09 +- 0.29, greedy 21.1 +- 1.6,
+    random 32.3 +- 1.4 below it)."""
+    v0 = solved.start_value(tuple(build_world(SMALL).start_cells[0]))
     seeds = range(150)
     best = returns(lambda: OptimalPolicy(solved), seeds)
     for name in ("genie", "greedy", "random"):
         other = returns(lambda name=name: make_policy(name), seeds)
+        assert t_interval(other, 0.999).low < v0, name  # no policy's mean return above V*(s0)
         diff = t_interval(best - other, 0.999)  # paired: same seeds, same traffic
-        assert diff.high > 0, (name, diff)  # the optimum is never significantly worse
-    assert t_interval(best - returns(lambda: make_policy("random"), seeds), 0.999).low > 0
+        assert diff.low > 0, (name, diff)
 
 
 def test_value_iteration_converged(solved):
     assert solved.sweeps < 20_000
     assert solved.p_w.sum() == pytest.approx(1.0)
-    assert np.all(solved.values <= 0)  # every reward is <= 0
+    # every reward is <= -1 (each AoI is >= 1 and power and regret only subtract), so V* <= -1 / (1 - gamma)
+    assert solved.values.max() <= -1 / (1 - GAMMA)
+    # the stopping rule ||V_k+1 - V_k|| < tol (1 - gamma) / gamma puts V within tol = 1e-8 of V*: a solve run
+    # 1000x further agrees to that bound
+    tighter = solve(SMALL, gamma=GAMMA, tol=1e-11)
+    assert tighter.sweeps > solved.sweeps
+    assert np.abs(solved.values - tighter.values).max() <= 1e-8 + 1e-11
 
 
 def test_instance_limits_are_clear():
