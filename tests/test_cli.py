@@ -68,13 +68,16 @@ BAD = [
 
 @pytest.mark.parametrize("build, words", BAD, ids=[w for _, w in BAD])
 def test_bad_input_exits_2_with_one_line(tmp_path, build, words):
-    r = cli(*build(tmp_path))
+    argv = build(tmp_path)
+    r = cli(*argv)
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-    assert lines and any(words in ln for ln in lines), r.stderr
-    # one line per problem: every line names the problem on its own
-    assert len(lines) <= 2, r.stderr
+    if argv[:2] == ["scenario", "validate"] and lines and lines[-1].endswith(" error(s)"):
+        # `scenario validate` lists its file's problems, then counts them: here one
+        assert lines[-1] == f"{argv[2]}: 1 error(s)", r.stderr
+        lines = lines[:-1]
+    assert len(lines) == 1 and words in lines[0], r.stderr
 
 
 def test_tensorboard_option(tmp_path):
@@ -124,9 +127,14 @@ def test_simulate_replications_have_cis(capsys):
     out = json.loads(capsys.readouterr().out)
     assert len(out["replications"]) == 3
     assert [r["seed"] for r in out["replications"]] == [0, 1, 2]
+    ages = [r["ergodic_age"] for r in out["replications"]]
+    assert out["ergodic_age"] == pytest.approx(np.mean(ages))
+    # the 95 % Student-t interval of the three replications, by hand
+    from scipy import stats
+
+    hw = stats.t.ppf(0.975, 2) * np.std(ages, ddof=1) / np.sqrt(3)
     ci = out["ci95"]["ergodic_age"]
-    assert ci["low"] <= out["ergodic_age"] <= ci["high"]
-    assert out["ergodic_age"] == pytest.approx(np.mean([r["ergodic_age"] for r in out["replications"]]))
+    assert hw > 0 and (ci["low"], ci["high"]) == pytest.approx((np.mean(ages) - hw, np.mean(ages) + hw), rel=1e-9)
 
 
 def test_trace_file_format(tmp_path):

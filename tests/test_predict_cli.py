@@ -71,8 +71,12 @@ def test_fit_recovers_parameters(tmp_path):
     r = run("predict", "--trace", str(tr), "--predictor", "bayes", "--fit", "--train-slots", "6000", "--out", str(tmp_path / "p.npz"), "--json")
     assert r.returncode == 0, r.stderr
     fit = json.loads(r.stdout)["fit"]
-    np.testing.assert_allclose(fit["eps_on"], [0.05, 0.1], atol=0.03)
-    assert fit["max_abs_error_activation"] < 0.1
+    # tolerances: 4 sd of the Baum-Welch estimates over 30 traces of this model (sample seeds 100-129, same
+    # p_dk, 6000 training slots): sd(eps_on) = (0.0039, 0.0074), sd(eps_off) = (0.0071, 0.0040), means
+    # within 0.003 of the truth; the largest p_dk error had mean 0.026, sd 0.013 (largest seen 0.064)
+    assert np.all(np.abs(np.subtract(fit["eps_on"], [0.05, 0.1])) <= [0.016, 0.03]), fit
+    assert np.all(np.abs(np.subtract(fit["eps_off"], [0.1, 0.05])) <= [0.03, 0.016]), fit
+    assert fit["max_abs_error_activation"] < 0.026 + 4 * 0.013
 
 
 def test_lstm_predict_records_losses(tmp_path):
