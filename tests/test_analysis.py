@@ -66,10 +66,12 @@ def test_aggregate_and_paired():
         {"policy": "a", **aggregate([{"x": r["x"]} for r in base]), "replications": base},
         {"policy": "b", **aggregate([{"x": r["x"]} for r in other]), "replications": other},
     ]
-    assert res[0]["x"] == 20.0 and res[0]["ci95"]["x"]["half_width"] > 10
+    t2 = stats.t.ppf(0.975, 2)
+    assert res[0]["x"] == 20.0 and res[0]["ci95"]["x"]["half_width"] == pytest.approx(t2 * 10.0 / np.sqrt(3))
     paired_differences(res, ["x"])
     d = res[1]["paired"]["x"]
-    assert d["mean"] == pytest.approx(1.0)
+    # per-seed differences 1.0, 1.5, 0.5: mean 1, sd 0.5
+    assert d["mean"] == pytest.approx(1.0) and d["half_width"] == pytest.approx(t2 * 0.5 / np.sqrt(3))
     # the paired interval is far tighter than either marginal one
     assert d["half_width"] < res[0]["ci95"]["x"]["half_width"] / 5
     assert res[1]["paired"]["baseline"] == "a" and "paired" not in res[0]

@@ -88,10 +88,16 @@ def test_lognormal_periods_of_an_event_chain():
     on_first = not s0  # the state entered at the first toggle
     on = gaps[0::2] if on_first else gaps[1::2]
     off = gaps[1::2] if on_first else gaps[0::2]
+    z = stats.norm.ppf(1 - (1 - LEVEL) / 8)  # two quantities of two periods
     for h, m in [(on, 1 / eps_off), (off, 1 / eps_on)]:
-        half = stats.norm.ppf(1 - (1 - LEVEL) / 4) * h.std(ddof=1) / np.sqrt(h.size)
+        half = z * h.std(ddof=1) / np.sqrt(h.size)
         assert abs(h.mean() - m) <= half, (h.mean(), m, half, h.size)
-        assert h.std() / h.mean() == pytest.approx(cv, abs=0.08)
+        # CV(H) lies in [cv, sqrt(cv^2 + 1/(4 m^2))] (test_lognormal_mean_and_cv); the sample CV's standard
+        # error from 20 batches of the periods (about 0.017 here)
+        b = h[: h.size // 20 * 20].reshape(20, -1)
+        se = (b.std(axis=1) / b.mean(axis=1)).std(ddof=1) / np.sqrt(20)
+        got = h.std() / h.mean()
+        assert cv - z * se <= got <= np.sqrt(cv**2 + 1 / (4 * m * m)) + z * se, (got, cv, se)
 
 
 # -- deterministic periods ---------------------------------------------------------------------
