@@ -130,7 +130,9 @@ def test_masks_and_sequential_decisions():
     assert not info["action_mask"].reshape(11, 5)[4].any()  # device 3 is taken
     assert obs[-10 + 3] == 1.0  # and the state says so
     _, r, _, _, info = env.step(encode_action(4, 0))
-    assert r != 0.0 and info["uav"] == 0 and "mean_aoi" in info
+    assert info["uav"] == 0
+    # the slot's reward, eq. (reward_function) on `paper`: -(A-bar + 25 P-bar in nW) - (500 / D) R(t), D = 10
+    assert r == pytest.approx(-(info["mean_aoi"] + 25.0 * info["mean_power_w"] * 1e9) - 50.0 * info["regret"], rel=1e-12)
 
 
 def test_reset_is_deterministic():

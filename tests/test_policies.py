@@ -125,9 +125,13 @@ def test_random_walk_distinct_devices_and_valid_moves():
     both = served[(served >= 0).all(axis=1)]
     assert np.all(both[:, 0] != both[:, 1])
     assert rec.meta["invalid_moves"] == 0 and rec.meta["duplicate_picks"] == 0
-    # uniform scheduling: each device is scheduled with frequency U / D = 0.2
+    # uniform scheduling: each device is scheduled with frequency U / D = 0.2, independently in each slot;
+    # the bound is the binomial 99.9 % interval, Bonferroni over the 10 devices (0.029 for 3000 slots)
     freq = np.bincount(served.ravel(), minlength=10) / served.shape[0]
-    np.testing.assert_allclose(freq, 0.2, atol=0.03)
+    from scipy import stats
+
+    half = stats.norm.ppf(1 - 0.001 / 20) * np.sqrt(0.2 * 0.8 / served.shape[0])
+    np.testing.assert_allclose(freq, 0.2, rtol=0, atol=half)
 
 
 def test_tdma_shares_and_tours():
