@@ -206,7 +206,8 @@ def test_train_evaluate_tune_end_to_end(tmp_path):
             "--eval-slots", "60", "--out", str(tmp_path / "tune"), "--json", "--no-progress")
     assert r.returncode == 0, r.stderr
     t = json.loads(r.stdout)
-    assert t["grid"] == [[0.0, 0.0], [0.0, 500.0]] and len(t["pulls"]) == 3 and "agree" in t
+    assert t["grid"] == [[0.0, 0.0], [0.0, 500.0]] and len(t["pulls"]) == 3
+    assert t["agree"] == (t["grid_scores"][t["grid"].index(t["outer_choice"])] == max(t["grid_scores"]))
 
 
 def test_each_short_flag_has_one_meaning_across_commands():
