@@ -15,7 +15,7 @@ from desim_cli import (
     sweep_cmd,
 )
 from desim_cli.args import Parser, positive_int
-from desim_cli.signals import exit_code, stopping_on_signals
+from desim_cli.signals import exit_code, leave, stopped, stopping_on_signals
 from desim_uav import __version__
 from desim_uav.errors import DesimError
 
@@ -33,6 +33,14 @@ examples:
   desim-uav animate --scenario paper --policy greedy@fa --slots 100 --out uav.gif
   desim-uav figures --profile quick --out out/figures
 """
+
+#: what a rerun of an interrupted command picks up (the sweep's own message counts its runs)
+RESUMES = {
+    "train": "it goes on from the last checkpoint (one every 10 % of the steps)",
+    "tune": "finished inner trainings are reused",
+    "figures": "trained agents, their checkpoints and finished evaluations are kept",
+    "sweep": "finished runs are kept",
+}
 
 
 def build_parser() -> Parser:
@@ -114,19 +122,27 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     # called without argv, main() is the process's entry point: the watchdog then also bounds the exit
     with stopping_on_signals(outlive=argv is None):
-        try:
-            return int(args.func(args) or 0)
-        except DesimError as exc:
-            for line in exc.lines():
-                print(f"desim-uav: error: {line}", file=sys.stderr)
-            return 2
-        except KeyboardInterrupt:
-            code = exit_code()
-            print(f"desim-uav: {'terminated' if code == 143 else 'interrupted'}", file=sys.stderr)
-            return code
-        except BrokenPipeError:
-            return 0
+        code = _run(args)
+    if argv is None and stopped():
+        leave(code)  # the clean-up is done; the interpreter's teardown (torch's) can take seconds under load
+    return code
 
+
+def _run(args) -> int:
+    try:
+        return int(args.func(args) or 0)
+    except DesimError as exc:
+        for line in exc.lines():
+            print(f"desim-uav: error: {line}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        code = exit_code()
+        what = "terminated" if code == 143 else "interrupted"
+        hint = RESUMES.get(args.command)
+        print(f"desim-uav: {what}" + (f"; rerun the same command to resume: {hint}" if hint else ""), file=sys.stderr)
+        return code
+    except BrokenPipeError:
+        return 0
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -12,6 +12,9 @@ a call that does not return to Python. Every file the commands write is
 written atomically, so an exit forced by the watchdog loses at most the work
 in flight.
 
+Once the command has cleaned up, the console entry point leaves at once
+(:func:`leave`) instead of through the interpreter's teardown.
+
 A signal that was ignored when the process started (``nohup``, a background
 job of a non-interactive shell) stays ignored: that is the caller's choice.
 """
@@ -21,6 +24,7 @@ from __future__ import annotations
 import os
 import signal
 import socket
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -42,6 +46,23 @@ class Stopped(KeyboardInterrupt):
 def exit_code(default: int = signal.SIGINT) -> int:
     """``128 + signal`` of the first signal received (130 for SIGINT, 143 for SIGTERM)."""
     return 128 + (_received[0] if _received else int(default))
+
+
+def stopped() -> bool:
+    """Whether SIGINT or SIGTERM arrived in the last :func:`stopping_on_signals` block."""
+    return bool(_received)
+
+
+def leave(code: int) -> None:
+    """End the process now with ``code``, stdout and stderr flushed: for a command that was stopped
+    and has cleaned up (every file it writes is already whole), the interpreter's teardown adds
+    nothing but time."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 def _handler(signum: int, frame) -> None:

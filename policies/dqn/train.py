@@ -89,6 +89,8 @@ def train(
     its checkpoint, as log.csv does).
     """
     run_dir = Path(run_dir)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise DesimError(f"--out {str(run_dir)!r} is a file; give a new folder, or the folder of the run to resume")
     board = TensorBoard(tensorboard, LOG_FIELDS[2:]) if tensorboard else None  # a missing package fails first
     sc = load_scenario(scenario)
     torch.set_num_threads(1)
