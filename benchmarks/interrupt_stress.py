@@ -13,7 +13,9 @@ passes when
 * rerunning the same command exits 0 and leaves a ``results.csv``
   byte-identical to that of the uninterrupted sweep.
 
-Two CPU burners (``--burners``) run beside it the whole time. The child
+A sweep that is over before its signal is not counted as a try (another
+is started); ``--slots`` sets how long the sweep lasts. Two CPU burners
+(``--burners``) run beside it the whole time. The child
 starts with SIGINT at its default (a background job of a non-interactive
 shell would otherwise hand it on ignored). Prints one row per ``--jobs`` and,
 with ``--json PATH``, writes every try; exits 1 if any try failed. Nothing
@@ -67,7 +69,7 @@ def one_try(spec: Path, out: Path, jobs: int, delay: float, bound: float, refere
                                 start_new_session=True)
         time.sleep(delay)
         if proc.poll() is not None:
-            return {"jobs": jobs, "delay_s": delay, "ok": False, "why": "the sweep finished before the signal"}
+            return {"late": True}
         t0 = time.monotonic()
         os.killpg(proc.pid, signal.SIGINT)
         try:
@@ -130,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", default="1,2", help="comma-separated --jobs values (default 1,2)")
     ap.add_argument("--after", default="0.3,4.0", help="the signal's delay range in seconds (default 0.3,4.0)")
     ap.add_argument("--bound", type=float, default=5.0, help="seconds allowed from the signal to the exit (default 5)")
-    ap.add_argument("--slots", type=int, default=10000, help="slots per run (default 10000: the sweep outlasts the delay)")
+    ap.add_argument("--slots", type=int, default=4000, help="slots per run (default 4000: with the burners the sweep outlasts most delays)")
     ap.add_argument("--burners", type=int, default=2, help="busy-loop processes beside it (default 2)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the delays (default 0)")
     ap.add_argument("--json", metavar="PATH", help="write every try as JSON")
@@ -155,12 +157,23 @@ def main(argv: list[str] | None = None) -> int:
             print(f"uninterrupted sweep (--jobs 2, burners beside it): {time.perf_counter() - t0:.1f} s", flush=True)
             reference = (root / "reference" / "results.csv").read_bytes()
             for jobs in jobs_list:
-                for i in range(args.tries):
-                    row = one_try(spec, root / f"j{jobs}-{i}", jobs, rng.uniform(lo, hi), args.bound, reference)
+                landed = late = 0
+                while landed < args.tries:
+                    row = one_try(spec, root / f"j{jobs}-{landed + late}", jobs, rng.uniform(lo, hi), args.bound,
+                                  reference)
+                    if row.get("late"):  # the sweep was over before the signal: not a try; lower --slots less
+                        late += 1
+                        if late > args.tries:
+                            print("the sweep keeps finishing before the signal: raise --slots", file=sys.stderr)
+                            return 1
+                        continue
+                    landed += 1
                     rows.append(row)
                     if not row["ok"]:
-                        print(f"  try {i} (--jobs {jobs}, signal after {row['delay_s']} s): {row['why']}", flush=True)
-                print(summarise(rows, jobs), flush=True)
+                        print(f"  try {landed} (--jobs {jobs}, signal after {row['delay_s']} s): {row['why']}",
+                              flush=True)
+                print(summarise(rows, jobs) + (f" ({late} more ended before their signal)" if late else ""),
+                      flush=True)
     finally:
         for b in burners:
             b.kill()
