@@ -248,9 +248,12 @@ def test_em_recovers_parameters_up_to_relabelling():
     res = baum_welch(w, 2, n_init=2, seed=1, max_iter=150)
     assert np.all(np.diff(res.history) > -1e-6 * abs(res.history[0]))  # EM never decreases the likelihood
     fitted, perm = match_events(res.chain, true)
-    np.testing.assert_allclose(fitted.eps_on, true.eps_on, atol=0.03)
-    np.testing.assert_allclose(fitted.eps_off, true.eps_off, atol=0.05)
-    np.testing.assert_allclose(fitted.activation, p, atol=0.06)
+    # tolerances: 4 sd of the estimates over 25 traces of this model (sample seeds 100-124, same fit
+    # settings): sd(eps_on) = (0.0029, 0.0056), sd(eps_off) = (0.0100, 0.0043), means within 0.002 of
+    # the truth; the largest p_dk error had mean 0.017, sd 0.004 (largest seen 0.024)
+    assert np.all(np.abs(fitted.eps_on - true.eps_on) <= [0.012, 0.023]), fitted.eps_on
+    assert np.all(np.abs(fitted.eps_off - true.eps_off) <= [0.04, 0.018]), fitted.eps_off
+    assert np.abs(fitted.activation - p).max() < 0.017 + 4 * 0.004, fitted.activation
 
 
 def test_kpis_by_hand():
