@@ -44,9 +44,10 @@ def noisy_fast():
 
 
 def test_lstm_matches_exact_filter_on_fast_noisy_traffic(noisy_fast):
-    # events switch every 10-33 slots, p_dk ~ U(0.3, 0.95): the exact filter is ~81.6 % accurate;
-    # the LSTM trained on 5 000 slots used to trail it by 1.1 pp (training stopped by a 60-epoch cap)
-    assert 0.80 < noisy_fast["exact"] < 0.83
+    # events switch every 10-33 slots, p_dk ~ U(0.3, 0.95). Bounds measured on other traces of this
+    # protocol: the exact filter's accuracy over sample seeds 0-29 has mean 0.814, sd 0.0043 (99.9 % band:
+    # 3.3 sd); the LSTM's gap to it over seeds 0-7 has mean -0.0019, sd 0.0008: -0.005 is mean - 4 sd
+    assert abs(noisy_fast["exact"] - 0.814) < 3.3 * 0.0043, noisy_fast
     assert noisy_fast["lstm"] >= noisy_fast["exact"] - 0.005, noisy_fast
 
 
