@@ -299,7 +299,9 @@ def test_the_margin_loss_makes_q_imitate_the_demonstrations(tmp_path):
         with torch.no_grad():
             q = policy.q(replay["obs"][:2000][has])
         agree[w] = float((q.argmax(1) == replay["experts"][:2000][has]).float().mean())
-    assert agree[5.0] > 0.8 and agree[5.0] > agree[0.0] + 0.2, agree
+    # bounds: 4 sd from the agreements' means over training seeds 3-8 (demo_weight 5: 0.990, sd 0.008;
+    # 0: 0.13, sd 0.065)
+    assert agree[5.0] > 0.95 and agree[0.0] < 0.4, agree
 
 
 def test_demo_settings_are_checked():
