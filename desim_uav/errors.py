@@ -6,6 +6,19 @@ exit code 2, with no traceback.
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
+
+def show_value(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` for an error message, kept short: a whole number of more than 24 digits as its
+    order of magnitude (``~1.235e+400``), any other text longer than ``limit`` characters cut."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 80:
+        exp = math.log10(abs(value))
+        return f"~{'-' if value < 0 else ''}{10 ** (exp - math.floor(exp)):.4g}e+{math.floor(exp)}"
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
 
 class DesimError(Exception):
     """Base class for errors caused by user input (scenario, arguments, files)."""

@@ -21,9 +21,14 @@ def snr_factor(packet_bits: float, bandwidth_hz: float) -> float:
 
 
 def channel_gain_uav_bs(xy_uav, h_uav: float, h_bs: float, g0: float):
-    """g_{u,BS} = g0 / (|h_u - h_BS|^2 + ||l_u||^2), eq. (3); ``xy_uav`` (..., 2) in metres from the BS."""
+    """g_{u,BS} = g0 / (|h_u - h_BS|^2 + ||l_u||^2), eq. (3); ``xy_uav`` (..., 2) in metres from the BS.
+
+    A UAV at the BS's own position (h_u = h_BS, above the centre point) has an infinite gain, so its
+    relay energy is 0.
+    """
     xy = np.asarray(xy_uav, dtype=float)
-    return g0 / ((h_uav - h_bs) ** 2 + np.sum(xy * xy, axis=-1))
+    with np.errstate(divide="ignore"):
+        return g0 / ((h_uav - h_bs) ** 2 + np.sum(xy * xy, axis=-1))
 
 
 def relay_energy_quanta(gain, noise_w: float, snr: float, quanta_per_joule: float):

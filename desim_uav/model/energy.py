@@ -101,8 +101,23 @@ def propulsion_powers(sc: Any) -> tuple[float, float]:
     return rotor_power_w(sc.uav.speed_mps, *args), rotor_power_w(0.0, *args)
 
 
-def slot_costs(sc: Any) -> SlotCosts:
-    """Per-slot battery costs of scenario ``sc`` (see :class:`SlotCosts`).
+@dataclass(frozen=True)
+class SlotEnergy:
+    """Battery quanta of one slot before the ceiling of eq. (available_energy) (see :func:`slot_energy`).
+
+    ``fly``, ``hover``: propulsion, e_u^F(v_u) and e_u^F(0); ``relay``: (cells, cells) e_u^t from each
+    grid point; ``fly_power_w``, ``hover_power_w``: P(v_u), P(0) in watts.
+    """
+
+    fly: float
+    hover: float
+    relay: np.ndarray
+    fly_power_w: float
+    hover_power_w: float
+
+
+def slot_energy(sc: Any) -> SlotEnergy:
+    """Per-slot energies of scenario ``sc`` in quanta, as real numbers (:func:`slot_costs` rounds them up).
 
     With ``uav.slot_energy = "literal"`` a slot costs (e_max/E) x power, as
     eq. (e_u^F) is printed; with ``"tau"`` propulsion is charged for the whole
@@ -114,23 +129,27 @@ def slot_costs(sc: Any) -> SlotCosts:
     seconds = 1.0
     if sc.uav.slot_energy == "tau":
         seconds = slot_duration_s(sc.grid.spacing_m, sc.uav.speed_mps)
-    ef_fly = q_per_j * p_fly * seconds
-    ef_hover = q_per_j * p_hover * seconds
     n = sc.grid.cells
     ii, jj = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
     xy = cell_to_xy(np.stack([ii, jj], axis=-1), n, sc.grid.spacing_m)
     gain = channel_gain_uav_bs(xy, sc.uav.height_m, sc.bs.height_m, db_to_linear(sc.channel.g0_db))
     snr = snr_factor(sc.channel.packet_bits, sc.channel.bandwidth_hz)
     et = relay_energy_quanta(gain, dbm_to_watts(sc.channel.noise_dbm), snr, q_per_j)
-    serve_fly = np.ceil(et + ef_fly).astype(np.int64)
-    serve_hover = np.ceil(et + ef_hover).astype(np.int64)
+    return SlotEnergy(q_per_j * p_fly * seconds, q_per_j * p_hover * seconds, et, p_fly, p_hover)
+
+
+def slot_costs(sc: Any) -> SlotCosts:
+    """Per-slot battery costs of scenario ``sc`` (see :class:`SlotCosts`): :func:`slot_energy` rounded up."""
+    e = slot_energy(sc)
+    serve_fly = np.ceil(e.relay + e.fly).astype(np.int64)
+    serve_hover = np.ceil(e.relay + e.hover).astype(np.int64)
     return SlotCosts(
-        fly=math.ceil(ef_fly),
-        hover=math.ceil(ef_hover),
+        fly=math.ceil(e.fly),
+        hover=math.ceil(e.hover),
         serve_fly=serve_fly,
         serve_hover=serve_hover,
         max_service=int(max(serve_fly.max(), serve_hover.max())),
-        relay_quanta=et,
-        fly_power_w=p_fly,
-        hover_power_w=p_hover,
+        relay_quanta=e.relay,
+        fly_power_w=e.fly_power_w,
+        hover_power_w=e.hover_power_w,
     )

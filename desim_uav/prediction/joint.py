@@ -14,6 +14,7 @@ import numpy as np
 
 from desim_uav.errors import DesimError
 from desim_uav.model.traffic import activation_probability, state_bits, stationary_on
+from desim_uav.scenario.validate import joint_table_error
 
 #: Above this many joint states the dense 2^K x 2^K matrix is never formed.
 DENSE_LIMIT = 64
@@ -58,6 +59,9 @@ class JointChain:
         if np.any((eps_on + eps_off) <= 0):
             raise DesimError("an event has eps_on = eps_off = 0; it has no stationary distribution")
         k = eps_on.size
+        too_big = joint_table_error(p.shape[0], k)
+        if too_big:
+            raise DesimError(too_big)
         q = activation_probability(state_bits(k), p)
         with np.errstate(divide="ignore"):
             log_q = np.log(q)

@@ -50,6 +50,7 @@ import torch
 from torch import nn
 
 from desim_uav.errors import DesimError
+from desim_uav.scenario.validate import lstm_table_error
 
 
 @dataclass
@@ -337,6 +338,9 @@ class LstmPredictor:
 
     def reset(self, world) -> None:
         n = self.train_slots or world.scenario.observation.lstm_train_slots
+        too_big = lstm_table_error(n, world.n_devices)
+        if too_big:
+            raise DesimError(too_big)
         # the paper's LSTM-DRL state is the predicted activity vector W(t); probabilities are the option
         self.binary = world.scenario.observation.lstm_output == "binary"
         ev = world.scenario.events

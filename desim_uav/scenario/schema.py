@@ -4,6 +4,10 @@ Each section is a frozen dataclass whose field names are the TOML keys, so
 ``[uav] battery_j = 10000`` sets :attr:`UavSpec.battery_j`. A field's
 ``metadata["doc"]`` is its one-line meaning, printed by
 ``desim-uav scenario show``; ``metadata["paper"]`` names the paper's symbol.
+A number's ``metadata["range"]`` (the ``bounds`` of :func:`_f`) is ``(lo, hi, why)``: the closed interval the
+validator accepts and what the bounds stand for (docs/MODEL.md, "The range of
+every number"). Inside these ranges every quantity the model derives stays
+finite in 64-bit floating point and every count fits the run record.
 
 Construction validates the whole scenario and raises
 :class:`~desim_uav.errors.ScenarioError` listing every problem at once.
@@ -17,29 +21,52 @@ from typing import Any
 from desim_uav.scenario.build import apply_dotted, scenario_from_dict, sections_of
 from desim_uav.scenario.validate import validate_scenario
 
+#: the largest whole number a count may hold: the run record keeps batteries, ages, device indices and
+#: costs as 32-bit integers
+MAX_WHOLE = 2**31 - 1
+#: the largest grid side: the run record keeps grid indices as 16-bit integers
+MAX_CELLS = 2**15 - 1
+_WHOLE = "counts, batteries and ages are 32-bit integers in the run record"
 
-def _f(default: Any, doc: str, paper: str = "", choices: tuple[str, ...] = ()) -> Any:
-    return field(default=default, metadata={"doc": doc, "paper": paper, "choices": choices})
+
+def _whole(lo: int, hi: int = MAX_WHOLE, why: str = _WHOLE) -> tuple[int, int, str]:
+    return (lo, hi, why)
+
+
+LENGTH = (1e-3, 1e7, "a length: 1 mm to 10,000 km")
+SPEED = (1e-3, 1e5, "a speed: 1 mm/s to 100 km/s")
+ROTOR = (1e-6, 1e6, "a rotor constant: 1e-06 to 1e+06 in its unit")
+LEVEL_DB = (-300.0, 300.0, "a level in dB or dBm: -300 to 300")
+SIGNAL = (1e-6, 1e15, "1e-06 to 1e+15")
+WEIGHT = (0.0, 1e12, "a reward weight: 0 to 1e+12")
+
+
+def _f(default: Any, doc: str, paper: str = "", choices: tuple[str, ...] = (), bounds: tuple | None = None) -> Any:
+    meta = {"doc": doc, "paper": paper, "choices": choices}
+    if bounds is not None:
+        meta["range"] = bounds
+    return field(default=default, metadata=meta)
 
 
 @dataclass(frozen=True)
 class GridSpec:
-    cells: int = _f(11, "the grid is cells x cells points, spacing_m apart, BS at the centre", "11x11")
-    spacing_m: float = _f(100.0, "distance between neighbouring grid points (m)", "L_g")
+    cells: int = _f(11, "the grid is cells x cells points, spacing_m apart, BS at the centre", "11x11",
+                    bounds=_whole(2, MAX_CELLS, "grid indices are 16-bit integers in the run record"))
+    spacing_m: float = _f(100.0, "distance between neighbouring grid points (m)", "L_g", bounds=LENGTH)
 
 
 @dataclass(frozen=True)
 class BaseStationSpec:
-    height_m: float = _f(15.0, "BS antenna height (m)", "h_BS")
+    height_m: float = _f(15.0, "BS antenna height (m)", "h_BS", bounds=LENGTH)
 
 
 @dataclass(frozen=True)
 class UavSpec:
-    count: int = _f(2, "number of UAVs", "U")
-    height_m: float = _f(100.0, "flight height (m)", "h_u")
-    speed_mps: float = _f(25.0, "cruise speed (m/s); one grid step per slot", "v_u")
-    battery_j: float = _f(10000.0, "battery capacity (J)", "E")
-    battery_quanta: int = _f(200, "number of energy quanta the battery is divided into", "e_max")
+    count: int = _f(2, "number of UAVs", "U", bounds=_whole(1))
+    height_m: float = _f(100.0, "flight height (m)", "h_u", bounds=LENGTH)
+    speed_mps: float = _f(25.0, "cruise speed (m/s); one grid step per slot", "v_u", bounds=SPEED)
+    battery_j: float = _f(10000.0, "battery capacity (J)", "E", bounds=(1e-6, 1e15, "an energy: 1 uJ to 1 PJ"))
+    battery_quanta: int = _f(200, "number of energy quanta the battery is divided into", "e_max", bounds=_whole(1))
     start: Any = _f(
         "depots",
         '"depots" (UAV u takes off from corner u mod 4) or a list of U [x_m, y_m] grid points',
@@ -57,32 +84,33 @@ class UavSpec:
 class RotorSpec:
     """Rotary-wing propulsion constants of eq. (e_u^F) (Zeng et al.)."""
 
-    blade_profile_power_w: float = _f(99.66, "blade profile power in hover (W)", "P_0")
-    induced_power_w: float = _f(120.16, "induced power in hover (W)", "P_1")
-    tip_speed_mps: float = _f(120.0, "rotor blade tip speed (m/s)", "v_tip")
-    induced_velocity_mps: float = _f(0.002, "mean rotor-induced velocity in hover (m/s)", "v_0")
-    fuselage_drag_ratio: float = _f(0.48, "fuselage drag ratio", "d_0")
-    air_density_kg_m3: float = _f(1.225, "air density (kg/m^3)", "rho")
-    rotor_solidity: float = _f(0.0001, "rotor solidity", "mu_0")
-    rotor_disc_area_m2: float = _f(0.5, "rotor disc area (m^2)", "Z")
+    blade_profile_power_w: float = _f(99.66, "blade profile power in hover (W)", "P_0", bounds=ROTOR)
+    induced_power_w: float = _f(120.16, "induced power in hover (W)", "P_1", bounds=ROTOR)
+    tip_speed_mps: float = _f(120.0, "rotor blade tip speed (m/s)", "v_tip", bounds=ROTOR)
+    induced_velocity_mps: float = _f(0.002, "mean rotor-induced velocity in hover (m/s)", "v_0", bounds=ROTOR)
+    fuselage_drag_ratio: float = _f(0.48, "fuselage drag ratio", "d_0", bounds=ROTOR)
+    air_density_kg_m3: float = _f(1.225, "air density (kg/m^3)", "rho", bounds=ROTOR)
+    rotor_solidity: float = _f(0.0001, "rotor solidity", "mu_0", bounds=ROTOR)
+    rotor_disc_area_m2: float = _f(0.5, "rotor disc area (m^2)", "Z", bounds=ROTOR)
 
 
 @dataclass(frozen=True)
 class ChannelSpec:
-    g0_db: float = _f(30.0, "channel gain at the 1 m reference distance (dB)", "g_0")
-    noise_dbm: float = _f(-100.0, "noise power (dBm)", "sigma^2")
-    bandwidth_hz: float = _f(1e6, "signal bandwidth (Hz)", "B")
-    packet_bits: float = _f(5e6, "packet size of a sensor update (bits)", "M")
+    g0_db: float = _f(30.0, "channel gain at the 1 m reference distance (dB)", "g_0", bounds=LEVEL_DB)
+    noise_dbm: float = _f(-100.0, "noise power (dBm)", "sigma^2", bounds=LEVEL_DB)
+    bandwidth_hz: float = _f(1e6, "signal bandwidth (Hz)", "B", bounds=SIGNAL)
+    packet_bits: float = _f(5e6, "packet size of a sensor update (bits)", "M", bounds=SIGNAL)
 
 
 @dataclass(frozen=True)
 class ChargingSpec:
-    duration_slots: int = _f(15, "slots a UAV spends charging at the depot (not in the paper)")
+    duration_slots: int = _f(15, "slots a UAV spends charging at the depot (not in the paper)",
+                             bounds=_whole(0))
 
 
 @dataclass(frozen=True)
 class DeviceSpec:
-    count: int = _f(10, "number of IoT devices", "D")
+    count: int = _f(10, "number of IoT devices", "D", bounds=_whole(1))
     positions: Any = _f(
         "uniform",
         '"uniform" (distinct random grid points from the seed) or a list of D [x_m, y_m] relative to the BS',
@@ -92,7 +120,7 @@ class DeviceSpec:
 
 @dataclass(frozen=True)
 class EventSpec:
-    count: int = _f(3, "number of hidden binary Markov events", "K")
+    count: int = _f(3, "number of hidden binary Markov events", "K", bounds=_whole(1))
     eps_on: tuple[float, ...] = _f(
         (0.04, 0.04, 0.04), "K values of P(off -> on); an off period lasts 1/eps_on slots on average", "epsilon_k^1"
     )
@@ -119,14 +147,15 @@ class EventSpec:
         ("geometric", "deterministic", "lognormal"),
     )
     holding_cv: float = _f(
-        0.5, 'coefficient of variation of a period under holding = "lognormal" (read by that law only); > 0'
+        0.5, 'coefficient of variation of a period under holding = "lognormal" (read by that law only); > 0',
+        bounds=(1e-6, 100.0, "a coefficient of variation: 1e-06 to 100"),
     )
 
 
 @dataclass(frozen=True)
 class AoiSpec:
-    a_max: int = _f(50, "AoI ceiling", "A_max")
-    initial: int = _f(1, "AoI of every device before the first slot")
+    a_max: int = _f(50, "AoI ceiling", "A_max", bounds=_whole(1))
+    initial: int = _f(1, "AoI of every device before the first slot", bounds=_whole(1))
     reset: str = _f(
         "delivery",
         '"delivery": reset when scheduled and active; "schedule": the literal eq. (AoI_update)',
@@ -137,8 +166,8 @@ class AoiSpec:
 
 @dataclass(frozen=True)
 class RewardSpec:
-    zeta1: float = _f(25.0, "weight of device transmit power in eq. (reward_function)", "zeta_1")
-    zeta2: float = _f(500.0, "weight of regret in eq. (reward_function)", "zeta_2")
+    zeta1: float = _f(25.0, "weight of device transmit power in eq. (reward_function)", "zeta_1", bounds=WEIGHT)
+    zeta2: float = _f(500.0, "weight of regret in eq. (reward_function)", "zeta_2", bounds=WEIGHT)
     power_unit: str = _f(
         "nW",
         "unit of P_d inside the reward: W, nW, or normalized (P_d / P_d at distance h_u)",
@@ -189,6 +218,7 @@ class ObservationSpec:
         "slots of activity drawn from the scenario's own model (predictor stream) to train the lstm "
         "predictor, once per traffic model and process",
         "Sec. IV-B",
+        bounds=_whole(200),
     )
     lstm_output: str = _f(
         "binary",
@@ -201,8 +231,8 @@ class ObservationSpec:
 
 @dataclass(frozen=True)
 class SimSpec:
-    slots: int = _f(2000, "default horizon T when --slots is not given")
-    warmup: int = _f(0, "slots dropped from the front before metrics are computed")
+    slots: int = _f(2000, "default horizon T when --slots is not given", bounds=_whole(1))
+    warmup: int = _f(0, "slots dropped from the front before metrics are computed", bounds=_whole(0))
     fixed_world: bool = _f(
         True,
         "draw device positions and generated p_dk from the scenario's seed, so --seed and "

@@ -44,6 +44,8 @@ def load_toml(path: Path) -> Any:
         raise DesimError(f"{path}: not valid TOML ({exc}); fix the syntax") from None
     except UnicodeDecodeError:
         raise DesimError(f"{path}: not a UTF-8 text file; give a TOML scenario") from None
+    except ValueError:  # Python refuses to read a whole number of more than 4300 digits
+        raise DesimError(f"{path}: a number has more digits than Python reads (4300); write a smaller one") from None
     base_name = data.get("base", "paper")
     if not isinstance(base_name, str):
         raise ScenarioError([f"base: expected a preset name, got {base_name!r}"])
