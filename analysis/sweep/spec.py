@@ -30,8 +30,9 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from desim_uav.errors import DesimError, ScenarioError
+from desim_uav.errors import DesimError, ScenarioError, show_value
 from desim_uav.scenario import SECTIONS, dump_toml, load_scenario
+from desim_uav.scenario.validate import MAX_SEED, record_error
 
 KEYS = ("scenario", "policies", "seeds", "slots", "warmup", "vary")
 #: at most this many failing vary combinations are listed (then a count of the rest)
@@ -146,6 +147,8 @@ def read_spec_file(path: str | Path) -> dict[str, Any]:
         raise DesimError(f"{p}: not valid TOML ({exc}); fix the syntax") from None
     except UnicodeDecodeError:
         raise DesimError(f"{p}: not a UTF-8 text file; give a TOML sweep spec") from None
+    except ValueError:  # Python refuses to read a whole number of more than 4300 digits
+        raise DesimError(f"{p}: a number has more digits than Python reads (4300); write a smaller one") from None
 
 
 def load_spec(path: str | Path) -> SweepSpec:
@@ -166,17 +169,24 @@ def parse_spec(data: dict[str, Any], folder: Path) -> SweepSpec:
     base = _check_scenario(data.get("scenario"), folder, errors) if "scenario" in data else None
     policies, policy_args = _check_policies(data.get("policies"), folder, errors)
     seeds = _check_int_list("seeds", data.get("seeds"), 0, errors) if "seeds" in data else ()
+    if any(s > MAX_SEED for s in seeds):
+        errors.append(f"seeds: {show_value(max(seeds))} is above 2^63 - 1; seeds are 64-bit integers")
     slots = data.get("slots")
     if "slots" in data and (not _is_int(slots) or slots < 1):
-        errors.append(f"slots: expected a whole number >= 1, got {slots!r}")
+        errors.append(f"slots: expected a whole number >= 1, got {show_value(slots)}")
         slots = None
     warmup = data.get("warmup")
     if warmup is not None:
         if not _is_int(warmup) or warmup < 0:
-            errors.append(f"warmup: expected a whole number >= 0, got {warmup!r}")
+            errors.append(f"warmup: expected a whole number >= 0, got {show_value(warmup)}")
         elif _is_int(slots) and warmup >= slots:
             errors.append(f"warmup: {warmup} must be smaller than slots ({slots})")
     vary = _check_vary(data.get("vary", {}), errors)
+    if base is not None and _is_int(slots):
+        uavs = [base.uav.count] + [u for k, vals in vary if k == "uav.count" for u in vals if _is_int(u)]
+        too_long = record_error(slots, max(uavs))
+        if too_long:
+            errors.append(f"slots: {too_long}")
     if base is not None and vary and not errors:
         _check_combinations(base, vary, errors)
     if errors:
@@ -275,7 +285,8 @@ def _check_vary(value: Any, errors: list[str]) -> tuple[tuple[str, tuple[Any, ..
             errors.append(f"{path}: expected a non-empty list of values, got {vals!r}")
             continue
         if not all(_json_safe(v) for v in vals):
-            errors.append(f"{path}: values must be numbers, strings, booleans or lists of them, got {vals!r}")
+            errors.append(f"{path}: values must be finite numbers, strings, booleans or lists of them, "
+                          f"got {show_value(vals)}")
             continue
         canon = [_canonical(v) for v in vals]
         if len(set(canon)) != len(canon):
