@@ -7,7 +7,7 @@ import json
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from desim_uav.errors import DesimError
+from desim_uav.errors import DesimError, show_value
 
 #: the policies that can demonstrate (``DqnConfig.demo``, policies/dqn/demo.py)
 DEMONSTRATORS = ("none", "greedy")
@@ -91,72 +91,59 @@ class DqnConfig:
     """slots per held-out simulation"""
 
     def __post_init__(self) -> None:
+        # each number in its range first; a bad one is reported once and set to its default, so the checks
+        # between settings below neither raise nor repeat it
         errors = []
-        for f in ("total_timesteps", "buffer_size", "batch_size", "train_frequency", "target_network_frequency", "horizon", "checkpoints", "device_width",
-                  "eval_episodes", "eval_slots"):
+        for f, (lo, hi, why) in _WHOLE.items():
             v = getattr(self, f)
-            if not isinstance(v, int) or v < 1:
-                errors.append(f"{f}: expected a whole number >= 1, got {v!r}")
-        if not 0 < self.learning_rate < 1:
-            errors.append(f"learning_rate: expected a value in (0, 1), got {self.learning_rate!r}")
-        if not 0 <= self.gamma <= 1:
-            errors.append(f"gamma: expected a value in [0, 1], got {self.gamma!r}")
-        if not (self.reward_scale > 0 and self.reward_scale < float("inf")):
-            errors.append(f"reward_scale: expected a finite value > 0, got {self.reward_scale!r}")
-        if self.lr_schedule not in ("constant", "linear"):
-            errors.append(f"lr_schedule: expected 'constant' or 'linear', got {self.lr_schedule!r}")
-        if self.epsilon_schedule not in ("episode", "linear"):
-            errors.append(f"epsilon_schedule: expected 'episode' or 'linear', got {self.epsilon_schedule!r}")
-        if not 0 < self.exploration_fraction <= 1:
-            errors.append(f"exploration_fraction: expected a value in (0, 1], got {self.exploration_fraction!r}")
-        if self.network not in ("mlp", "device"):
-            errors.append(f"network: expected 'mlp' or 'device', got {self.network!r}")
-        for f in ("shaping", "demo_margin", "demo_weight"):
+            if not _is_int(v) or v < lo:
+                errors.append(f"{f}: expected a whole number >= {lo}{' (0: off)' if f == 'eval_every' else ''}, "
+                              f"got {show_value(v)}")
+            elif v > hi:
+                errors.append(f"{f}: expected a whole number <= {hi:,} ({why}), got {show_value(v)}")
+            else:
+                continue
+            object.__setattr__(self, f, _default(f))
+        for f, (lo, hi, lo_open, hi_open, what) in _REAL.items():
             v = getattr(self, f)
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                errors.append(f"{f}: expected a number, got {v!r}")
-                object.__setattr__(self, f, _default(f))  # so the checks below neither raise nor repeat it
-        if not (0 <= self.shaping < float("inf")):
-            errors.append(f"shaping: expected a finite value >= 0, got {self.shaping!r}")
+            if not _is_real(v):
+                errors.append(f"{f}: expected a number, got {show_value(v)}")
+            elif not ((lo < v if lo_open else lo <= v) and (v < hi if hi_open else v <= hi)):
+                errors.append(f"{f}: expected {what}, got {show_value(v)}")
+            else:
+                continue
+            object.__setattr__(self, f, _default(f))
+        for f, choices in _CHOICES.items():
+            v = getattr(self, f)
+            if v not in choices:
+                errors.append(f"{f}: expected {' or '.join(map(repr, choices))}, got {show_value(v)}")
+                object.__setattr__(self, f, _default(f))
+        for f in ("move_features", "decompose"):
+            if not isinstance(getattr(self, f), bool):
+                errors.append(f"{f}: expected true or false, got {show_value(getattr(self, f))}")
+                object.__setattr__(self, f, _default(f))
+        hidden = self.hidden
+        if not (isinstance(hidden, (tuple, list)) and 1 <= len(hidden) <= MAX_LAYERS
+                and all(_is_int(h) and 1 <= h <= MAX_WIDTH for h in hidden)):
+            errors.append(f"hidden: expected layer sizes >= 1 and <= {MAX_WIDTH} (at most {MAX_LAYERS} layers), "
+                          f"got {show_value(hidden)}")
+
         default = _default
         if not self.eval_every and (self.eval_episodes, self.eval_slots) != (default("eval_episodes"), default("eval_slots")):
             errors.append("eval_episodes, eval_slots: only used with eval_every > 0; set eval_every or drop them")
-        if isinstance(self.eval_every, bool) or not (isinstance(self.eval_every, int) and self.eval_every >= 0):
-            errors.append(f"eval_every: expected a whole number >= 0 (0: off), got {self.eval_every!r}")
-        if self.demo not in DEMONSTRATORS:
-            errors.append(f"demo: expected {' or '.join(map(repr, DEMONSTRATORS))}, got {self.demo!r}")
-        elif self.demo == "none":
+        if self.demo == "none":
             changed = [f for f in ("demo_steps", "demo_margin", "demo_weight") if getattr(self, f) != default(f)]
             if changed:
                 errors.append(f"{', '.join(changed)}: only used with demo = 'greedy'; set demo or drop them")
-        else:
-            room = min(self.buffer_size, self.total_timesteps) if all(
-                isinstance(v, int) for v in (self.buffer_size, self.total_timesteps)) else None
-            if isinstance(self.demo_steps, bool) or not isinstance(self.demo_steps, int) or self.demo_steps < 1:
-                errors.append(f"demo_steps: expected a whole number >= 1, got {self.demo_steps!r}")
-            elif room is not None and self.demo_steps >= room:
-                errors.append(f"demo_steps: {self.demo_steps} demonstration steps need total_timesteps and buffer_size "
-                              f"above them (now {self.total_timesteps} and {self.buffer_size}); raise the steps "
-                              f"(--steps) or lower demo_steps (--set demo_steps=N)")
-        if not (0 < self.demo_margin < float("inf")):
-            errors.append(f"demo_margin: expected a finite value > 0, got {self.demo_margin!r}")
-        if not (0 <= self.demo_weight < float("inf")):
-            errors.append(f"demo_weight: expected a finite value >= 0, got {self.demo_weight!r}")
-        if not isinstance(self.move_features, bool):
-            errors.append(f"move_features: expected true or false, got {self.move_features!r}")
-        elif self.move_features and self.network != "device":
+        elif self.demo_steps >= min(self.buffer_size, self.total_timesteps):
+            errors.append(f"demo_steps: {self.demo_steps} demonstration steps need total_timesteps and buffer_size "
+                          f"above them (now {self.total_timesteps} and {self.buffer_size}); raise the steps "
+                          f"(--steps) or lower demo_steps (--set demo_steps=N)")
+        if self.move_features and self.network != "device":
             errors.append("move_features: needs network = 'device'; set network = 'device' or move_features = false")
-        if not isinstance(self.decompose, bool):
-            errors.append(f"decompose: expected true or false, got {self.decompose!r}")
-        elif self.decompose and self.network != "device":
+        if self.decompose and self.network != "device":
             errors.append("decompose: needs network = 'device'; set network = 'device' or decompose = false")
-        if not 0 < self.e_decay <= 1:
-            errors.append(f"e_decay: expected a value in (0, 1], got {self.e_decay!r}")
-        if not (isinstance(self.learning_starts, int) and self.learning_starts >= 0):
-            errors.append(f"learning_starts: expected a whole number >= 0, got {self.learning_starts!r}")
-        if not (self.hidden and all(isinstance(h, int) and h >= 1 for h in self.hidden)):
-            errors.append(f"hidden: expected layer sizes >= 1, got {self.hidden!r}")
-        if not 0 <= self.end_e <= self.start_e <= 1:
+        if not self.end_e <= self.start_e:
             errors.append("start_e, end_e: expected 0 <= end_e <= start_e <= 1")
         if errors:
             raise DesimError("; ".join(errors))
@@ -180,13 +167,63 @@ class DqnConfig:
         if unknown:
             raise DesimError(f"unknown DQN settings {sorted(unknown)}; known: {', '.join(sorted(names))}")
         d = dict(d)
-        if "hidden" in d:
+        if isinstance(d.get("hidden"), list):
             d["hidden"] = tuple(d["hidden"])
         return cls(**d)
 
     def digest(self) -> str:
         """A hash of all the settings (a run folder resumes only with the same)."""
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_real(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+_INT32 = 2**31 - 1
+_STEPS = "a count of steps, a 32-bit integer"
+#: the widest layer and the most layers of a network (hidden, device_width): a 4096 x 4096 layer has 16.8M weights
+MAX_WIDTH, MAX_LAYERS = 4096, 64
+#: whole-number settings: name -> (lo, hi, what hi stands for)
+_WHOLE: dict[str, tuple[int, int, str]] = {
+    "total_timesteps": (1, _INT32, _STEPS),
+    "buffer_size": (1, 10_000_000, "the replay memory is allocated up front, 8 x the state size bytes a transition"),
+    "batch_size": (1, 65_536, "transitions per gradient step"),
+    "learning_starts": (0, _INT32, _STEPS),
+    "train_frequency": (1, _INT32, _STEPS),
+    "target_network_frequency": (1, _INT32, _STEPS),
+    "device_width": (1, MAX_WIDTH, "the widest layer"),
+    "demo_steps": (1, _INT32, _STEPS),
+    "horizon": (1, 1_000_000, "an episode's record is allocated up front"),
+    "seed": (0, 2**63 - 1, "seeds are 64-bit integers"),
+    "checkpoints": (1, 10_000, "checkpoint files per run"),
+    "eval_every": (0, _INT32, _STEPS),
+    "eval_episodes": (1, 10_000, "simulations per evaluation"),
+    "eval_slots": (1, 1_000_000, "a simulation's record is allocated up front"),
+}
+#: real settings: name -> (lo, hi, lo excluded, hi excluded, the range in words)
+_REAL: dict[str, tuple[float, float, bool, bool, str]] = {
+    "learning_rate": (0.0, 1.0, True, True, "a value in (0, 1)"),
+    "gamma": (0.0, 1.0, False, False, "a value in [0, 1]"),
+    "start_e": (0.0, 1.0, False, False, "a value in [0, 1]"),
+    "end_e": (0.0, 1.0, False, False, "a value in [0, 1]"),
+    "e_decay": (0.0, 1.0, True, False, "a value in (0, 1]"),
+    "exploration_fraction": (0.0, 1.0, True, False, "a value in (0, 1]"),
+    "shaping": (0.0, 1e12, False, False, "a finite value >= 0 and <= 1e+12"),
+    "demo_margin": (0.0, 1e12, True, False, "a finite value > 0 and <= 1e+12"),
+    "demo_weight": (0.0, 1e12, False, False, "a finite value >= 0 and <= 1e+12"),
+    "reward_scale": (0.0, 1e12, True, False, "a finite value > 0 and <= 1e+12"),
+}
+_CHOICES: dict[str, tuple[str, ...]] = {
+    "lr_schedule": ("constant", "linear"),
+    "network": ("mlp", "device"),
+    "epsilon_schedule": ("episode", "linear"),
+    "demo": DEMONSTRATORS,
+}
 
 
 def _default(name: str) -> Any:
