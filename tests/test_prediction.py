@@ -164,9 +164,11 @@ def test_exact_filter_is_calibrated():
         m = (prob >= lo) & (prob < hi)
         if m.sum() < 500:
             continue
-        # within a bin, outcomes are Bernoulli(prob): the mean outcome matches the mean prediction
+        # within a bin, outcomes are Bernoulli(prob): the mean outcome matches the mean prediction. 4.5 se:
+        # 99.9 % over the 10 bins (z = 3.9), times 1.15, the sd of these z-scores over 20 other traces
+        # (the devices of one slot are correlated through S(t), which the Bernoulli se ignores)
         se = np.sqrt(np.mean(prob[m] * (1 - prob[m])) / m.sum())
-        assert abs(act[m].mean() - prob[m].mean()) < 4.5 * se + 1e-3, (lo, hi)
+        assert abs(act[m].mean() - prob[m].mean()) < 4.5 * se, (lo, hi)
 
 
 @pytest.mark.parametrize("preset, reading, claim_holds", [
