@@ -293,7 +293,16 @@ def test_discount_is_one_inside_a_slot_and_gamma_at_its_end(tmp_path):
     turn = rp["obs"][:, 2 * d + 4 * u : 2 * d + 5 * u].argmax(1)
     disc, r = rp["discounts"], rp["rewards"]
     assert torch.equal(disc, torch.where(turn == 1, 0.8, 1.0))  # 40 slots: steps 0..79, truncated at 79
-    assert torch.all(r[turn == 0] == 0) and torch.all(r[turn == 1] < 0)  # the slot's reward on its last step
+    # the slot's reward on its last step: the same actions replayed on the environment (same seed) pay
+    # 0 on UAV 0's step and r(t) on UAV 1's, which the memory holds times reward_scale (float32)
+    from desim_uav.envs import UavAoIEnv
+
+    env = UavAoIEnv(scenario="paper", predictor="fa", horizon=40)
+    first, _ = env.reset(seed=2)
+    assert np.array_equal(rp["obs"][0].numpy(), first)
+    paid = np.array([env.step(a)[1] for a in rp["actions"].tolist()])
+    assert np.all(paid[turn.numpy() == 0] == 0) and np.all(paid[turn.numpy() == 1] != 0)
+    np.testing.assert_allclose(r.numpy(), 0.5 * paid, rtol=1e-6)
     # by hand: y_0 = 0 + 1 * max Q'(s_1), y_1 = r scaled + 0.8 * max Q'(s_2) (truncation still bootstraps)
     torch.manual_seed(0)
     net = QNetwork(rp["obs"].shape[1], rp["next_masks"].shape[1])
