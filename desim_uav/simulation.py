@@ -20,6 +20,7 @@ from desim_uav.processes.traffic import DeviceTraffic
 from desim_uav.processes.uav import Uav
 from desim_uav.recorder import RunRecord, trips_started
 from desim_uav.scenario import dump_toml
+from desim_uav.scenario.validate import record_error
 from desim_uav.streams import stream
 from desim_uav.world import World, build_world
 
@@ -111,6 +112,9 @@ class Simulation:
         self.world = world
         sc = world.scenario
         self.slots = int(slots)
+        too_long = record_error(self.slots, world.n_uavs)  # the record below is allocated up front
+        if too_long:
+            raise DesimError(f"slots: {too_long}")
         self.env = simpy.Environment()
         self.policy = policy
         self.progress = progress

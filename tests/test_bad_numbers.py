@@ -78,6 +78,12 @@ def test_a_number_python_cannot_read_is_one_line(tmp_path, capsys):
                                      "(4300); write a smaller one"]
 
 
+def test_a_horizon_over_the_record_bound_is_one_line(capsys):
+    assert main(["simulate", "-s", "paper", "-p", "random", "--slots", "99999999999999999999"]) == 2
+    lines = _stderr_lines(capsys)
+    assert len(lines) == 1 and lines[0].startswith("desim-uav: error: slots: a run of 99999999999999999999 slots")
+
+
 def test_every_bad_number_of_one_file_is_reported():
     with pytest.raises(ScenarioError) as info:
         load_scenario({"grid": {"spacing_m": 12345678901234567890, "cells": 100001},
