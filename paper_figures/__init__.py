@@ -27,14 +27,22 @@ def check_names(names) -> list[str]:
 
 
 def run_all(profile, out_dir: str | Path, only=None, progress=None) -> dict[str, list[Path]]:
-    """Run the figure scripts (all, or ``only`` those named) and return the files each wrote."""
+    """Run the figure scripts (all, or ``only`` those named) and return the files each wrote.
+
+    Each script's wall time goes to ``OUT/timings.json`` (:mod:`paper_figures.timings`).
+    """
     names = check_names(only) if only else list(FIGURES)
+    import time
+
+    from paper_figures import timings
     from paper_figures.runner import OVERALL, report
 
     written: dict[str, list[Path]] = {}
     for i, name in enumerate(names):
         report(progress, OVERALL, i, len(names))
         module = importlib.import_module(f"paper_figures.{name}")
+        started = time.time()
         written[name] = module.run(profile, Path(out_dir), progress)
+        timings.record(Path(out_dir), name, started, time.time(), profile.name)
     report(progress, OVERALL, len(names), len(names))
     return written

@@ -148,6 +148,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     ax2.set_title(f"LSTM (64, 128, 64), D = 10, {profile.lstm_train_slots} training slots", fontsize=10)
     summary["lstm"] = {"epochs": len(rep.train_loss), "best_epoch": rep.best_epoch + 1, "seconds": rep.seconds,
                        "final_train_loss": rep.train_loss[-1], "best_val_loss": min(rep.val_loss)}
+    summary["lstm_train_slots"] = profile.lstm_train_slots
     cap = style.caption(profile, extra=f"{profile.fa_traces} traces x {profile.fa_trace_slots} slots of the "
                          f"{profile.scenario} traffic, seeds {profile.eval_seed}.., bands: 95% t-intervals", dqn=False)
     written = finish(fig, [ax, ax2], out_dir / "fig4a", "Fig. 4a: FA MSE over time and LSTM losses", cap)

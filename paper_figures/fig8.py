@@ -12,7 +12,9 @@ t-band.
 * 8c: accumulative power sum_{s<=t} P-bar(s), P-bar(t) = (1/D) sum_d P_d(t), in nW.
 
 Writes fig8a/b/c.{png,pdf,csv}, fig8_ergodic.csv (ergodic metrics with CIs
-and the paired difference from RW) and fig8_summary.json.
+and the paired difference from RW) and fig8_summary.json (the same, with each
+metric's per-seed values and each agent's training seeds, from which
+:mod:`paper_figures.claims` judges the paper's orderings).
 """
 
 from __future__ import annotations
@@ -35,25 +37,6 @@ PANELS = (
     ("fig8b", "cum_regret", "Fig. 8b: accumulative regret", "accumulative regret $R_c(t)$ (resources)", 1.0),
     ("fig8c", "cum_power_w", "Fig. 8c: accumulative power", "accumulative power $\\sum_{s\\leq t}\\bar P(s)$ (nW)", 1e9),
 )
-
-
-#: the paper's Fig. 8 orderings: each holds when the metric increases strictly along the names
-CLAIMS = {
-    "aoi: LSTM-DRL < FA-DRL < RW": ("ergodic_age", ("LSTM-DRL", "FA-DRL", "RW")),
-    "aoi: FA-DRL < RW": ("ergodic_age", ("FA-DRL", "RW")),
-    "aoi: LSTM-DRL < RW": ("ergodic_age", ("LSTM-DRL", "RW")),
-    "regret: genie-DRL < LSTM-DRL < FA-DRL < RW": ("accumulative_regret", ("genie-DRL", "LSTM-DRL", "FA-DRL", "RW")),
-    "power: FA-DRL < RW": ("ergodic_power_w", ("FA-DRL", "RW")),
-    "power: LSTM-DRL < RW": ("ergodic_power_w", ("LSTM-DRL", "RW")),
-}
-
-
-def ordered(summary: dict, metric: str, names) -> bool | None:
-    """Whether ``metric``'s means rise strictly along ``names``; None when a policy was not run."""
-    if any(n not in summary for n in names):
-        return None
-    v = [summary[n][metric]["mean"] for n in names]
-    return all(a < b for a, b in zip(v[:-1], v[1:], strict=True))
 
 
 def drl_label(predictor: str) -> str:
@@ -113,6 +96,7 @@ def _tables(profile: Profile, out_dir: Path, results: list[dict]) -> list[Path]:
     for m in METRICS:
         header += [m, f"{m} ci95", f"{m} minus RW", f"{m} minus RW lo", f"{m} minus RW hi"]
     rows, summary = [], {}
+    learned = {drl_label(p) for p in profile.drl_predictors}
     for res in results:
         row = [res["policy"]]
         entry = {}
@@ -122,15 +106,16 @@ def _tables(profile: Profile, out_dir: Path, results: list[dict]) -> list[Path]:
             row += [res[m], ci["half_width"], d.get("mean", 0.0), d.get("low", 0.0), d.get("high", 0.0)]
             entry[m] = {"mean": res[m], "ci95": ci, "minus_rw": d or None}
         entry["seeds"] = [r["seed"] for r in res["replications"]]
+        entry["per_seed"] = {m: [r[m] for r in res["replications"]] for m in METRICS}
+        entry["training_seeds"] = [profile.seed] if res["policy"] in learned else []
         entry["predictor"] = res["predictor"]
         rows.append(row)
         summary[res["policy"]] = entry
-    claims = {text: ordered(summary, metric, names) for text, (metric, names) in CLAIMS.items()}
     out = [writers.write_rows(out_dir / "fig8_ergodic.csv", header, rows)]
     out.append(writers.write_json(out_dir / "fig8_summary.json", {
         "profile": profile.name, "scenario": profile.scenario, "zeta": profile.zeta, "slots": profile.eval_slots,
         "replications": profile.replications, "train_episodes": profile.train_episodes, "horizon": profile.horizon,
-        "policies": summary, "claims": claims,
+        "recipe": profile.recipe, "policies": summary,
     }))
     return out
 

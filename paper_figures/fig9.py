@@ -16,7 +16,8 @@ all three and better in one), hollow ones are dominated.
 
 Writes fig9a/b/c.{png,pdf}, fig9.csv (A_e, P_e and R_c with 95% CIs per
 setting and predictor, and the baselines, with a ``pareto`` column) and
-fig9_summary.json.
+fig9_summary.json (the same with each point's per-seed values and training
+seeds, for :mod:`paper_figures.claims`).
 """
 
 from __future__ import annotations
@@ -88,9 +89,8 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
         rows.append([*(z if z else ("", "")), label, *[v for m in METRICS for v in (r[m], r["ci95"][m]["half_width"])],
                      bool(eff)])
         if z:
-            summary["points"][f"{label} ({z[0]:g}, {z[1]:g})"] = {m: {"mean": r[m], "ci95": r["ci95"][m]} for m in METRICS}
-    summary["baselines"] = {label: {m: {"mean": r[m], "ci95": r["ci95"][m]} for m in METRICS}
-                            for label, r in baselines.items()}
+            summary["points"][f"{label} ({z[0]:g}, {z[1]:g})"] = {**_entry(r), "training_seeds": [profile.seed]}
+    summary["baselines"] = {label: {**_entry(r), "training_seeds": []} for label, r in baselines.items()}
     summary["pareto_efficient"] = [label if z is None else f"{label} ({z[0]:g}, {z[1]:g})"
                                    for (label, z, _), eff in zip(points, efficient, strict=True) if eff]
     summary["rw"] = {m: {"mean": rw[m], "ci95": rw["ci95"][m]} for m in METRICS}
@@ -102,6 +102,12 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     written.append(writers.write_rows(out_dir / "fig9.csv", header, rows))
     written.append(writers.write_json(out_dir / "fig9_summary.json", summary))
     return written
+
+
+def _entry(r: dict) -> dict:
+    """A point's metrics: mean and 95 % interval, and the per-seed values (common random numbers across points)."""
+    return {**{m: {"mean": r[m], "ci95": r["ci95"][m]} for m in METRICS}, "seeds": [x["seed"] for x in r["replications"]],
+            "per_seed": {m: [x[m] for x in r["replications"]] for m in METRICS}}
 
 
 def _tradeoff(points, efficient, out_dir: Path, cap: str) -> list[Path]:

@@ -160,7 +160,8 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     regimes = regime_probes(profile, out_dir, kp, progress)
     written += regime_table(profile, out_dir, regimes)
     written.append(writers.write_json(out_dir / "table2_summary.json", {
-        "profile": profile.name, "probes": kp, "dqn_test_seconds": test, "paper": PAPER, "regimes": regimes}))
+        "profile": profile.name, "probes": kp, "dqn_test_seconds": test, "horizon": profile.horizon,
+        "dqn_test_episodes": profile.dqn_test_episodes, "paper": PAPER, "regimes": regimes}))
     return written
 
 

@@ -7,7 +7,8 @@ sum_t r(t) (eq. (reward_function), exploration included) over the episodes
 after the previous checkpoint up to e_i; the first row is episode 1 alone.
 
 Writes table3.csv, table3.md, table3.{png,pdf} (every episode's reward, with a
-moving average) and table3_summary.json.
+moving average) and table3_summary.json (each row's mean, spread and episode
+count, from which :mod:`paper_figures.claims` judges the trend).
 """
 
 from __future__ import annotations
@@ -33,9 +34,15 @@ def checkpoints(n_episodes: int, rows: int) -> list[int]:
 
 def block_means(rewards: np.ndarray, marks: list[int]) -> list[float]:
     """Mean of rewards[prev:e] for each mark e (1-based, increasing): episode 1 alone, then each block."""
+    return [b["mean"] for b in blocks(rewards, marks)]
+
+
+def blocks(rewards: np.ndarray, marks: list[int]) -> list[dict[str, float]]:
+    """Each row's episodes rewards[prev:e]: their mean, standard deviation (ddof 1; 0 for one) and count."""
     out, prev = [], 0
     for e in marks:
-        out.append(float(np.mean(rewards[prev:e])))
+        r = np.asarray(rewards[prev:e], dtype=float)
+        out.append({"mean": float(r.mean()), "sd": float(r.std(ddof=1)) if r.size > 1 else 0.0, "n": int(r.size)})
         prev = e
     return out
 
@@ -73,7 +80,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     trend = {k: {"first": cols[k][0], "last": cols[k][-1], "rises": cols[k][-1] > cols[k][0]} for k in rewards}
     written.append(writers.write_json(out_dir / "table3_summary.json", {
         "profile": profile.name, "episodes": n, "checkpoints": marks, "rewards": {k: cols[k] for k in rewards},
-        "trend": trend, "paper": PAPER,
+        "blocks": {k: blocks(r, marks) for k, r in rewards.items()}, "trend": trend, "paper": PAPER,
     }))
     return written
 
