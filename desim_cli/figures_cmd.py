@@ -27,12 +27,18 @@ def add_parser(sub) -> None:
         "interrupted run resumes from the agents' last checkpoints.\n\nprofiles (estimated times from "
         "measured per-step costs; `smoke` takes seconds):\n  "
         + "\n  ".join(describe(p) for p in PROFILES.values())
-        + "\n\nsmoke only exercises the code; quick is what docs/REPRODUCTION.md shows; paper is Table I's "
-        "scale (50 000 episodes per agent) and is meant for a long-running machine.",
+        + "\n\nsmoke only exercises the code; quick is what docs/REPRODUCTION.md shows (with the quick run's "
+        "measured wall time); paper is Table I's scale (50 000 episodes per agent) and is meant for a "
+        "long-running machine.\n\n--check OUT judges the paper's claims (paper_figures/claims.py) on the "
+        "summaries a run wrote into OUT and prints one row per claim: claim, paper, ours, verdict (holds, "
+        "fails or n/a, with the reason); it exits 1 when a claim docs/REPRODUCTION.md says holds fails.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     f.add_argument("--profile", choices=tuple(PROFILES), default="quick", help="smoke, quick or paper (default quick)")
-    f.add_argument("--out", "-o", required=True, help="output folder")
+    where = f.add_mutually_exclusive_group(required=True)
+    where.add_argument("--out", "-o", help="output folder")
+    where.add_argument("--check", metavar="OUT", default=None,
+                       help="run nothing: judge the paper's claims on OUT's summaries; exit 1 if one expected to hold fails")
     f.add_argument("--scenario", "-s", default=None,
                    help="preset or .toml file of Figs. 8, 9 and Tables II, III (default: the profile's, paper); "
                    "e.g. paper-slow")
@@ -50,6 +56,8 @@ def cmd_figures(args) -> int:
     from paper_figures.profiles import get_profile
     from paper_figures.runner import progress_bars
 
+    if args.check is not None:
+        return check(args.check)
     if args.only:
         check_names(args.only)  # fail before any work
     profile = get_profile(args.profile)
@@ -73,3 +81,17 @@ def cmd_figures(args) -> int:
     print(f"figures: {sum(map(len, written.values()))} files, profile {profile.name}, "
           f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return 0
+
+
+def check(out: str) -> int:
+    """``--check OUT``: the verdict table on stdout; 1 when a claim expected to hold fails."""
+    from pathlib import Path
+
+    from paper_figures.report import check as verdicts
+    from paper_figures.report import load, need
+
+    summaries = load(Path(out))
+    need(Path(out), summaries)
+    text, rc = verdicts(summaries)
+    print(text)
+    return rc
