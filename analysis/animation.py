@@ -215,7 +215,7 @@ def write_gif(
     fig, draw = animation_figure(frames, trail)
     writer = PillowWriter(fps=fps)
     try:
-        with atomic_path(path, suffix=".tmp.gif") as tmp, writer.saving(fig, str(tmp), dpi):
+        with atomic_path(path, suffix=".tmp.gif", hold_signals=False) as tmp, writer.saving(fig, str(tmp), dpi):
             for i, t in enumerate(slots):
                 draw(t)
                 writer.grab_frame()

@@ -71,3 +71,44 @@ def test_suffix_is_kept_for_writers_that_pick_a_format_by_name(tmp_path):
         assert tmp.name.endswith(".tmp.gif") and tmp.parent == tmp_path
         tmp.write_bytes(b"GIF89a")
     assert (tmp_path / "a.gif").read_bytes() == b"GIF89a"
+
+
+@pytest.fixture
+def sigint_raises():
+    """SIGINT raises KeyboardInterrupt here, however the suite was started (a background job ignores it)."""
+    import signal
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
+def test_ctrl_c_during_a_write_lands_after_the_file_is_whole(tmp_path, sigint_raises):
+    """SIGINT half-way through np.savez would leave zipfile raising ValueError instead of the interrupt."""
+    import signal
+
+    import numpy as np
+
+    from desim_uav.recorder import atomic_savez
+
+    class Bomb:  # an array-like whose conversion, inside np.savez, signals this process
+        def __array__(self, dtype=None, copy=None):
+            signal.raise_signal(signal.SIGINT)
+            return np.arange(3)
+
+    target = tmp_path / "run.npz"
+    with pytest.raises(KeyboardInterrupt):
+        atomic_savez(target, {"a": np.zeros(2), "b": Bomb()})
+    with np.load(target) as z:  # written whole, then interrupted
+        assert z["b"].tolist() == [0, 1, 2]
+    assert [p.name for p in tmp_path.iterdir()] == ["run.npz"]
+
+
+def test_an_unheld_writer_is_interrupted_where_it_is_and_leaves_no_temporary(tmp_path, sigint_raises):
+    import signal
+
+    with pytest.raises(KeyboardInterrupt), atomic_path(tmp_path / "a.gif", hold_signals=False) as tmp:
+        tmp.write_text("half")
+        signal.raise_signal(signal.SIGINT)
+        tmp.write_text("never")  # pragma: no cover - the interrupt lands on the line above
+    assert list(tmp_path.iterdir()) == []
