@@ -13,7 +13,8 @@ passes when
 * rerunning the same command exits 0 and leaves a ``results.csv``
   byte-identical to that of the uninterrupted sweep.
 
-A sweep that is over before its signal is not counted as a try (another
+A sweep that is over before its signal, or whose signal lands in the
+interpreter's exit after the sweep's last line, is not counted as a try (another
 is started); ``--slots`` sets how long the sweep lasts. Two CPU burners
 (``--burners``) run beside it the whole time. The child
 starts with SIGINT at its default (a background job of a non-interactive
@@ -63,10 +64,9 @@ def sweep_cmd(spec: Path, out: Path, jobs: int) -> list[str]:
 
 
 def one_try(spec: Path, out: Path, jobs: int, delay: float, bound: float, reference: bytes) -> dict:
-    err_path = out.with_suffix(".stderr")
-    with err_path.open("w") as err:
-        proc = subprocess.Popen(sweep_cmd(spec, out, jobs), stdout=subprocess.DEVNULL, stderr=err,
-                                start_new_session=True)
+    err_path, out_path = out.with_suffix(".stderr"), out.with_suffix(".stdout")
+    with err_path.open("w") as err, out_path.open("w") as stdout:
+        proc = subprocess.Popen(sweep_cmd(spec, out, jobs), stdout=stdout, stderr=err, start_new_session=True)
         time.sleep(delay)
         if proc.poll() is not None:
             return {"late": True}
@@ -84,6 +84,8 @@ def one_try(spec: Path, out: Path, jobs: int, delay: float, bound: float, refere
         pass
     text = err_path.read_text()
     rc = proc.returncode
+    if rc == 0 and out_path.read_text().startswith("sweep: "):  # the sweep was over; the signal met its exit
+        return {"late": True}
     runs = sorted((out / "runs").glob("*.npz")) if (out / "runs").exists() else []
     temporaries = [str(f.relative_to(out)) for f in out.rglob("*") if is_temporary(f.name)] if out.exists() else []
     m = KEPT.search(text)
@@ -132,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", default="1,2", help="comma-separated --jobs values (default 1,2)")
     ap.add_argument("--after", default="0.3,4.0", help="the signal's delay range in seconds (default 0.3,4.0)")
     ap.add_argument("--bound", type=float, default=5.0, help="seconds allowed from the signal to the exit (default 5)")
-    ap.add_argument("--slots", type=int, default=4000, help="slots per run (default 4000: with the burners the sweep outlasts most delays)")
+    ap.add_argument("--slots", type=int, default=6000, help="slots per run (default 6000: with the burners the sweep outlasts most delays)")
     ap.add_argument("--burners", type=int, default=2, help="busy-loop processes beside it (default 2)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the delays (default 0)")
     ap.add_argument("--json", metavar="PATH", help="write every try as JSON")

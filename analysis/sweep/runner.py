@@ -103,12 +103,13 @@ class Sweep:
                         last_csv = time.monotonic()
         except KeyboardInterrupt:
             backend.cancel(list(inflight))
-            # from the files, not the in-memory list: the interrupt may land between a run's file
-            # being written and its record being appended
+            # from the files, not the in-memory list and counts: the interrupt may land between a run's
+            # file being written and its record being appended
             store.write_csv()
-            left = len(queue) + len(inflight)
+            kept = sum(store.is_done(r.run_id) for r in self.todo)  # the interrupt may land between a
+            # run's file and the count
             raise SweepInterrupted(
-                f"interrupted: {done} runs finished and kept, {left} not run; "
+                f"interrupted: {kept} runs finished and kept, {len(self.todo) - kept} not run; "
                 "rerun the same command to resume"
             ) from None
         finally:
