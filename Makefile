@@ -1,7 +1,7 @@
 # desim-uav: two commands do everything from a fresh machine.
 #   make demo   create .venv, install, compare the baselines (greedy fed the FA, and blind) on the paper scenario
 #   make test   create or refresh .venv and run the whole suite
-#   make figures  regenerate every paper figure and table at the quick profile (≈ 15 min on 2 cores) into out/figures
+#   make figures  regenerate every paper figure and table at the quick profile into out/figures (wall time: docs/REPRODUCTION.md)
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python

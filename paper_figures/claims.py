@@ -42,7 +42,7 @@ EXPECTED_TO_HOLD = frozenset({
     "table2.lstm_accuracy", "table2.lstm_confusion", "table2.lstm_beats_fa.deterministic",
     "fig4b.lower_half",
     "fig8.aoi.fa_below_rw", "fig8.aoi.lstm_below_rw", "fig8.aoi.within_10pc_of_genie",
-    "fig8.regret.drl_below_rw", "fig8.regret.genie_below_drl", "fig8.power.fa_below_rw", "fig8.power.lstm_below_rw",
+    "fig8.regret.drl_below_rw", "fig8.regret.genie_below_drl", "fig8.power.fa_below_rw",
     "fig8.reward.drl_above_greedy",
     "fig9.aoi.large_zeta_high", "fig9.power.high_zeta1_lower",
     "fig9.zero_zero_costs",
@@ -488,7 +488,9 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("fig8.power.fa_below_rw", "Fig. 8c", "power: FA-DRL below RW", "yes",
           fig8([Less("ergodic_power_w", FA, RW)])),
     Claim("fig8.power.lstm_below_rw", "Fig. 8c", "power: LSTM-DRL below RW", "yes",
-          fig8([Less("ergodic_power_w", LSTM, RW)])),
+          fig8([Less("ergodic_power_w", LSTM, RW)]),
+          why="LSTM-DRL's power is a training seed's: 0.98x, 0.82x and 0.68x RW on the learning ladder's three "
+              "seeds (docs/PERFORMANCE.md), level with RW on the figures' one seed (0)"),
     Claim("fig8.power.lstm_below_fa", "Fig. 8c", "power: LSTM-DRL below FA-DRL", "yes",
           fig8([Less("ergodic_power_w", LSTM, FA)]),
           why="the LSTM is no more accurate than the FA on Markov traffic (Table II), so LSTM-DRL has no edge "

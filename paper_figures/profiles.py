@@ -2,8 +2,9 @@
 
 * ``smoke`` exercises every code path in seconds (the test suite runs it);
   its numbers mean nothing.
-* ``quick`` regenerates the whole set in at most 20 minutes on 2 CPU cores;
-  docs/REPRODUCTION.md and the committed images come from it.
+* ``quick`` regenerates the whole set on 2 CPU cores (its measured wall
+  time: docs/REPRODUCTION.md); docs/REPRODUCTION.md, docs/results/ and the
+  committed images come from it.
 * ``paper`` is the paper's scale, Table I's 50 000 training episodes per
   agent. It is documented, not run here: :func:`estimate_seconds` gives its
   time from measured per-step costs.

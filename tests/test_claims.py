@@ -49,7 +49,7 @@ def fig8_summary() -> dict:
         "greedy-AoI (FA)": entry(13.2, 727, 0.075e-9, -24.1, trained=False),
         "greedy-genie": entry(12.5, 0.0, 0.077e-9, -14.4, trained=False),
         "FA-DRL": entry(14.0, 265, 0.086e-9, -19.5),
-        "LSTM-DRL": entry(14.05, 278, 0.0862e-9, -20.3),
+        "LSTM-DRL": entry(14.05, 278, 0.1189e-9, -20.3),  # power level with RW's (one training seed)
         "genie-DRL": entry(13.2, 0.0, 0.063e-9, -14.7),
         "Bayes-DRL": entry(13.9, 262, 0.087e-9, -19.3),
     }}

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import csv
+import json
+import re
+import shutil
 import subprocess
 import sys
 
@@ -12,7 +15,7 @@ import pytest
 from desim_cli.main import main
 from paper_figures import FIGURES, run_all
 from paper_figures.fig4a import first_slot_below
-from paper_figures.profiles import PAPER, QUICK, SMOKE, estimate_seconds
+from paper_figures.profiles import PAPER, QUICK, SMOKE, agents_needed, estimate_seconds
 from paper_figures.table3 import block_means, checkpoints
 
 EXPECTED = {
@@ -42,6 +45,8 @@ def columns(path) -> dict[str, np.ndarray]:
 def smoke(tmp_path_factory):
     out = tmp_path_factory.mktemp("figures")
     written = run_all(SMOKE, out)
+    # the timings of this one sitting (later tests rerun scripts into the same folder)
+    shutil.copy(out / "timings.json", out.parent / f"{out.name}-timings.json")
     return out, written
 
 
@@ -152,7 +157,6 @@ def test_rerun_reuses_agents_and_evaluations(smoke, capsys):
 
 
 def test_scenario_option_replaces_the_profiles(tmp_path, capsys):
-    import json
 
     assert main(["figures", "--profile", "smoke", "--scenario", "paper-slow", "--out", str(tmp_path),
                  "--only", "fig8", "--no-progress"]) == 0
@@ -197,9 +201,31 @@ def test_first_slot_below():
     assert first_slot_below(np.array([np.nan, 0.001, 0.002]), 0.005) == 1  # an unscored slot is not below
 
 
-def test_profiles_scale_up():
-    assert estimate_seconds(SMOKE) < estimate_seconds(QUICK) < 30 * 60 < estimate_seconds(PAPER)
-    assert PAPER.train_episodes == 50_000 and PAPER.train_steps(2) == 50_000 * PAPER.horizon * 2
+@pytest.mark.slow
+def test_the_estimate_counts_the_agents_and_steps_a_run_trains(smoke):
+    """estimate_seconds (the --help estimate) sums agents_needed x train_steps: both as a smoke run trains them."""
+
+    out, _ = smoke
+    trained = [p for p in (out / "agents").iterdir() if p.is_dir()]
+    assert len(trained) == sum(agents_needed(SMOKE).values())
+    by_predictor = {}
+    for run in trained:
+        cfg = json.loads((run / "config.json").read_text())
+        assert cfg["total_timesteps"] == SMOKE.train_steps(2) and cfg["horizon"] == SMOKE.horizon
+        by_predictor[cfg["predictor"]] = by_predictor.get(cfg["predictor"], 0) + 1
+    assert by_predictor == {k: v for k, v in agents_needed(SMOKE).items() if v}
+    assert estimate_seconds(SMOKE) < estimate_seconds(QUICK) < estimate_seconds(PAPER)
+
+
+def test_the_quick_estimate_is_near_the_committed_runs_measured_time():
+    """The one-core estimate against the committed quick run's scripts' wall times, added up (docs/results)."""
+    from paper_figures import timings
+    from paper_figures.report import ROOT
+
+    entries = timings.load(ROOT / "docs" / "results")
+    assert {e["profile"] for e in entries.values()} == {"quick"}
+    measured = sum(e["wall_s"] for e in entries.values())
+    assert 1 / 3 < estimate_seconds(QUICK) / measured < 3, (estimate_seconds(QUICK), measured)
 
 
 @pytest.mark.slow
@@ -208,9 +234,66 @@ def test_report_reads_the_summaries_and_copies_small_images(smoke, tmp_path):
 
     out, _ = smoke
     text = "\n".join(lines(out))
-    for key in ("fig4a D=10", "fig8 RW: A_e", "fig8 claim aoi: FA-DRL < RW", "fig9 FA-DRL (0, 0)", "table3 FA-DRL",
-                "table2 lstm: accuracy"):
+    for key in ("fig4a D=10", "fig8 RW: A_e", "fig9 FA-DRL (0, 0)", "table3 FA-DRL", "table2 lstm: accuracy",
+                "wall time: "):
         assert key in text, key
     copied = copy_images(out, tmp_path)
     assert [p.stem for p in copied] == list(IMAGES)
     assert all(0 < p.stat().st_size < 150_000 for p in copied)
+
+
+@pytest.mark.slow
+def test_the_claims_are_judged_on_the_smoke_summaries(smoke):
+    """Smoke's numbers mean nothing, so this holds the machinery: every claim reaches a verdict from what the
+    summaries carry, n/a exactly where smoke lacks the data (Fig. 9's settings with zeta1 = 100 or zeta2 = 1000)."""
+    from paper_figures.claims import CLAIMS, FAILS, HOLDS, NA, check_failures, judge_all
+    from paper_figures.report import load
+
+    out, _ = smoke
+    rows = judge_all(load(out))
+    assert [r.claim.key for r in rows] == [c.key for c in CLAIMS]
+    grid = {(float(a), float(b)) for a, b in SMOKE.zeta_grid}
+    for r in rows:
+        v = r.verdict
+        assert v.verdict in (HOLDS, FAILS, NA) and v.reason, r.claim.key
+        if v.verdict == NA:  # only Fig. 9's settings smoke does not train
+            assert r.claim.figure.startswith("Fig. 9") and v.reason.startswith("not in the run: "), (r.claim.key, v)
+            missing = {(float(a), float(b)) for a, b in re.findall(r"\((\d+), (\d+)\)", v.reason)}
+            assert missing and not missing & grid, (r.claim.key, v.reason)
+        else:
+            assert v.ours != "—", r.claim.key
+        if r.claim.figure.startswith(("Fig. 8", "Fig. 9")) and v.verdict != NA:  # paired over smoke's 2 seeds
+            assert f"{SMOKE.replications} paired evaluation seeds; rests on one training seed ({SMOKE.seed})" in v.reason
+    assert any(r.verdict.verdict != NA for r in rows if r.claim.key.startswith("fig9."))
+    bad = check_failures(rows)
+    res = subprocess.run([sys.executable, "-m", "desim_cli.main", "figures", "--check", str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == (1 if bad else 0), res.stderr
+    table = [line for line in res.stdout.splitlines() if line.startswith("| ")]
+    assert len(table) == 2 + len(CLAIMS)
+    assert all(f"FAILED: {r.claim.key}" in res.stdout or f"; {r.claim.key}" in res.stdout for r in bad)
+
+
+@pytest.mark.slow
+def test_the_run_records_each_scripts_wall_time(smoke):
+    from paper_figures import timings
+
+    out, _ = smoke
+    entries = json.loads((out.parent / f"{out.name}-timings.json").read_text())
+    assert entries.keys() == timings.load(out).keys() >= set(FIGURES)
+    assert all(e["profile"] == "smoke" and e["finished"] >= e["started"] and e["wall_s"] >= 0 for e in entries.values())
+    wall, procs, sittings = timings.wall_time({k: entries[k] for k in FIGURES})
+    assert sittings == 1 and procs[0][0] == list(FIGURES)
+    assert wall == pytest.approx(max(e["finished"] for e in entries.values()) - min(e["started"] for e in entries.values()))
+
+
+def test_wall_time_of_two_processes_and_of_several_sittings():
+    from paper_figures.timings import wall_time
+
+    def e(start, end, pid):
+        return {"started": start, "finished": end, "wall_s": end - start, "pid": pid}
+
+    two = {"fig9": e(0, 900, 2), "fig8": e(1, 400, 1), "table3": e(400, 410, 1), "fig4a": e(410, 1000, 1)}
+    assert wall_time(two) == (1000, [(["fig8", "table3", "fig4a"], 999), (["fig9"], 900)], 1)
+    apart = {"fig8": e(0, 400, 1), "fig9": e(5000, 5100, 2)}  # a rerun of one script long after
+    assert wall_time(apart)[0] == 500 and wall_time(apart)[2] == 2
