@@ -15,7 +15,8 @@ Three subcommands:
       run every (scenario variant, policy, seed) of the spec; rerun the same
       command to resume (finished runs are skipped). `run` may be left out:
       `desim-uav sweep SPEC.toml --out DIR` is the same command.
-  desim-uav sweep status DIR [--json]      done, failed (with each error) and pending runs
+  desim-uav sweep status DIR [--json]      done, failed (with each error) and pending runs;
+                                           agents trained, training (latest held-out score), to do
   desim-uav sweep plot DIR [--metric M,..] [--out PLOTS]
       each metric against each varied key -> DIR/plots/*.png and .pdf
 
@@ -24,13 +25,24 @@ Three subcommands:
 The spec (TOML):
 
   scenario = "paper"                  # a preset, or a .toml path relative to the spec
-  policies = ["random", "greedy"]     # anything `simulate --policy` takes, run folders too
+  policies = ["random", "greedy", "drl@fa"]   # anything `simulate --policy` takes, run
+                                      # folders too; drl@P: an agent trained per point
   seeds = [0, 1, 2]
   slots = 2000
   warmup = 0                          # optional; default the scenario's sim.warmup
   [vary]                              # optional; the sweep runs the Cartesian product
   "devices.count" = [10, 20, 40]
   "uav.count" = [1, 2]
+  [train]                             # optional; how the drl@P agents train
+  recipe = "tuned"                    # default: `desim-uav train`'s
+  steps = 20000                       # per agent (default 40000)
+  seeds = [0, 1]                      # training seeds: one agent per seed and point
+  learning_rate = 1e-3                # any other DqnConfig key, as `train --set`
+
+A drl@P agent is trained on each resolved scenario with predictor P, once per
+training seed, into DIR/agents/<id>/ (a `desim-uav train` run folder): trained
+once, resumed from its last checkpoint after an interrupt; its runs start as
+soon as it is trained. results.csv gives each run's train_seed and agent_id.
 
 Each run equals `desim-uav simulate --scenario S' --policy P --seed X --slots N
 --json` for the resolved scenario S'. DIR holds manifest.json (spec, its hash,
@@ -98,7 +110,7 @@ def with_default_subcommand(argv: list[str]) -> list[str]:
 
 def cmd_run(args) -> int:
     from analysis.sweep import SweepInterrupted, open_sweep
-    from desim_cli.progress import slot_progress
+    from desim_cli.progress import bars
     from desim_cli.signals import exit_code
 
     sweep, notes = open_sweep(
@@ -108,14 +120,20 @@ def cmd_run(args) -> int:
     for note in notes:
         print(f"desim-uav: {note}", file=sys.stderr)
     try:
-        with slot_progress(len(sweep.todo), "sweep", enabled=not args.no_progress) as cb:
+        with bars({"train": "train (steps)", "run": "runs"}, enabled=not args.no_progress) as cb:
+            if cb and sweep.to_train:
+                cb("train", 0, sweep.train_steps)
+            if cb:
+                cb("run", 0, len(sweep.todo))
             res = sweep.run(cb)
     except SweepInterrupted as exc:
         print(f"desim-uav: {exc}", file=sys.stderr)
         return exit_code()
     csv_path = sweep.store.csv_path
+    agents = (f", {res.agents} agents ({res.trained} trained now, {res.train_steps} training steps)"
+              if res.agents else "")
     print(
-        f"sweep: {res.total} runs ({res.skipped} already done): {res.done} done, {res.failed} failed "
+        f"sweep: {res.total} runs ({res.skipped} already done){agents}: {res.done} done, {res.failed} failed "
         f"in {res.wall_s:.1f} s; results in {csv_path}"
     )
     if res.failed:
@@ -139,15 +157,34 @@ def cmd_status(args) -> int:
         vary = " ".join(f"{k}={v}" for k, v in e["vary"].items())
         return f"{e['run_id']} {e['policy']} seed={e['seed']}" + (f" {vary}" if vary else "")
 
+    agents = None
+    if st.agents is not None:
+        agents = {state: [{**e, **store.agent_progress(e["agent_id"]), "error": _error_line(err)
+                           if (err := store.agent_error(e["agent_id"])) else None} for e in entries]
+                  for state, entries in st.agents.items()}
     if args.json:
-        print_json({
+        doc = {
             "total": st.total,
             "done": len(st.done),
             "pending": len(st.pending),
             "failed": [{**e, "attempts": err.get("attempts"), "error": _error_line(err)} for e, err in st.failed],
-        })
+        }
+        if agents is not None:
+            doc["agents"] = agents
+        print_json(doc)
         return 0
     print(f"sweep {args.dir}: {st.total} runs: {len(st.done)} done, {len(st.failed)} failed, {len(st.pending)} pending")
+    if agents is not None:
+        print(f"agents: {len(agents['trained'])} trained, {len(agents['training'])} training, "
+              f"{len(agents['to do'])} to do")
+        for state in ("training", "to do"):
+            for a in agents[state]:
+                vary = " ".join(f"{k}={v}" for k, v in a["vary"].items())
+                score = a["held_out"]
+                held = f", held-out {score.get('score', score)}" if isinstance(score, dict) else ""
+                err = f"; failed: {a['error']}" if a["error"] else ""
+                print(f"  {state} {a['agent_id']} {a['policy']} train_seed={a['train_seed']}"
+                      + (f" {vary}" if vary else "") + f": step {a['step']} of {a['steps']}{held}{err}")
     for e, err in st.failed:
         print(f"  failed {labels(e)} ({err.get('attempts')} attempts): {_error_line(err)}")
     return 0

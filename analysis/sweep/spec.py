@@ -10,12 +10,16 @@
     [vary]                             # optional: the Cartesian product of these lists
     "devices.count" = [10, 20, 40]
     "uav.count" = [1, 2]
+    [train]                            # optional: how the agents of drl@P policies train
+    steps = 20000                      # (analysis/sweep/training.py)
+    seeds = [0, 1]
 
 :func:`load_spec` checks everything and reports every problem at once, each
 prefixed by its field path, in one :class:`~desim_uav.errors.ScenarioError`
 (the CLI prints one line per problem and exits 2). :func:`expand` turns a
 spec into its runs; a run's id is a hash of its content (resolved scenario,
-policy, seed, slots, warm-up), so neither order nor backend can change it.
+policy, seed, slots, warm-up, and the agent's id for a learned policy), so
+neither order nor backend can change it.
 """
 
 from __future__ import annotations
@@ -30,11 +34,19 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from analysis.sweep.training import (
+    LEARNED,
+    AgentSpec,
+    TrainSettings,
+    is_learned,
+    make_agent,
+    parse_train,
+)
 from desim_uav.errors import DesimError, ScenarioError, show_value
 from desim_uav.scenario import SECTIONS, dump_toml, load_scenario
 from desim_uav.scenario.validate import MAX_SEED, record_error
 
-KEYS = ("scenario", "policies", "seeds", "slots", "warmup", "vary")
+KEYS = ("scenario", "policies", "seeds", "slots", "warmup", "vary", "train")
 #: at most this many failing vary combinations are listed (then a count of the rest)
 MAX_COMBO_ERRORS = 10
 
@@ -57,6 +69,7 @@ class SweepSpec:
     slots: int
     warmup: int | None
     vary: tuple[tuple[str, tuple[Any, ...]], ...]
+    train: TrainSettings | None = None  #: with a drl@P policy only
 
     @property
     def vary_keys(self) -> tuple[str, ...]:
@@ -73,6 +86,8 @@ class SweepSpec:
             "warmup": self.warmup,
             "vary": [[k, list(v)] for k, v in self.vary],
         }
+        if self.train is not None:  # (absent otherwise, so a spec without learned policies keeps its hash)
+            doc["train"] = self.train.data()
         return hashlib.sha256(_canonical(doc).encode()).hexdigest()
 
 
@@ -89,10 +104,22 @@ class RunSpec:
     warmup: int | None
     vary: tuple[tuple[str, Any], ...]
     scenario_toml: str
+    agent: AgentSpec | None = None  #: the agent a learned policy's run evaluates
 
-    def task(self) -> dict[str, Any]:
-        """The plain dict a worker needs (picklable, small, no paths but a run folder's)."""
+    @property
+    def agent_id(self) -> str | None:
+        return self.agent.agent_id if self.agent else None
+
+    @property
+    def train_seed(self) -> int | None:
+        return self.agent.train_seed if self.agent else None
+
+    def task(self, agent_files: dict[str, bytes] | None = None) -> dict[str, Any]:
+        """The plain dict a worker needs (picklable, no paths but a run folder's); a learned policy's run
+        carries its agent's weights, ``agent_files`` (:meth:`analysis.sweep.store.SweepStore.policy_files`)."""
         return {
+            "kind": "run",
+            "agent_files": agent_files,
             "run_id": self.run_id,
             "scenario_toml": self.scenario_toml,
             "policy": self.policy,
@@ -107,9 +134,12 @@ def _canonical(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-def run_id(scenario_toml: str, policy: str, seed: int, slots: int, warmup: int | None) -> str:
-    """16 hex digits of sha256 over the run's content."""
+def run_id(scenario_toml: str, policy: str, seed: int, slots: int, warmup: int | None,
+           agent: str | None = None) -> str:
+    """16 hex digits of sha256 over the run's content (a learned policy's: with its agent's id)."""
     doc = {"scenario": scenario_toml, "policy": policy, "seed": seed, "slots": slots, "warmup": warmup}
+    if agent is not None:
+        doc["agent"] = agent
     return hashlib.sha256(_canonical(doc).encode()).hexdigest()[:16]
 
 
@@ -182,6 +212,10 @@ def parse_spec(data: dict[str, Any], folder: Path) -> SweepSpec:
         elif _is_int(slots) and warmup >= slots:
             errors.append(f"warmup: {warmup} must be smaller than slots ({slots})")
     vary = _check_vary(data.get("vary", {}), errors)
+    learned = [p for p in policies if is_learned(p)]
+    train = parse_train(data.get("train"), errors) if learned else None
+    if "train" in data and not learned and policies:
+        errors.append(f"train: no {LEARNED}@P policy in policies uses it; add one (e.g. '{LEARNED}@fa') or drop [train]")
     if base is not None and _is_int(slots):
         uavs = [base.uav.count] + [u for k, vals in vary if k == "uav.count" for u in vals if _is_int(u)]
         too_long = record_error(slots, max(uavs))
@@ -189,6 +223,8 @@ def parse_spec(data: dict[str, Any], folder: Path) -> SweepSpec:
             errors.append(f"slots: {too_long}")
     if base is not None and vary and not errors:
         _check_combinations(base, vary, errors)
+    if base is not None and not errors:
+        _check_trained_shapes(base, vary, policies, policy_args, train, errors)
     if errors:
         raise ScenarioError(errors)
     return SweepSpec(
@@ -200,6 +236,7 @@ def parse_spec(data: dict[str, Any], folder: Path) -> SweepSpec:
         slots=slots,
         warmup=warmup,
         vary=vary,
+        train=train,
     )
 
 
@@ -231,7 +268,11 @@ def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[
     for i, spec in enumerate(value):
         name, pred = parse_policy_spec(spec)
         arg = spec
-        if name.startswith(SB3_PREFIX):  # a Stable-Baselines3 model file, relative to the spec's folder
+        if name == LEARNED:  # an agent trained per scenario variant ([train], analysis/sweep/training.py)
+            if pred is None:
+                errors.append(f"policies[{i}]: {LEARNED} needs a predictor: {LEARNED}@fa, {LEARNED}@lstm, "
+                              f"{LEARNED}@bayes or {LEARNED}@genie")
+        elif name.startswith(SB3_PREFIX):  # a Stable-Baselines3 model file, relative to the spec's folder
             model = folder / name[len(SB3_PREFIX):]
             if model.is_file():
                 arg = SB3_PREFIX + str(model) + (f"@{pred}" if pred else "")
@@ -243,8 +284,9 @@ def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[
                 arg = str(run_dir) + (f"@{pred}" if pred else "")
             else:
                 errors.append(
-                    f"policies[{i}]: unknown policy {name!r}; choose one of {', '.join(policy_names())} "
-                    "or give a trained run folder or sb3:MODEL.zip (relative to the spec's folder)"
+                    f"policies[{i}]: unknown policy {name!r}; choose one of {', '.join(policy_names())}, "
+                    f"{LEARNED}@P (an agent trained per point), a trained run folder or sb3:MODEL.zip "
+                    "(relative to the spec's folder)"
                 )
         if pred is not None and pred not in predictor_names():
             errors.append(f"policies[{i}]: unknown predictor {pred!r}; choose one of {', '.join(predictor_names())}")
@@ -319,14 +361,55 @@ def _check_combinations(base, vary, errors: list[str]) -> None:
         errors.append(f"vary: {bad - MAX_COMBO_ERRORS} more combinations fail in the same way; fix the values above")
 
 
+def _check_trained_shapes(base, vary, policies, policy_args, train, errors: list[str]) -> None:
+    """A trained run folder acts only on its own shape (devices, UAVs), and the per-device network of a
+    drl@P policy needs a fixed layout: name the first vary point that breaks either."""
+    folders = []
+    for i, (p, arg) in enumerate(zip(policies, policy_args, strict=True)):
+        path = Path(arg.partition("@")[0])
+        if not is_learned(p) and not p.startswith("sb3:") and (path / "scenario.toml").is_file():  # a run folder
+            try:
+                trained = load_scenario(str(path / "scenario.toml"))
+            except DesimError:
+                continue  # the run itself reports an unreadable folder
+            folders.append((i, p, trained.devices.count, trained.uav.count))
+    device_net = train is not None and train.config(train.seeds[0])["network"] == "device"
+    for combo in _combinations(vary):
+        sc = base.override(dict(combo)) if combo else base
+        where = f"vary point {_label(combo)}" if combo else "the scenario"
+        for i, p, d, u in folders:
+            if (sc.devices.count, sc.uav.count) != (d, u):
+                errors.append(f"policies[{i}]: {p!r} was trained with D={d}, U={u}, but {where} has "
+                              f"D={sc.devices.count}, U={sc.uav.count}; drop it or use {LEARNED}@P to train an "
+                              "agent per point")
+                folders = [f for f in folders if f[0] != i]
+        if device_net and not sc.sim.fixed_world:
+            errors.append(f"train: the per-device network needs sim.fixed_world = true, and {where} has it false; "
+                          "set it, or train.network = 'mlp'")
+            device_net = False
+
+
 def expand(spec: SweepSpec) -> list[RunSpec]:
-    """The runs of the spec: vary combinations (outermost, in spec order) x policies x seeds."""
+    """The runs of the spec: vary combinations (outermost, in spec order) x policies x (a learned
+    policy's training seeds) x seeds. A learned policy's run holds its :class:`AgentSpec`."""
     base = load_scenario(tomllib.loads(spec.scenario_toml))
     runs = []
     for combo in _combinations(spec.vary):
         toml = dump_toml(base.override(dict(combo)), with_docs=False) if combo else spec.scenario_toml
         for policy, arg in zip(spec.policies, spec.policy_args, strict=True):
-            for seed in spec.seeds:
-                rid = run_id(toml, policy, seed, spec.slots, spec.warmup)
-                runs.append(RunSpec(rid, len(runs), policy, arg, seed, spec.slots, spec.warmup, combo, toml))
+            agents = ([make_agent(policy, toml, combo, spec.train, s) for s in spec.train.seeds]
+                      if is_learned(policy) and spec.train is not None else [None])
+            for agent in agents:
+                for seed in spec.seeds:
+                    rid = run_id(toml, policy, seed, spec.slots, spec.warmup, agent.agent_id if agent else None)
+                    runs.append(RunSpec(rid, len(runs), policy, arg, seed, spec.slots, spec.warmup, combo, toml, agent))
     return runs
+
+
+def agents_of(plan: list[RunSpec]) -> dict[str, AgentSpec]:
+    """The plan's agents by id, in plan order (runs of one agent share it)."""
+    out: dict[str, AgentSpec] = {}
+    for r in plan:
+        if r.agent is not None:
+            out.setdefault(r.agent.agent_id, r.agent)
+    return out

@@ -6,12 +6,17 @@
     DIR/runs/<id>.npz     one finished run: ``record`` (JSON: summary, labels, wall time)
                           and the per-slot series of :func:`desim_uav.metrics.series`
     DIR/runs/<id>.error.json   a run that raised: its traceback and attempt count
+    DIR/agents/<id>/      the agent of a learned policy (``drl@P``): a ``desim-uav train`` run folder,
+                          and ``agent.json`` once it is trained
+    DIR/agents/<id>.error.json   a training that raised
     DIR/results.csv       one row per finished run, in plan order (no wall-clock fields)
-    DIR/stale/<hash>/     runs of an earlier spec that ``--force`` set aside
+    DIR/stale/<hash>/     runs and agents of an earlier spec that ``--force`` set aside
 
 Every file is written to a temporary name and moved into place
 (``os.replace``), so a killed driver leaves only whole files; a run is
-*done* exactly when its ``.npz`` exists. The manifest is written first, so a
+*done* exactly when its ``.npz`` exists, an agent *trained* exactly when its
+``agent.json`` does (an agent folder without it holds the last checkpoint a
+training stretch returned, from which the next invocation goes on). The manifest is written first, so a
 folder is a sweep from the moment it holds one; a folder that an interrupted
 creation left without one (an empty ``runs/``, temporaries of the atomic
 writer) is taken as empty, so rerunning the same command always resumes.
@@ -35,8 +40,9 @@ from typing import Any
 import numpy as np
 
 from analysis.sweep.spec import RunSpec, SweepSpec
+from analysis.sweep.training import AgentSpec
 from desim_uav import __version__
-from desim_uav.atomic import atomic_path, atomic_write_text, is_temporary
+from desim_uav.atomic import atomic_path, atomic_write_bytes, atomic_write_text, is_temporary
 from desim_uav.errors import DesimError
 from desim_uav.metrics import SUMMARY_METRICS
 from desim_uav.recorder import atomic_savez
@@ -45,7 +51,13 @@ from desim_uav.recorder import atomic_savez
 #: (Ray itself refuses a worker with another Python minor version)
 PINNED = ("desim_uav", "numpy", "scipy", "simpy", "networkx", "torch")
 LIBRARIES = ("numpy", "scipy", "simpy", "torch", "networkx", "matplotlib", "rich", "ray")
-LABEL_COLUMNS = ("run_id", "policy", "predictor", "seed", "slots")
+LABEL_COLUMNS = ("run_id", "policy", "predictor", "seed", "slots", "train_seed", "agent_id")
+#: an agent's files a run needs to act (the rest, checkpoint.pt above all, only a training does)
+POLICY_FILES = ("best.pt", "policy.pt", "config.json", "scenario.toml")
+#: written last, so a checkpoint on disk never runs ahead of the log it truncates on resume
+CHECKPOINT = "checkpoint.pt"
+AGENT_DONE = "agent.json"
+TRAINED, TRAINING, TO_DO = "trained", "training", "to do"
 
 
 def _json(obj: Any) -> str:
@@ -92,6 +104,7 @@ class Status:
     done: list[dict[str, Any]]  #: plan entries
     failed: list[tuple[dict[str, Any], dict[str, Any]]]  #: (plan entry, error record)
     pending: list[dict[str, Any]]
+    agents: dict[str, list[dict[str, Any]]] | None = None  #: state -> the agents' entries (with a learned policy)
 
     @property
     def total(self) -> int:
@@ -106,6 +119,7 @@ class SweepStore:
         self.runs = self.root / "runs"
         self.manifest_path = self.root / "manifest.json"
         self.csv_path = self.root / "results.csv"
+        self.agents = self.root / "agents"
         self._manifest: dict[str, Any] | None = None
 
     # -- manifest -----------------------------------------------------------------
@@ -140,7 +154,7 @@ class SweepStore:
                         f"this spec {spec.hash[:12]}); use a new --out folder, or --force to keep the runs both "
                         "specs share and set the others aside"
                     )
-                notes.append(self._set_aside(old, {r.run_id for r in plan}))
+                notes.append(self._set_aside(old, {r.run_id for r in plan}, set(_agents(plan))))
             else:
                 now = versions()
                 diff = [f"{k} {old['versions'].get(k)} -> {now.get(k)}" for k in PINNED
@@ -167,6 +181,9 @@ class SweepStore:
             "created": created,
             "plan": [_plan_entry(r) for r in plan],
         }
+        agents = _agents(plan)
+        if agents:
+            manifest["agents"] = [_agent_entry(a) for a in agents.values()]
         try:
             atomic_write_text(self.manifest_path, _json(manifest) + "\n")
             self.runs.mkdir(exist_ok=True)
@@ -194,12 +211,14 @@ class SweepStore:
     def _remove_temporaries(self) -> None:
         """Temporaries of the atomic writer that a killed driver left (only a live writer holds
         one otherwise, and one driver writes a folder at a time)."""
-        for folder in (self.root, self.runs):
+        folders = [self.root, self.runs, *(p for p in self.agents.iterdir() if p.is_dir())] \
+            if self.agents.is_dir() else [self.root, self.runs]
+        for folder in folders:
             for f in folder.iterdir():
                 if f.is_file() and is_temporary(f.name):
                     f.unlink(missing_ok=True)
 
-    def _set_aside(self, old: dict[str, Any], keep: set[str]) -> str:
+    def _set_aside(self, old: dict[str, Any], keep: set[str], keep_agents: set[str] | None = None) -> str:
         dest = self.root / "stale" / str(old.get("spec_hash", "unknown"))[:12]
         moved = 0
         for f in sorted(self.runs.glob("*")) if self.runs.exists() else []:
@@ -208,10 +227,18 @@ class SweepStore:
                 (dest / "runs").mkdir(parents=True, exist_ok=True)
                 shutil.move(str(f), dest / "runs" / f.name)
                 moved += 1
+        keep_agents = set(keep_agents or ())
+        for f in sorted(self.agents.iterdir()) if self.agents.exists() else []:
+            if f.name.split(".")[0] not in keep_agents:
+                (dest / "agents").mkdir(parents=True, exist_ok=True)
+                shutil.move(str(f), dest / "agents" / f.name)
+                moved += 1
         with atomic_path(dest / "manifest.json") as tmp:
             shutil.copy2(self.manifest_path, tmp)
         kept = sum(1 for f in self.runs.glob("*.npz"))
-        return f"spec changed (--force): kept {kept} finished runs the new spec shares, moved {moved} files to {dest}"
+        agents = f" and {sum(self.is_trained(a) for a in keep_agents)} trained agents" if keep_agents else ""
+        return (f"spec changed (--force): kept {kept} finished runs{agents} the new spec shares, "
+                f"moved {moved} files to {dest}")
 
     # -- runs -----------------------------------------------------------------------
     def run_path(self, rid: str) -> Path:
@@ -252,13 +279,7 @@ class SweepStore:
         atomic_write_text(self.error_path(run.run_id), _json(record) + "\n")
 
     def error(self, rid: str) -> dict[str, Any] | None:
-        p = self.error_path(rid)
-        if not p.exists():
-            return None
-        try:
-            return json.loads(p.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            return {"error": "unreadable error record", "attempts": 0}
+        return _read_json(self.error_path(rid))
 
     def record(self, rid: str) -> dict[str, Any] | None:
         """A finished run's record (labels and summary), or None if it is not done or unreadable."""
@@ -272,9 +293,76 @@ class SweepStore:
         with np.load(self.run_path(rid), allow_pickle=False) as z:
             return {k[len("series_"):]: z[k] for k in z.files if k.startswith("series_")}
 
+    # -- agents ---------------------------------------------------------------------
+    def agent_dir(self, aid: str) -> Path:
+        return self.agents / aid
+
+    def agent_error_path(self, aid: str) -> Path:
+        return self.agents / f"{aid}.error.json"
+
+    def is_trained(self, aid: str) -> bool:
+        return (self.agent_dir(aid) / AGENT_DONE).exists()
+
+    def agent_state(self, aid: str) -> str:
+        """:data:`TRAINED`, :data:`TRAINING` (a checkpoint to go on from) or :data:`TO_DO`."""
+        if self.is_trained(aid):
+            return TRAINED
+        return TRAINING if (self.agent_dir(aid) / CHECKPOINT).exists() else TO_DO
+
+    def agent_files(self, aid: str, names: tuple[str, ...] | None = None) -> dict[str, bytes]:
+        """The agent folder's files (``names`` only, where given), name -> bytes; none before its first stretch."""
+        folder = self.agent_dir(aid)
+        if not folder.is_dir():
+            return {}
+        return {p.name: p.read_bytes() for p in sorted(folder.iterdir())
+                if p.is_file() and p.name != AGENT_DONE and not is_temporary(p.name)
+                and (names is None or p.name in names)}
+
+    def policy_files(self, aid: str) -> dict[str, bytes]:
+        """What a run of the agent needs to act: its weights (``best.pt`` or ``policy.pt``), settings, scenario."""
+        return self.agent_files(aid, POLICY_FILES)
+
+    def write_agent(self, agent: AgentSpec, result: dict[str, Any], attempts: int, backend: str) -> bool:
+        """Write what a training stretch returned; returns whether the agent is trained."""
+        folder = self.agent_dir(agent.agent_id)
+        folder.mkdir(parents=True, exist_ok=True)
+        files = result["files"]
+        for name in sorted(files, key=lambda n: n == CHECKPOINT):  # the checkpoint last
+            atomic_write_bytes(folder / name, files[name])
+        self.agent_error_path(agent.agent_id).unlink(missing_ok=True)
+        if result["finished"]:
+            record = {**_agent_entry(agent), "host": result["host"], "attempts": attempts, "backend": backend}
+            atomic_write_text(folder / AGENT_DONE, _json(record) + "\n")
+        return bool(result["finished"])
+
+    def write_agent_error(self, agent: AgentSpec, result: dict[str, Any], attempts: int, backend: str) -> None:
+        self.agents.mkdir(exist_ok=True)
+        record = {**_agent_entry(agent), "message": result.get("message") or "unknown error",
+                  "error": result["error"], "attempts": attempts, "host": result.get("host"), "backend": backend}
+        atomic_write_text(self.agent_error_path(agent.agent_id), _json(record) + "\n")
+
+    def agent_error(self, aid: str) -> dict[str, Any] | None:
+        return _read_json(self.agent_error_path(aid))
+
+    def agent_progress(self, aid: str) -> dict[str, Any]:
+        """What the agent folder says so far: the steps of its log and its latest held-out score."""
+        out: dict[str, Any] = {"step": 0, "held_out": None}
+        folder = self.agent_dir(aid)
+        for name, key in (("log.csv", "step"), ("eval.csv", "held_out")):
+            rows = _csv_rows(folder / name)
+            if rows:
+                last = rows[-1]
+                out[key] = int(float(last["step"])) if key == "step" else {k: _number(v) for k, v in last.items()}
+        return out
+
     # -- reading it back ---------------------------------------------------------------
     def status(self) -> Status:
         st = Status([], [], [])
+        man = self.manifest()
+        if man.get("agents"):
+            st.agents = {TRAINED: [], TRAINING: [], TO_DO: []}
+            for entry in man["agents"]:
+                st.agents[self.agent_state(entry["agent_id"])].append(entry)
         for entry in self.manifest()["plan"]:
             rid = entry["run_id"]
             if self.is_done(rid):
@@ -311,7 +399,8 @@ class SweepStore:
         w.writerow([*LABEL_COLUMNS, *keys, *SUMMARY_METRICS])
         for r in records:
             s = r["summary"]
-            labels = [r["run_id"], r["policy"], s.get("predictor"), r["seed"], r["slots"]]
+            labels = [r["run_id"], r["policy"], s.get("predictor"), r["seed"], r["slots"], r.get("train_seed"),
+                      r.get("agent_id")]
             w.writerow([cell(v) for v in (*labels, *(r["vary"][k] for k in keys), *(s[m] for m in SUMMARY_METRICS))])
         atomic_write_text(self.csv_path, buf.getvalue())
         return self.csv_path
@@ -325,4 +414,41 @@ def _plan_entry(run: RunSpec) -> dict[str, Any]:
         "slots": run.slots,
         "warmup": run.warmup,
         "vary": dict(run.vary),
+        "train_seed": run.train_seed,
+        "agent_id": run.agent_id,
     }
+
+
+def _agent_entry(agent: AgentSpec) -> dict[str, Any]:
+    return {"agent_id": agent.agent_id, "policy": agent.policy, "predictor": agent.predictor,
+            "train_seed": agent.train_seed, "steps": agent.steps, "vary": dict(agent.vary)}
+
+
+def _agents(plan: list[RunSpec]) -> dict[str, AgentSpec]:
+    from analysis.sweep.spec import agents_of
+
+    return agents_of(plan)
+
+
+def _read_json(p: Path) -> dict[str, Any] | None:
+    if not p.exists():
+        return None
+    try:
+        return json.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return {"error": "unreadable error record", "attempts": 0}
+
+
+def _csv_rows(p: Path) -> list[dict[str, str]]:
+    try:
+        with p.open(newline="") as fh:
+            return list(csv.DictReader(fh))
+    except OSError:
+        return []
+
+
+def _number(v: str) -> Any:
+    try:
+        return float(v)
+    except ValueError:
+        return v

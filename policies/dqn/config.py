@@ -13,6 +13,14 @@ from desim_uav.errors import DesimError, show_value
 DEMONSTRATORS = ("none", "greedy")
 
 
+class ConfigError(DesimError):
+    """Bad DQN settings: one message of every problem, joined by '; ' (``errors``: each on its own)."""
+
+    def __init__(self, errors: list[str]):
+        self.errors = list(errors)
+        super().__init__("; ".join(self.errors))
+
+
 @dataclass(frozen=True)
 class DqnConfig:
     """Every knob of :func:`policies.dqn.train.train`."""
@@ -146,7 +154,7 @@ class DqnConfig:
         if not self.end_e <= self.start_e:
             errors.append("start_e, end_e: expected 0 <= end_e <= start_e <= 1")
         if errors:
-            raise DesimError("; ".join(errors))
+            raise ConfigError(errors)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

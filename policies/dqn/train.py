@@ -63,6 +63,7 @@ class TrainResult:
     steps: int
     episodes: int
     resumed_from: int
+    finished: bool = False  #: the run reached total_timesteps (False: paused or stopped early)
 
 
 def _env(scenario, predictor: str, horizon: int):
@@ -79,6 +80,7 @@ def train(
     progress: Callable[[int, int], None] | None = None,
     stop_after: int | None = None,
     tensorboard: str | Path | None = None,
+    pause: Callable[[], bool] | None = None,
 ) -> TrainResult:
     """Train (or resume) a DQN into ``run_dir``; see the module docstring.
 
@@ -86,7 +88,9 @@ def train(
     without a final checkpoint (for tests of interrupted runs). ``tensorboard``
     names a folder for TensorBoard event files with the log.csv scalars (needs
     the optional ``tensorboard`` package; a resumed run drops the events after
-    its checkpoint, as log.csv does).
+    its checkpoint, as log.csv does). ``pause()`` is asked after each checkpoint but the last: when it
+    says so, the call returns there, and the next call with the same folder goes on from it (the sweeps'
+    training tasks run in such segments, :mod:`analysis.sweep.training`).
     """
     run_dir = Path(run_dir)
     if run_dir.exists() and not run_dir.is_dir():
@@ -143,7 +147,7 @@ def train(
                 cb.load_state_dict(ck[cb.key])
         resumed_from = step
         if ck.get("finished"):
-            return TrainResult(run_dir, step, episode, resumed_from)
+            return TrainResult(run_dir, step, episode, resumed_from, finished=True)
         env.reset(seed=0)  # builds the environment, then its generator is put back
         env.np_random.bit_generator.state = ck["rng"]["env"]
         obs, info = env.reset()
@@ -271,6 +275,8 @@ def train(
                 if step >= next_checkpoint and step < cfg.total_timesteps:
                     snapshot(finished=False)
                     next_checkpoint = (step // every + 1) * every
+                    if pause is not None and pause():
+                        return TrainResult(run_dir, step, episode, resumed_from)
                 obs, info = env.reset()
             if stop_after is not None and ran >= stop_after:
                 return TrainResult(run_dir, step, episode, resumed_from)
@@ -279,7 +285,7 @@ def train(
     snapshot(finished=True)
     if progress is not None:
         progress(step, cfg.total_timesteps)
-    return TrainResult(run_dir, step, episode, resumed_from)
+    return TrainResult(run_dir, step, episode, resumed_from, finished=True)
 
 
 def _device_cells(sc, env, setting: str, fix: str) -> np.ndarray:

@@ -1,0 +1,158 @@
+"""Learned policies in a sweep: ``drl@P`` is an agent trained on each run's own resolved scenario.
+
+::
+
+    policies = ["random", "greedy", "drl@fa"]
+    [train]                      # optional; how the agents are trained
+    recipe = "tuned"             # default: the default recipe (`desim-uav train`'s)
+    steps = 20000                # environment steps per agent (default 40000, as `train --steps`)
+    seeds = [0, 1, 2]            # training seeds (default [0]): one agent per seed and scenario variant
+    learning_rate = 1e-3         # any other DqnConfig key, as `train --set` takes it
+
+An agent is a pure function of (resolved scenario, predictor, DQN settings
+with its seed): its id is a hash of them (:func:`agent_id`), so every vary
+point, predictor and training seed has its own, and an unchanged one is never
+trained again. Its evaluations are runs like any other, whose id also hashes
+the agent's id. Nothing here imports torch.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from desim_uav.errors import DesimError, show_value
+
+#: the policy name of a learned policy in a spec: ``drl@P`` for a predictor P
+LEARNED = "drl"
+TRAIN_KEYS = ("recipe", "steps", "seeds")
+#: DqnConfig keys that the [train] table names otherwise
+RENAMED = {"total_timesteps": "steps", "seed": "seeds"}
+#: training seeds when [train] gives none
+DEFAULT_SEEDS = (0,)
+
+
+def is_learned(policy: str) -> bool:
+    """``drl@fa`` and friends (never a run folder or a registry name)."""
+    return policy.partition("@")[0] == LEARNED
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def agent_id(scenario_toml: str, predictor: str, config: dict[str, Any]) -> str:
+    """16 hex digits of sha256 over what decides the agent (the config holds its seed and steps)."""
+    doc = {"scenario": scenario_toml, "predictor": predictor, "config": config}
+    return hashlib.sha256(_canonical(doc).encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """A validated ``[train]`` table."""
+
+    recipe: str = "tuned"
+    steps: int | None = None  #: None: the DqnConfig default
+    seeds: tuple[int, ...] = DEFAULT_SEEDS
+    settings: dict[str, Any] = field(default_factory=dict)  #: the other DqnConfig keys
+
+    def config(self, seed: int) -> dict[str, Any]:
+        """The DqnConfig of the agent trained with ``seed``, as a plain dict."""
+        from policies.dqn.config import DqnConfig
+
+        extra = {"seed": seed} if self.steps is None else {"seed": seed, "total_timesteps": self.steps}
+        return DqnConfig.from_recipe(self.recipe, **self.settings, **extra).to_dict()
+
+    def data(self) -> dict[str, Any]:
+        """What the spec's hash covers."""
+        return {"recipe": self.recipe, "steps": self.steps, "seeds": list(self.seeds), "settings": self.settings}
+
+
+def parse_train(value: Any, errors: list[str]) -> TrainSettings:
+    """Check a ``[train]`` table (every problem goes to ``errors``, prefixed ``train.``)."""
+    from policies.dqn.config import RECIPES, DqnConfig
+
+    if value is None:
+        return TrainSettings()
+    if not isinstance(value, dict):
+        errors.append(f"train: expected a table of DQN settings ([train] recipe = ..., steps = ..., seeds = [...]), "
+                      f"got {show_value(value)}")
+        return TrainSettings()
+    known = set(DqnConfig.__dataclass_fields__)
+    recipe = value.get("recipe", "tuned")
+    ok = True
+    if recipe not in RECIPES:
+        errors.append(f"train.recipe: expected one of {', '.join(RECIPES)}, got {show_value(recipe)}")
+        recipe, ok = "tuned", False
+    steps = value.get("steps")
+    if steps is not None and (not isinstance(steps, int) or isinstance(steps, bool) or steps < 1):
+        errors.append(f"train.steps: expected a whole number >= 1 (environment steps per agent), got {show_value(steps)}")
+        steps, ok = None, False
+    seeds = value.get("seeds", list(DEFAULT_SEEDS))
+    if (not isinstance(seeds, list) or not seeds
+            or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= 2**63 - 1 for s in seeds)):
+        errors.append(f"train.seeds: expected a non-empty list of whole numbers >= 0 (training seeds), "
+                      f"got {show_value(seeds)}")
+        seeds, ok = list(DEFAULT_SEEDS), False
+    elif len(set(seeds)) != len(seeds):
+        errors.append(f"train.seeds: {seeds!r} repeats a seed; list each once")
+        ok = False
+    settings = {}
+    for k, v in value.items():
+        if k in TRAIN_KEYS:
+            continue
+        if k in RENAMED:
+            errors.append(f"train.{k}: set it as train.{RENAMED[k]}")
+            ok = False
+        elif k not in known:
+            import difflib
+
+            close = difflib.get_close_matches(k, [*TRAIN_KEYS, *sorted(known - set(RENAMED))], n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            errors.append(f"train.{k}: not a DQN setting{hint}; [train] takes recipe, steps, seeds and the "
+                          "DqnConfig keys of `desim-uav train --set` (policies/dqn/config.py)")
+            ok = False
+        else:
+            settings[k] = list(v) if k == "hidden" and isinstance(v, list) else v
+    out = TrainSettings(recipe, steps, tuple(seeds), settings)
+    if ok:
+        from policies.dqn.config import ConfigError
+
+        try:
+            out.config(seeds[0])
+        except ConfigError as exc:  # DqnConfig's own checks, each "name: problem"
+            errors.extend(f"train.{line}" for line in exc.errors)
+        except DesimError as exc:
+            errors.append(f"train: {exc}")
+    return out
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One training: a DQN on ``scenario_toml`` with ``predictor`` and ``config``."""
+
+    agent_id: str
+    policy: str  #: the spec's name for it, e.g. ``drl@fa``
+    predictor: str
+    train_seed: int
+    config: dict[str, Any]
+    vary: tuple[tuple[str, Any], ...]
+    scenario_toml: str
+
+    @property
+    def steps(self) -> int:
+        return int(self.config["total_timesteps"])
+
+    def task(self, files: dict[str, bytes]) -> dict[str, Any]:
+        """A training task: go on from ``files`` (the agent folder so far, empty at the start)."""
+        return {"kind": "train", "agent_id": self.agent_id, "scenario_toml": self.scenario_toml,
+                "predictor": self.predictor, "config": self.config, "files": files}
+
+
+def make_agent(policy: str, scenario_toml: str, vary: tuple[tuple[str, Any], ...], train: TrainSettings,
+               seed: int) -> AgentSpec:
+    predictor = policy.partition("@")[2]
+    config = train.config(seed)
+    return AgentSpec(agent_id(scenario_toml, predictor, config), policy, predictor, seed, config, vary, scenario_toml)

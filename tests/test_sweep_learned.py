@@ -1,0 +1,252 @@
+"""Sweeps with learned policies: drl@P agents trained per point and training seed, resumable, on every backend."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from analysis.sweep import SweepStore, expand, load_spec, open_sweep
+from analysis.sweep.runner import PAUSE_ENV, SEGMENT_ENV
+from analysis.sweep.spec import agents_of, parse_spec
+from desim_cli.main import main
+from desim_uav.atomic import is_temporary
+from desim_uav.errors import ScenarioError
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDY = ROOT / "scenarios" / "sweep_learned.toml"
+#: a small learned study: 2 UAV counts x 2 training seeds = 4 agents of 600 steps, checkpoints every 150
+TRAIN = "[train]\nsteps = 600\nseeds = [0, 1]\nlearning_starts = 100\neval_every = 300\neval_slots = 100\ncheckpoints = 4\n"
+
+
+def spec_text(policies=("random", "drl@fa"), seeds=(0, 1), slots=200, vary='"uav.count" = [1, 2]', train=TRAIN) -> str:
+    return (f'scenario = "paper"\npolicies = {json.dumps(list(policies))}\nseeds = {list(seeds)}\nslots = {slots}\n'
+            f"{train}\n[vary]\n{vary}\n")
+
+
+def write(tmp_path: Path, name="spec.toml", **kw) -> str:
+    p = tmp_path / name
+    p.write_text(spec_text(**kw))
+    return str(p)
+
+
+def sweep(spec: str, out: Path, **kw):
+    sw, _ = open_sweep(spec, str(out), **kw)
+    return sw.run(), sw
+
+
+# -- the spec and the plan --------------------------------------------------------------------
+
+
+def test_the_plan_has_one_agent_per_point_and_training_seed(tmp_path):
+    spec = load_spec(write(tmp_path))
+    plan = expand(spec)
+    agents = agents_of(plan)
+    assert len(agents) == 4 and len(plan) == 2 * 2 + 2 * 2 * 2  # random: 2 points x 2 seeds; drl: x 2 training seeds
+    assert {(dict(a.vary)["uav.count"], a.train_seed) for a in agents.values()} == {(1, 0), (1, 1), (2, 0), (2, 1)}
+    assert all(a.config["total_timesteps"] == 600 and a.config["seed"] == a.train_seed for a in agents.values())
+    for r in plan:
+        if r.policy == "random":
+            assert r.agent is None and r.train_seed is None
+        else:  # each evaluation seed of each agent is its own run, and the agent trained on the run's scenario
+            assert r.agent.scenario_toml == r.scenario_toml and r.agent.predictor == "fa"
+    assert len({r.run_id for r in plan}) == len(plan)
+    # an agent is the same agent whatever is evaluated: other evaluation seeds, slots or baselines
+    other = expand(load_spec(write(tmp_path, "b.toml", policies=("drl@fa", "greedy"), seeds=(5,), slots=300)))
+    assert set(agents_of(other)) == set(agents)
+    # ... and a spec without learned policies keeps the ids and hash it had before learned policies existed
+    plain = load_spec(write(tmp_path, "c.toml", policies=("random",), train=""))
+    assert plain.train is None and [r.run_id for r in expand(plain)] == [r.run_id for r in plan if r.policy == "random"]
+
+
+@pytest.mark.parametrize("train, policies, words", [
+    ("[train]\nlearnig_rate = 0.1\n", ("drl@fa",), "train.learnig_rate: not a DQN setting (did you mean 'learning_rate'?)"),
+    ('[train]\nlearning_rate = "abc"\n', ("drl@fa",), "train.learning_rate: expected a number, got 'abc'"),
+    ("[train]\nlearning_rate = 2.0\n", ("drl@fa",), "train.learning_rate: expected a value in (0, 1), got 2.0"),
+    ("[train]\nsteps = 0\n", ("drl@fa",), "train.steps: expected a whole number >= 1"),
+    ("[train]\nsteps = -5\n", ("drl@fa",), "train.steps: expected a whole number >= 1"),
+    ("[train]\nseeds = []\n", ("drl@fa",), "train.seeds: expected a non-empty list of whole numbers >= 0"),
+    ("[train]\nseeds = [1, 1]\n", ("drl@fa",), "train.seeds: [1, 1] repeats a seed"),
+    ("[train]\nseed = 3\n", ("drl@fa",), "train.seed: set it as train.seeds"),
+    ('[train]\nrecipe = "best"\n', ("drl@fa",), "train.recipe: expected one of table1, tuned, dqfd, got 'best'"),
+    ("", ("drl@x",), "policies[0]: unknown predictor 'x'; choose one of"),
+    ("", ("drl",), "policies[0]: drl needs a predictor: drl@fa"),
+    ("[train]\nsteps = 10\n", ("random",), "train: no drl@P policy in policies uses it"),
+])
+def test_bad_train_settings_are_one_line_errors(tmp_path, capsys, train, policies, words):
+    spec = write(tmp_path, policies=policies, train=train)
+    assert main(["sweep", spec, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("desim-uav: error: "), err
+    assert words in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_run_folder_on_a_point_of_another_shape_is_refused_naming_the_point(tmp_path):
+    from desim_uav.scenario import dump_toml, load_scenario
+
+    run = tmp_path / "agent"  # a trained run folder records its scenario; its shape is U = 2
+    run.mkdir()
+    (run / "scenario.toml").write_text(dump_toml(load_scenario("paper"), with_docs=False))
+    (run / "policy.pt").write_bytes(b"")
+    with pytest.raises(ScenarioError) as exc:
+        parse_spec({"scenario": "paper", "policies": ["agent"], "seeds": [0], "slots": 10,
+                    "vary": {"uav.count": [2, 3]}}, tmp_path)
+    assert exc.value.lines() == ["policies[0]: 'agent' was trained with D=10, U=2, but vary point "
+                                 "{uav.count = 3} has D=10, U=3; drop it or use drl@P to train an agent per point"]
+
+
+def test_the_per_device_network_needs_a_fixed_layout_at_every_point(tmp_path):
+    with pytest.raises(ScenarioError, match=r"vary point \{sim.fixed_world = false\}.*train.network = 'mlp'"):
+        parse_spec({"scenario": "paper", "policies": ["drl@fa"], "seeds": [0], "slots": 10,
+                    "vary": {"sim.fixed_world": [True, False]}}, tmp_path)
+
+
+# -- running it ---------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The small learned study, uninterrupted, in-process."""
+    tmp = tmp_path_factory.mktemp("learned")
+    spec = write(tmp)
+    res, sw = sweep(spec, tmp / "ref")
+    return spec, tmp / "ref", res, sw
+
+
+def test_a_learned_study_trains_each_agent_once_and_labels_its_runs(reference, tmp_path):
+    spec, out, res, sw = reference
+    assert (res.done, res.failed, res.trained, res.agents, res.train_steps) == (12, 0, 4, 4, 4 * 600)
+    with open(out / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    drl = [r for r in rows if r["policy"] == "drl@fa"]
+    assert len(drl) == 8 and {r["predictor"] for r in drl} == {"fa"}
+    assert {(r["uav.count"], r["train_seed"]) for r in drl} == {("1", "0"), ("1", "1"), ("2", "0"), ("2", "1")}
+    assert all(r["train_seed"] == r["agent_id"] == "" for r in rows if r["policy"] == "random")
+    store = SweepStore(out)
+    for aid, agent in sw.agents.items():  # each agent folder is a `desim-uav train` run folder
+        folder = store.agent_dir(aid)
+        cfg = json.loads((folder / "config.json").read_text())
+        assert cfg["seed"] == agent.train_seed and cfg["predictor"] == "fa"
+        assert (folder / "scenario.toml").read_text() == agent.scenario_toml
+        assert store.agent_state(aid) == "trained"
+    # the same agents serve another spec over the same folder (--force): nothing is trained again
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    more = write(tmp_path, policies=("random", "drl@fa"), seeds=(0, 1, 2))
+    forced, _ = open_sweep(more, str(copy), force=True)
+    again = forced.run()
+    assert (again.trained, again.train_steps, again.done, again.skipped) == (0, 0, 6, 12)
+
+
+def test_an_agent_folder_acts_as_a_policy_anywhere(reference, capsys):
+    """`simulate --policy DIR/agents/<id>` gives the sweep's row for that agent and seed."""
+    spec, out, _, sw = reference
+    run = next(r for r in sw.plan if r.agent is not None)
+    sc = Path(out) / "point.toml"
+    sc.write_text(run.scenario_toml)
+    assert main(["simulate", "-s", str(sc), "--policy", str(SweepStore(out).agent_dir(run.agent_id)),
+                 "--seed", str(run.seed), "--slots", str(run.slots), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    rec = SweepStore(out).record(run.run_id)["summary"]
+    assert summary["ergodic_age"] == rec["ergodic_age"] and summary["accumulative_regret"] == rec["accumulative_regret"]
+
+
+def test_status_counts_agents_and_shows_a_training_in_flight(reference, tmp_path, capsys):
+    spec, _, _, _ = reference
+    from analysis.sweep.worker import execute
+
+    out = tmp_path / "part"
+    sw, _ = open_sweep(spec, str(out))
+    agent = sw.to_train[0]  # one stretch of the first agent, as an interrupted sweep leaves it
+    res = execute({**agent.task({}), "segment_s": 0.0})
+    assert not res["finished"] and 0 < res["step"] < agent.steps
+    assert sw.store.write_agent(agent, res, 1, "local") is False
+    assert main(["sweep", "status", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    states = {k: len(v) for k, v in doc["agents"].items()}
+    assert states == {"trained": 0, "training": 1, "to do": 3}
+    (training,) = doc["agents"]["training"]
+    assert training["agent_id"] == agent.agent_id and training["step"] == res["step"]
+    assert main(["sweep", "status", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "agents: 0 trained, 1 training, 3 to do" in text
+    assert f"training {agent.agent_id} drl@fa train_seed=0 uav.count=1: step {res['step']} of 600" in text
+
+
+DEFAULT_SIGNALS = [sys.executable, "-c",
+                   "import os, signal, sys\n"
+                   "signal.signal(signal.SIGINT, signal.SIG_DFL)\n"
+                   "os.execv(sys.executable, [sys.executable, *sys.argv[1:]])"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_killed_during_a_training_the_rerun_goes_on_from_its_checkpoint(reference, tmp_path, jobs):
+    """kill -9 while an agent trains; the rerun trains only what was left of the agents (each from its
+    last checkpoint) and ends with the uninterrupted study's bytes."""
+    spec, ref, _, _ = reference
+    out = tmp_path / "killed"
+    env = {**os.environ, PAUSE_ENV: "2", SEGMENT_ENV: "0"}  # held after two stretches (one checkpoint each)
+    proc = subprocess.Popen(DEFAULT_SIGNALS + ["-m", "desim_cli.main", "sweep", spec, "--out", str(out), "--jobs",
+                                               str(jobs), "--no-progress"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+                            start_new_session=True)
+    lines = []
+    try:
+        for line in proc.stderr:
+            lines.append(line)
+            if line.startswith(PAUSE_ENV):
+                break
+        assert proc.poll() is None, "".join(lines)
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        proc.stderr.close()
+    store = SweepStore(out)
+    st = store.status()
+    assert st.agents["training"], "no training was in flight"
+    before = sum(store.agent_progress(e["agent_id"])["step"] for e in st.agents["training"]) \
+        + 600 * len(st.agents["trained"])  # a training's checkpoint is at its log's last row
+    assert before > 0
+    res, sw = sweep(spec, out)
+    assert res.train_steps == 4 * 600 - before  # nothing trained twice
+    assert res.trained == 4 - len(st.agents["trained"])
+    assert (out / "results.csv").read_bytes() == (ref / "results.csv").read_bytes()
+    for aid in sw.agents:  # and the agents themselves are the uninterrupted ones
+        for name in ("policy.pt", "best.pt", "log.csv", "eval.csv"):
+            a = (store.agent_dir(aid) / name).read_bytes()
+            b = (SweepStore(ref).agent_dir(aid) / name).read_bytes()
+            assert a == b or name == "log.csv" and _without_rate(a) == _without_rate(b), (aid, name)
+    assert not [f for f in out.rglob("*") if is_temporary(f.name)]
+
+
+def _without_rate(log: bytes) -> list[list[str]]:
+    """log.csv without its steps_per_s column (a wall-clock rate)."""
+    rows = list(csv.reader(log.decode().splitlines()))
+    return [r[:-1] for r in rows]
+
+
+@pytest.mark.slow
+def test_the_learned_study_is_the_same_bytes_on_every_backend(tmp_path):
+    """scenarios/sweep_learned.toml: in-process, on the pool and on a local Ray instance."""
+    os.environ.setdefault("RAY_DISABLE_USAGE_STATS", "1")
+    inproc, sw = sweep(str(STUDY), tmp_path / "inproc", jobs=1)
+    assert inproc.failed == 0 and inproc.agents == 6 and inproc.done == len(sw.plan)
+    ref = (tmp_path / "inproc" / "results.csv").read_bytes()
+    pool, _ = sweep(str(STUDY), tmp_path / "pool", jobs=2)
+    assert (tmp_path / "pool" / "results.csv").read_bytes() == ref
+    ray, rsw = sweep(str(STUDY), tmp_path / "ray", backend="ray", jobs=2)
+    assert (tmp_path / "ray" / "results.csv").read_bytes() == ref
+    assert json.loads((rsw.store.agent_dir(next(iter(rsw.agents))) / "agent.json").read_text())["backend"] == "ray"
