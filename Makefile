@@ -37,11 +37,9 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check desim_uav desim_cli policies analysis tests benchmarks paper_figures
 	$(VENV)/bin/lint-imports --config setup.cfg
 
-# two processes, one per core: Fig. 9's agents beside the rest (they share OUT/agents through file locks)
+# every agent trained first on two worker processes (one per core), then the scripts
 figures: $(STAMP)
-	@$(VENV)/bin/desim-uav figures --profile $(FIGURES_PROFILE) --out $(FIGURES_OUT) --only fig9 --no-progress & bg=$$!; \
-	$(VENV)/bin/desim-uav figures --profile $(FIGURES_PROFILE) --out $(FIGURES_OUT) --only fig8,table3,table2,fig4b,fig4a; fg=$$?; \
-	wait $$bg; rc=$$?; test $$fg -eq 0 -a $$rc -eq 0
+	$(VENV)/bin/desim-uav figures --profile $(FIGURES_PROFILE) --out $(FIGURES_OUT) --jobs 2
 
 bench: $(STAMP)
 	$(PY) benchmarks/run_matrix.py

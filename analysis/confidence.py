@@ -120,3 +120,39 @@ def control_variate_interval(values, controls, control_mean: float, level: float
     se = math.sqrt(s2 * (1.0 / n + float(x.mean()) ** 2 / sxx))
     hw = t_quantile(0.5 + level / 2.0, n - 2) * se
     return ConfidenceInterval(a, hw, n, level)
+
+
+def nested(results: list[dict[str, Any]], training_seeds, level: float = 0.95) -> dict[str, Any]:
+    """One learned policy's evaluations, one ``run_replications`` result per training seed, as one result.
+
+    The training seed is the unit: each metric's mean is the mean of the per-training-seed means and
+    its interval (``ci95``) is the t-interval over them (``per_training_seed``); the evaluation seeds
+    are nested in it. ``replications`` holds, per evaluation seed, the mean over training seeds, so
+    :func:`paired_differences` still pairs every evaluation seed with a baseline's; ``_curves`` (where
+    kept) stacks every training seed's rows. With one training seed the result is that seed's.
+    """
+    seeds = list(training_seeds)
+    if len(results) != len(seeds):
+        raise ValueError(f"{len(results)} results for {len(seeds)} training seeds")
+    if len(results) == 1:
+        return {**results[0], "training_seeds": seeds}
+    first = results[0]
+    if any([s["seed"] for s in r["replications"]] != [s["seed"] for s in first["replications"]] for r in results):
+        raise ValueError("every training seed's agent must be evaluated on the same seeds")
+    keys = list(first["ci95"])
+    out: dict[str, Any] = {k: v for k, v in first.items() if k not in (*keys, "ci95", "replications", "_curves",
+                                                                          "paired")}
+    out["training_seeds"] = seeds
+    out["per_training_seed"] = {k: [float(r[k]) for r in results] for k in keys}
+    ci: dict[str, dict[str, float]] = {}
+    for k in keys:
+        iv = t_interval(out["per_training_seed"][k], level)
+        out[k] = iv.mean
+        ci[k] = iv.as_dict()
+    out["ci95" if level == 0.95 else f"ci{int(level * 100)}"] = ci
+    out["replications"] = [{"seed": rep["seed"], **{k: float(np.mean([r["replications"][i][k] for r in results]))
+                                                     for k in keys}}
+                           for i, rep in enumerate(first["replications"])]
+    if "_curves" in first:
+        out["_curves"] = {k: np.concatenate([r["_curves"][k] for r in results]) for k in first["_curves"]}
+    return out

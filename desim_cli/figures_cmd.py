@@ -6,6 +6,8 @@ import argparse
 import sys
 import time
 
+from desim_cli.args import positive_int
+
 
 def _names(text: str) -> list[str]:
     names = [n.strip() for n in text.split(",") if n.strip()]
@@ -24,7 +26,9 @@ def add_parser(sub) -> None:
         description="Run the paper_figures scripts at a profile. Each writes its data (CSV/npz/JSON) and "
         "its images (PNG + PDF) to --out, named after the figure (fig8a.png, table2.md, ...). Trained DQN "
         "agents are cached in OUT/agents and evaluations in OUT/evals: a rerun reuses them, and an "
-        "interrupted run resumes from the agents' last checkpoints.\n\nprofiles (estimated times from "
+        "interrupted run resumes from the agents' last checkpoints. Every agent the figures need (one per "
+        "setting and training seed) is trained first, through the scheduler of `desim-uav sweep` (--jobs N, "
+        "--backend ray), into OUT/agents/<id>/.\n\nprofiles (estimated times from "
         "measured per-step costs; `smoke` takes seconds):\n  "
         + "\n  ".join(describe(p) for p in PROFILES.values())
         + "\n\nsmoke only exercises the code; quick is what docs/REPRODUCTION.md shows (with the quick run's "
@@ -44,6 +48,12 @@ def add_parser(sub) -> None:
                    "e.g. paper-slow")
     f.add_argument("--only", type=_names, default=None,
                    help=f"comma-separated subset of {','.join(FIGURES)} (default: all)")
+    f.add_argument("--jobs", "-j", type=positive_int, default=1,
+                   help="train the agents on N worker processes, or N local Ray CPUs (default 1: in this process); "
+                   "the evaluations run in this process")
+    f.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="where the agents train: a local process pool (default) or Ray tasks, as `desim-uav sweep`")
+    f.add_argument("--address", help="Ray cluster address (ray.init(address=...)); needs --backend ray")
     f.add_argument("--no-progress", action="store_true", help="never draw progress bars")
     f.set_defaults(func=cmd_figures)
 
@@ -72,9 +82,14 @@ def cmd_figures(args) -> int:
         Path(args.out).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise DesimError(f"--out {args.out}: cannot create it ({exc.strerror}); choose a writable folder") from None
+    from analysis.sweep.backends import make_backend
+
+    if args.address and args.backend != "ray":
+        raise DesimError("--address needs --backend ray")
     t0 = time.perf_counter()
+    backend = make_backend(args.backend, args.jobs, args.address)
     with progress_bars(not args.no_progress) as cb:
-        written = run_all(profile, args.out, args.only, progress=cb)
+        written = run_all(profile, args.out, args.only, progress=cb, backend=backend)
     for name, files in written.items():
         for f in files:
             print(f"{name}\t{f}")

@@ -18,7 +18,8 @@ Three subcommands:
   desim-uav sweep status DIR [--json]      done, failed (with each error) and pending runs;
                                            agents trained, training (latest held-out score), to do
   desim-uav sweep plot DIR [--metric M,..] [--out PLOTS]
-      each metric against each varied key -> DIR/plots/*.png and .pdf
+      each metric against each varied key -> DIR/plots/*.png and .pdf; a learned
+      policy's band is over its training seeds (the unit), a baseline's over seeds
 
 (A spec file named `run`, `status` or `plot` is given as ./status.)
 
@@ -55,6 +56,7 @@ Exit codes: 0 all runs done, 1 some runs failed, 2 bad input, 130 Ctrl+C, 143 SI
 
 examples:
   desim-uav sweep scenarios/sweep_small.toml --out out/sweep --jobs 2
+  desim-uav sweep scenarios/sweep_learned.toml --out out/learned --jobs 2   # drl@fa beside the baselines
   desim-uav sweep run scenarios/sweep_small.toml --out out/sweep --backend ray
   desim-uav sweep status out/sweep
   desim-uav sweep plot out/sweep --metric ergodic_age,accumulative_regret
@@ -159,8 +161,8 @@ def cmd_status(args) -> int:
 
     agents = None
     if st.agents is not None:
-        agents = {state: [{**e, **store.agent_progress(e["agent_id"]), "error": _error_line(err)
-                           if (err := store.agent_error(e["agent_id"])) else None} for e in entries]
+        agents = {state: [{**e, **store.agents.progress(e["agent_id"]), "error": _error_line(err)
+                           if (err := store.agents.error(e["agent_id"])) else None} for e in entries]
                   for state, entries in st.agents.items()}
     if args.json:
         doc = {

@@ -26,17 +26,38 @@ def check_names(names) -> list[str]:
     return [n for n in FIGURES if n in set(names)]
 
 
-def run_all(profile, out_dir: str | Path, only=None, progress=None) -> dict[str, list[Path]]:
+def agent_specs(profile, names) -> list:
+    """Every DQN agent the figures ``names`` need (:class:`analysis.sweep.training.AgentSpec`), each once."""
+    from paper_figures import agent_cache, fig4b
+
+    specs = []
+    if set(names) & {"fig8", "table2", "table3"}:
+        sc = agent_cache.scenario_for(profile)
+        specs += [agent_cache.spec(profile, sc, p, s) for p in profile.drl_predictors for s in profile.train_seeds]
+    if "fig9" in names:
+        specs += [agent_cache.spec(profile, agent_cache.scenario_for(profile, z), p, s)
+                  for p in profile.fig9_predictors for z in profile.zeta_grid for s in profile.train_seeds]
+    if "fig4b" in names:
+        specs.append(agent_cache.spec(profile, fig4b.scenario(profile), profile.fig4b_predictor, profile.train_seeds[0]))
+    return list({a.agent_id: a for a in specs}.values())
+
+
+def run_all(profile, out_dir: str | Path, only=None, progress=None, backend=None) -> dict[str, list[Path]]:
     """Run the figure scripts (all, or ``only`` those named) and return the files each wrote.
 
-    Each script's wall time goes to ``OUT/timings.json`` (:mod:`paper_figures.timings`).
+    Every agent they need is trained first, on ``backend`` (:func:`analysis.sweep.backends.make_backend`;
+    default: in this process). Each script's wall time, and the agents', goes to ``OUT/timings.json``
+    (:mod:`paper_figures.timings`).
     """
     names = check_names(only) if only else list(FIGURES)
     import time
 
-    from paper_figures import timings
+    from paper_figures import agent_cache, timings
     from paper_figures.runner import OVERALL, report
 
+    started = time.time()
+    agent_cache.train_all(agent_specs(profile, names), Path(out_dir), backend, progress)
+    timings.record(Path(out_dir), "agents", started, time.time(), profile.name)
     written: dict[str, list[Path]] = {}
     for i, name in enumerate(names):
         report(progress, OVERALL, i, len(names))

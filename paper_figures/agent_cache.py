@@ -1,17 +1,20 @@
-"""The figures' trained DQN agents, cached in the output folder and shared by every figure.
+"""The figures' trained DQN agents: the sweeps' agent store and scheduler, shared by every figure.
 
 Layout of an output folder::
 
     OUT/fig8a.png, fig8a.pdf, fig8a.csv, fig8_summary.json, table2.csv, table2.md, ...
-    OUT/agents/<predictor>_z<z1>-<z2>_n<steps>_s<seed>_<scenario digest>_<DQN settings digest>/   DQN run folders
-    OUT/evals/<key>.json + <key>.npz                                         cached evaluations (eval_cache.py)
+    OUT/agents/<id>/      one agent (analysis.sweep.agents: a `desim-uav train` run folder + agent.json)
+    OUT/evals/<key>.json + <key>.npz                 cached evaluations (eval_cache.py)
 
-An agent folder is keyed by everything that determines it (predictor, the
-scenario's TOML, which holds zeta, the number of steps and the seed), so every
-figure that needs that agent finds it: Fig. 8, Fig. 4b, Tables II and III and
-Fig. 9 share them. :func:`policies.dqn.train.train` returns at once for a
-finished run and resumes an interrupted one from its last checkpoint; a file
-lock lets a second process on the same OUT wait for an agent, then reuse it.
+An agent is keyed by what determines it (the scenario's TOML, which holds
+zeta, the predictor and every DQN setting with its training seed:
+:func:`analysis.sweep.training.agent_id`), so every figure that needs it finds
+it: Fig. 8, Fig. 4b, Tables II and III and Fig. 9 share them. The profile
+trains one agent per setting and training seed (``Profile.train_seeds``).
+:func:`train_all` trains every agent of the figures asked for up front,
+through the same scheduler as ``desim-uav sweep`` (``--jobs N``, ``--backend
+ray``); :func:`agents` trains in this process whatever is still missing, so a
+script also runs alone. A killed training goes on from its last checkpoint.
 """
 
 from __future__ import annotations
@@ -19,13 +22,16 @@ from __future__ import annotations
 import csv
 import hashlib
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
+from analysis.sweep.agents import AgentStore
+from analysis.sweep.training import AgentSpec, TrainSettings, make_agent
 from desim_uav.scenario import dump_toml, load_scenario
 from paper_figures.profiles import Profile
 from paper_figures.runner import Progress, report
+
+#: the progress label of the agents' training (steps over all agents)
+TRAIN_LABEL = "train agents (steps)"
 
 
 def scenario_for(profile: Profile, zeta: tuple[float, float] | None = None):
@@ -41,44 +47,61 @@ def digest(scenario) -> str:
     return hashlib.sha256(dump_toml(load_scenario(scenario), with_docs=False).encode()).hexdigest()[:10]
 
 
-def dqn_config(profile: Profile, n_uavs: int):
+def train_settings(profile: Profile, n_uavs: int) -> TrainSettings:
+    """The profile's DQN settings as a sweep's ``[train]`` table."""
     from policies.dqn.config import DqnConfig
 
-    settings = dict(total_timesteps=profile.train_steps(n_uavs), horizon=profile.horizon, seed=profile.seed,
-                    learning_starts=profile.learning_starts)
-    if DqnConfig.from_recipe(profile.recipe, **settings).eval_every:  # the recipe selects held-out best weights
+    settings = {"horizon": profile.horizon, "learning_starts": profile.learning_starts}
+    if DqnConfig.from_recipe(profile.recipe).eval_every:  # the recipe selects held-out best weights
         settings["eval_slots"] = profile.selection_slots
-    return DqnConfig.from_recipe(profile.recipe, **settings)
+    return TrainSettings(profile.recipe, profile.train_steps(n_uavs), tuple(profile.train_seeds), settings)
 
 
-def agent(profile: Profile, scenario, predictor: str, out_dir: Path, progress: Progress | None = None,
-          label: str = "") -> Path:
-    """The run folder of a DQN trained on ``scenario`` with ``predictor``; trained only if not there yet."""
-    from policies.dqn.train import train
-
+def spec(profile: Profile, scenario, predictor: str, seed: int) -> AgentSpec:
+    """The agent trained on ``scenario`` with ``predictor`` and training seed ``seed``."""
     sc = load_scenario(scenario)
-    cfg = dqn_config(profile, sc.uav.count)
-    z1, z2 = sc.reward.zeta1, sc.reward.zeta2
-    run = (Path(out_dir) / "agents"
-           / f"{predictor}_z{z1:g}-{z2:g}_n{cfg.total_timesteps}_s{cfg.seed}_{digest(sc)}_{cfg.digest()[:8]}")
-    what = f"{label}train {predictor}-DRL z=({z1:g}, {z2:g})"
-    with _locked(run.with_name(run.name + ".lock")):  # a second process on the same OUT waits, then reuses it
-        train(sc, predictor, cfg, run, progress=(lambda s, n: report(progress, what, s, n)) if progress else None)
-    return run
+    return make_agent(f"drl@{predictor}", dump_toml(sc, with_docs=False), (), train_settings(profile, sc.uav.count),
+                      seed)
 
 
-@contextmanager
-def _locked(path: Path) -> Iterator[None]:
-    """An exclusive advisory lock (``fcntl.flock``) on ``path`` while the block runs."""
-    import fcntl
+def store(out_dir: Path) -> AgentStore:
+    return AgentStore(Path(out_dir) / "agents")
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+
+def train_all(specs: list[AgentSpec], out_dir: Path, backend=None, progress: Progress | None = None) -> None:
+    """Train every agent of ``specs`` that is not trained yet, on ``backend`` (default: in this process)."""
+    from analysis.sweep.backends import InProcess
+    from analysis.sweep.scheduler import TRAIN, Scheduler
+    from analysis.sweep.store import versions
+    from desim_uav.errors import DesimError
+
+    agents = store(out_dir)
+    todo = [a for a in {s.agent_id: s for s in specs}.values() if not agents.is_trained(a.agent_id)]
+    backend = backend or InProcess()
+    if not todo:
+        backend.close()
+        return
+
+    def tell(kind: str, done: int, total: int) -> None:
+        if kind == TRAIN:
+            report(progress, TRAIN_LABEL, done, total)
+
+    Scheduler(agents, backend, versions()).run(todo, [], run_task=None, done=None, failed=None,
+                                                          progress=tell if progress else None)
+    bad = [a for a in todo if not agents.is_trained(a.agent_id)]
+    if bad:
+        err = agents.error(bad[0].agent_id) or {}
+        raise DesimError(f"{len(bad)} agents failed to train, e.g. {bad[0].policy} seed {bad[0].train_seed}: "
+                         f"{err.get('message', 'unknown error')} (traceback in {agents.error_path(bad[0].agent_id)})")
+
+
+def agents(profile: Profile, scenario, predictor: str, out_dir: Path, progress: Progress | None = None,
+           seeds: tuple[int, ...] | None = None) -> list[Path]:
+    """The folders of the agents trained on ``scenario`` with ``predictor``, one per training seed (``seeds``,
+    default the profile's; trained here if missing)."""
+    specs = [spec(profile, scenario, predictor, s) for s in (profile.train_seeds if seeds is None else seeds)]
+    train_all(specs, out_dir, progress=progress)
+    return [store(out_dir).dir(a.agent_id) for a in specs]
 
 
 def log_rows(run_dir: Path) -> list[dict[str, float]]:

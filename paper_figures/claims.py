@@ -37,6 +37,9 @@ LSTM_EPOCHS = (20, 2.0)
 GENIE_FACTOR = 1.1
 
 #: the claims docs/REPRODUCTION.md says hold on the quick profile (the others are reported, with why)
+SEED_SPREAD = ("every mean lies in the claimed order, but across the quick profile's 3 training seeds (t quantile "
+               "4.30) one comparison's interval still contains 0: the agents at the settings away from (25, 500) "
+               "differ from seed to seed by as much as the effect")
 EXPECTED_TO_HOLD = frozenset({
     "fig4a.mse_after_12.previous.D=10", "fig4a.mse_after_12.previous.D=7", "fig4a.lstm_epochs",
     "table2.lstm_accuracy", "table2.lstm_confusion", "table2.lstm_beats_fa.deterministic",
@@ -44,8 +47,6 @@ EXPECTED_TO_HOLD = frozenset({
     "fig8.aoi.fa_below_rw", "fig8.aoi.lstm_below_rw", "fig8.aoi.within_10pc_of_genie",
     "fig8.regret.drl_below_rw", "fig8.regret.genie_below_drl", "fig8.power.fa_below_rw",
     "fig8.reward.drl_above_greedy",
-    "fig9.aoi.large_zeta_high", "fig9.power.high_zeta1_lower",
-    "fig9.zero_zero_costs",
     "table3.reward_rises",
 })
 
@@ -489,8 +490,8 @@ CLAIMS: tuple[Claim, ...] = (
           fig8([Less("ergodic_power_w", FA, RW)])),
     Claim("fig8.power.lstm_below_rw", "Fig. 8c", "power: LSTM-DRL below RW", "yes",
           fig8([Less("ergodic_power_w", LSTM, RW)]),
-          why="LSTM-DRL's power is a training seed's: 0.98x, 0.82x and 0.68x RW on the learning ladder's three "
-              "seeds (docs/PERFORMANCE.md), level with RW on the figures' one seed (0)"),
+          why="LSTM-DRL's power varies with the training seed (0.68x to 0.98x RW on the learning ladder's three "
+              "seeds, docs/PERFORMANCE.md), so its interval over the quick profile's 3 seeds contains RW's"),
     Claim("fig8.power.lstm_below_fa", "Fig. 8c", "power: LSTM-DRL below FA-DRL", "yes",
           fig8([Less("ergodic_power_w", LSTM, FA)]),
           why="the LSTM is no more accurate than the FA on Markov traffic (Table II), so LSTM-DRL has no edge "
@@ -506,16 +507,16 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("fig9.aoi.zero_zero_lowest", "Fig. 9a", "(0, 0) gives the lowest AoI, FA-DRL and LSTM-DRL", "yes",
           fig9(_lowest("ergodic_age", ZERO)),
           why="(0, 0) against the profile's (25, 500), which weighs power and regret lightly, is within the noise "
-              "of the quick profile's 3 evaluation runs per point"),
+              "of the quick profile's training seeds"),
     Claim("fig9.zero_zero_costs", "Fig. 9", "(0, 0) pays in regret and power: both above (25, 500)'s", "yes",
           fig9(lambda p: [Less("accumulative_regret", setting(p, PROFILE_ZETA), setting(p, ZERO)),
-                          Less("ergodic_power_w", setting(p, PROFILE_ZETA), setting(p, ZERO))])),
+                          Less("ergodic_power_w", setting(p, PROFILE_ZETA), setting(p, ZERO))]), why=SEED_SPREAD),
     Claim("fig9.aoi.large_zeta_high", "Fig. 9a", "(100, 1000) ages more than every setting with ζ1 < 100", "yes",
           fig9(lambda p: [Less("ergodic_age", setting(p, z), setting(p, (100.0, 1000.0)))
-                          for z in FIG9_GRID if z[0] < 100])),
+                          for z in FIG9_GRID if z[0] < 100]), why=SEED_SPREAD),
     Claim("fig9.power.high_zeta1_lower", "Fig. 9b", "high ζ1 lowers power: (100, ζ2) below (0, ζ2), ζ2 = 0 and 1000",
           "yes", fig9(lambda p: [Less("ergodic_power_w", setting(p, (100.0, z2)), setting(p, (0.0, z2)))
-                                for z2 in (0.0, 1000.0)])),
+                                for z2 in (0.0, 1000.0)]), why=SEED_SPREAD),
     Claim("fig9.regret.hundred_zero_lowest", "Fig. 9", "(100, 0) gives the lowest regret", "yes",
           fig9(_lowest("accumulative_regret", (100.0, 0.0))),
           why="with ζ2 = 0 regret is not priced; the paper's prose swaps ζ1 and ζ2 here (docs/MODEL.md row 2)"),

@@ -87,7 +87,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     """Fig. 4b: trajectories of 2 UAVs, lower devices more active."""
     out_dir = Path(out_dir)
     sc = scenario(profile)
-    drl = agent_cache.agent(profile, sc, profile.fig4b_predictor, out_dir, progress, label="fig4b: ")
+    (drl,) = agent_cache.agents(profile, sc, profile.fig4b_predictor, out_dir, progress, seeds=profile.train_seeds[:1])
     world = build_world(sc, profile.eval_seed)
     name = {"fa": "FA-DRL", "lstm": "LSTM-DRL", "bayes": "Bayes-DRL", "genie": "genie-DRL"}[profile.fig4b_predictor]
     fig, axes = figure(11.5, 5.4, ncols=2)

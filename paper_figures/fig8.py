@@ -5,7 +5,10 @@ the DRL with perfect knowledge of the active devices), plus TDMA,
 greedy-AoI fed by the FA, greedy-genie (greedy-AoI that sees W(t)) and
 Bayes-DRL (the DRL fed by the exact Bayesian filter). Each curve is the mean
 over replications on common random numbers (seeds eval_seed..), with a 95%
-t-band.
+t-band; a DRL curve pools its agents of every training seed
+(``Profile.train_seeds``), and its ergodic metrics carry the 95 % interval
+over training seeds, the evaluation seeds nested in each
+(:func:`analysis.confidence.nested`).
 
 * 8a: the running average age (1/t) sum_{s<=t} A-bar(s), A-bar(t) = (1/D) sum_d A_d(t) (Sec. VI-B);
 * 8b: accumulative regret R_c(t) = sum_{s<=t} R(s);
@@ -13,8 +16,9 @@ t-band.
 
 Writes fig8a/b/c.{png,pdf,csv}, fig8_ergodic.csv (ergodic metrics with CIs
 and the paired difference from RW) and fig8_summary.json (the same, with each
-metric's per-seed values and each agent's training seeds, from which
-:mod:`paper_figures.claims` judges the paper's orderings).
+metric's per-seed values, each agent's training seeds and its means per
+training seed, from which :mod:`paper_figures.claims` judges the paper's
+orderings).
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.confidence import paired_differences
+from analysis.confidence import nested, paired_differences
 from analysis.figure_data import running_mean
 from paper_figures import agent_cache, eval_cache, runner, style, writers
 from paper_figures.plotting import band, figure, finish
@@ -43,23 +47,25 @@ def drl_label(predictor: str) -> str:
     return LABELS["genie-drl"] if predictor == "genie" else LABELS[predictor]
 
 
-def agents(profile: Profile, out_dir: Path, progress: Progress | None = None) -> dict[str, Path]:
-    """The DRL agents of Fig. 8 at the profile's zeta, by predictor (trained once, cached)."""
+def agents(profile: Profile, out_dir: Path, progress: Progress | None = None) -> dict[str, list[Path]]:
+    """The DRL agents of Fig. 8 at the profile's zeta, by predictor, one per training seed (trained once)."""
     sc = agent_cache.scenario_for(profile)
-    return {p: agent_cache.agent(profile, sc, p, out_dir, progress, label="fig8: ") for p in profile.drl_predictors}
+    return {p: agent_cache.agents(profile, sc, p, out_dir, progress) for p in profile.drl_predictors}
 
 
 def evaluations(profile: Profile, out_dir: Path, progress: Progress | None = None) -> list[dict]:
     """RW first (the paired baseline), then the other baselines and the DRL agents."""
     sc = agent_cache.scenario_for(profile)
     runs = agents(profile, out_dir, progress)
-    specs = [(LABELS[b], b, b) for b in BASELINES] + [(drl_label(p), str(r), r.name) for p, r in runs.items()]
-    results = []
-    for label, spec, key in specs:
-        res = eval_cache.evaluate(out_dir, sc, spec, profile.eval_slots, profile.eval_seed, profile.replications,
-                              progress, label="fig8: ", key=key)
-        res["policy"] = label
-        results.append(res)
+
+    def evaluate(spec: str, key: str) -> dict:
+        return eval_cache.evaluate(out_dir, sc, spec, profile.eval_slots, profile.eval_seed, profile.replications,
+                                   progress, label="fig8: ", key=key)
+
+    results = [{**evaluate(b, b), "policy": LABELS[b]} for b in BASELINES]
+    for p, folders in runs.items():
+        res = nested([evaluate(str(r), r.name) for r in folders], profile.train_seeds)
+        results.append({**res, "policy": drl_label(p)})
     paired_differences(results, METRICS)
     return results
 
@@ -107,7 +113,9 @@ def _tables(profile: Profile, out_dir: Path, results: list[dict]) -> list[Path]:
             entry[m] = {"mean": res[m], "ci95": ci, "minus_rw": d or None}
         entry["seeds"] = [r["seed"] for r in res["replications"]]
         entry["per_seed"] = {m: [r[m] for r in res["replications"]] for m in METRICS}
-        entry["training_seeds"] = [profile.seed] if res["policy"] in learned else []
+        entry["training_seeds"] = list(profile.train_seeds) if res["policy"] in learned else []
+        if res.get("per_training_seed"):
+            entry["per_training_seed"] = {m: res["per_training_seed"][m] for m in METRICS}
         entry["predictor"] = res["predictor"]
         rows.append(row)
         summary[res["policy"]] = entry
@@ -115,7 +123,7 @@ def _tables(profile: Profile, out_dir: Path, results: list[dict]) -> list[Path]:
     out.append(writers.write_json(out_dir / "fig8_summary.json", {
         "profile": profile.name, "scenario": profile.scenario, "zeta": profile.zeta, "slots": profile.eval_slots,
         "replications": profile.replications, "train_episodes": profile.train_episodes, "horizon": profile.horizon,
-        "recipe": profile.recipe, "policies": summary,
+        "recipe": profile.recipe, "train_seeds": list(profile.train_seeds), "policies": summary,
     }))
     return out
 

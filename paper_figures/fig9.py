@@ -1,9 +1,10 @@
 """Fig. 9a-b: ergodic age and ergodic power across the (zeta_1, zeta_2) settings, for FA-DRL and LSTM-DRL.
 
-One agent per setting and predictor is trained with those weights in eq.
-(reward_function) (cached; the profile's own zeta is Fig. 8's agent) and
-evaluated on ``fig9_replications`` runs of ``eval_slots`` slots (common
-random numbers). A_e = (1/T) sum_t A-bar(t) and P_e = (1/T) sum_t P-bar(t)
+One agent per setting, predictor and training seed is trained with those
+weights in eq. (reward_function) (cached; the profile's own zeta is Fig. 8's
+agents) and evaluated on ``fig9_replications`` runs of ``eval_slots`` slots
+(common random numbers); a point's interval is over the training seeds
+(:func:`analysis.confidence.nested`). A_e = (1/T) sum_t A-bar(t) and P_e = (1/T) sum_t P-bar(t)
 (Sec. VI-B) do not depend on zeta, so every point is comparable; RW is drawn
 as a reference line. Settings are ordered by zeta_1, then zeta_2, as the
 paper sweeps zeta_1 on its x-axis.
@@ -26,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.confidence import nested
 from analysis.pareto import pareto_efficient
 from paper_figures import agent_cache, eval_cache, runner, style, writers
 from paper_figures.plotting import figure, finish
@@ -53,9 +55,10 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
         results[pred] = []
         for z in grid:
             sc = agent_cache.scenario_for(profile, z)
-            run_dir = agent_cache.agent(profile, sc, pred, out_dir, progress, label="fig9: ")
-            results[pred].append(eval_cache.evaluate(out_dir, sc, str(run_dir), n, seed, reps, progress,
-                                                 label="fig9: ", key=run_dir.name))
+            folders = agent_cache.agents(profile, sc, pred, out_dir, progress)
+            results[pred].append(nested([eval_cache.evaluate(out_dir, sc, str(r), n, seed, reps, progress,
+                                                             label="fig9: ", key=r.name) for r in folders],
+                                        profile.train_seeds))
     base_sc = agent_cache.scenario_for(profile)
     baselines = {LABELS[b]: eval_cache.evaluate(out_dir, base_sc, b, n, seed, reps, progress, label="fig9: ")
                  for b in BASELINES}
@@ -89,7 +92,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
         rows.append([*(z if z else ("", "")), label, *[v for m in METRICS for v in (r[m], r["ci95"][m]["half_width"])],
                      bool(eff)])
         if z:
-            summary["points"][f"{label} ({z[0]:g}, {z[1]:g})"] = {**_entry(r), "training_seeds": [profile.seed]}
+            summary["points"][f"{label} ({z[0]:g}, {z[1]:g})"] = {**_entry(r), "training_seeds": list(profile.train_seeds)}
     summary["baselines"] = {label: {**_entry(r), "training_seeds": []} for label, r in baselines.items()}
     summary["pareto_efficient"] = [label if z is None else f"{label} ({z[0]:g}, {z[1]:g})"
                                    for (label, z, _), eff in zip(points, efficient, strict=True) if eff]
@@ -106,8 +109,11 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
 
 def _entry(r: dict) -> dict:
     """A point's metrics: mean and 95 % interval, and the per-seed values (common random numbers across points)."""
-    return {**{m: {"mean": r[m], "ci95": r["ci95"][m]} for m in METRICS}, "seeds": [x["seed"] for x in r["replications"]],
-            "per_seed": {m: [x[m] for x in r["replications"]] for m in METRICS}}
+    out = {**{m: {"mean": r[m], "ci95": r["ci95"][m]} for m in METRICS}, "seeds": [x["seed"] for x in r["replications"]],
+           "per_seed": {m: [x[m] for x in r["replications"]] for m in METRICS}}
+    if r.get("per_training_seed"):  # several training seeds: the unit of the interval (analysis.confidence.nested)
+        out["per_training_seed"] = {m: r["per_training_seed"][m] for m in METRICS}
+    return out
 
 
 def _tradeoff(points, efficient, out_dir: Path, cap: str) -> list[Path]:

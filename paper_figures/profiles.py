@@ -31,7 +31,10 @@ class Profile:
     scenario: str = "paper"
     """preset or TOML file of Figs. 8, 9 and Tables II, III (D = 10, U = 2 in the paper)"""
     seed: int = 0
-    """seed of the DQN training runs and of the LSTM's weights"""
+    """seed of the LSTM's weights (Fig. 4a, Table II)"""
+    train_seeds: tuple[int, ...] = (0,)
+    """training seeds: one DRL agent per seed and setting; Figs. 8 and 9 report across them (the training
+    seed is the unit of their intervals), Fig. 4b and Table II's timing use the first"""
     recipe: str = "tuned"
     """DQN settings (``train --recipe``): 'tuned' learns the schedules on our model, 'table1' is the
     paper's Table I (docs/MODEL.md L15); the profile's horizon and learning_starts apply on top"""
@@ -89,10 +92,12 @@ SMOKE = Profile(
     name="smoke", train_episodes=4, horizon=50, learning_starts=100, eval_slots=200, selection_slots=100, replications=2,
     zeta_grid=((0.0, 0.0), (25.0, 500.0)), fig9_replications=2, fa_traces=8, fa_trace_slots=30,
     lstm_train_slots=1024, lstm_max_epochs=2, table2_slots=1600, dqn_test_episodes=2, fig4b_slots=50, table3_rows=3,
+    train_seeds=(0, 1),
 )
-QUICK = Profile(name="quick", train_episodes=150, eval_slots=4000, replications=10)
+QUICK = Profile(name="quick", train_episodes=150, eval_slots=4000, replications=10, train_seeds=(0, 1, 2))
 PAPER = Profile(
     name="paper", train_episodes=50_000, eval_slots=5000, replications=10, fig9_replications=10,
+    train_seeds=(0, 1, 2, 3, 4),
     fa_traces=10_000, fa_trace_slots=60, table2_slots=200_000, dqn_test_episodes=30, fig4b_predictor="lstm",
 )
 PROFILES = {p.name: p for p in (SMOKE, QUICK, PAPER)}
@@ -115,13 +120,14 @@ def get_profile(name: str) -> Profile:
 
 
 def agents_needed(p: Profile) -> dict[str, int]:
-    """Agents trained per predictor for the whole set (shared agents counted once)."""
+    """Agents trained per predictor for the whole set (shared agents counted once), over every training seed."""
     base = dict.fromkeys(("fa", "lstm", "genie", "bayes"), 0)
     for pred in p.drl_predictors:  # Fig. 8, Tables II and III
         base[pred] += 1
     for pred in p.fig9_predictors:
         base[pred] += sum(1 for z in p.zeta_grid if tuple(z) != tuple(p.zeta) or pred not in p.drl_predictors)
-    base[p.fig4b_predictor] += 1  # Fig. 4b's scenario
+    base = {pred: n * len(p.train_seeds) for pred, n in base.items()}
+    base[p.fig4b_predictor] += 1  # Fig. 4b's scenario, its first training seed
     return base
 
 
@@ -135,8 +141,9 @@ def estimate_seconds(p: Profile, n_uavs: int = 2) -> float:
     train = sum(n * steps / MEASURED_STEPS_PER_S[pred] for pred, n in agents_needed(p).items())
     c = MEASURED_S_PER_SLOT
     cost = {pred: c["lstm"] if pred == "lstm" else c["drl"] for pred in ("fa", "lstm", "genie", "bayes")}
-    fig8 = p.eval_slots * p.replications * (4 * c["baseline"] + sum(cost[q] for q in p.drl_predictors))
-    fig9 = p.eval_slots * p.fig9_replications * len(p.zeta_grid) * sum(cost[q] for q in p.fig9_predictors)
+    k = len(p.train_seeds)
+    fig8 = p.eval_slots * p.replications * (4 * c["baseline"] + k * sum(cost[q] for q in p.drl_predictors))
+    fig9 = p.eval_slots * p.fig9_replications * len(p.zeta_grid) * k * sum(cost[q] for q in p.fig9_predictors)
     return train + fig8 + fig9
 
 
@@ -145,4 +152,5 @@ def describe(p: Profile) -> str:
     hours = sec / 3600
     when = f"≈ {sec:.0f} s" if sec < 120 else f"≈ {sec / 60:.0f} min" if hours < 2 else f"≈ {hours:.0f} h ({hours / 24:.1f} days)"
     return (f"{p.name}: {p.train_episodes} training episodes of {p.horizon} slots per agent, "
+            f"{len(p.train_seeds)} training seed{'s' if len(p.train_seeds) > 1 else ''}, "
             f"{p.replications} x {p.eval_slots}-slot evaluations, {len(p.zeta_grid)} zeta settings; {when} on one core")

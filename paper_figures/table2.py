@@ -131,7 +131,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     test: dict[str, float | None] = {}
     for i, p in enumerate(PREDICTORS):
         runner.report(progress, "table2: DQN test episodes", i, len(PREDICTORS))
-        test[p] = dqn_test_seconds(profile, runs[p]) if p in runs else None  # smoke has no LSTM-DRL
+        test[p] = dqn_test_seconds(profile, runs[p][0]) if p in runs else None  # the first training seed; smoke has no LSTM-DRL
     d = kp["fa"]["devices"]
     work = {"fa": kp["fa"]["predict_seconds"], "bayes": kp["bayes"]["predict_seconds"], "lstm": kp["lstm"]["train_seconds"]}
     ours = {

@@ -5,6 +5,8 @@ row per checkpoint episode e_i, evenly spaced from 1 to the last episode (the
 paper: 1, 2000, ..., 10000). Each cell is the mean training-episode reward
 sum_t r(t) (eq. (reward_function), exploration included) over the episodes
 after the previous checkpoint up to e_i; the first row is episode 1 alone.
+With several training seeds an episode's reward is the mean over the agents of
+every seed.
 
 Writes table3.csv, table3.md, table3.{png,pdf} (every episode's reward, with a
 moving average) and table3_summary.json (each row's mean, spread and episode
@@ -51,10 +53,11 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     """Table III: reward over training episodes, from the agents' training logs."""
     out_dir = Path(out_dir)
     runs = fig8.agents(profile, out_dir, progress)
-    logs = {fig8.drl_label(p): agent_cache.log_rows(r) for p, r in runs.items()}
-    n = min(len(rows) for rows in logs.values())
+    logs = {fig8.drl_label(p): [agent_cache.log_rows(r) for r in folders] for p, folders in runs.items()}
+    n = min(len(rows) for seeds in logs.values() for rows in seeds)
     marks = checkpoints(n, profile.table3_rows)
-    rewards = {k: np.array([row["episode_reward"] for row in rows[:n]]) for k, rows in logs.items()}
+    rewards = {k: np.mean([[row["episode_reward"] for row in rows[:n]] for rows in seeds], axis=0)
+               for k, seeds in logs.items()}
     cols = {"episode": marks}
     for k, r in rewards.items():
         cols[k] = block_means(r, marks)
@@ -62,7 +65,8 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     rows = [[marks[i], *[f"{cols[k][i]:.0f}" for k in rewards]] for i in range(len(marks))]
     written = [writers.write_csv(out_dir / "table3.csv", cols)]
     note = (f"Mean training-episode reward (sum over {profile.horizon} slots of r(t), with exploration) over the "
-            f"episodes since the previous row; profile {profile.name}, {n} episodes per agent, seed {profile.seed}. "
+            f"episodes since the previous row; profile {profile.name}, {n} episodes per agent, mean over training seeds "
+            f"{', '.join(map(str, profile.train_seeds))}. "
             "The paper (LSTM-DRL, 50 000 episodes of unstated length): "
             + ", ".join(f"episode {e}: {v}" for e, v in PAPER.items()) + ".")
     written.append(writers.write_markdown(out_dir / "table3.md", header, rows, note))

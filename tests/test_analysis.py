@@ -129,3 +129,31 @@ def test_bench_reports_both_models_and_the_time_inside_the_policy():
         (naive_us - r["naive_policy_us_per_slot"]) / (r["us_per_slot"] - r["policy_us_per_slot"]))
     alone = bench("paper", "greedy", slots=300, repeats=1, reference=False)
     assert alone["ratio"] is None and alone["ratio_without_policy"] is None and alone["policy_us_per_slot"] > 0
+
+
+def test_nested_takes_the_training_seed_as_the_unit():
+    """Two training seeds, each evaluated on seeds 5 and 6: the mean of the seeds' means, the t-interval over
+    those two means, and per evaluation seed the mean over training seeds (for pairing with a baseline)."""
+    import numpy as np
+
+    from analysis.confidence import aggregate, nested, t_interval
+
+    def result(ages):
+        out = aggregate([{"ergodic_age": a} for a in ages])
+        out["replications"] = [{"seed": s, "ergodic_age": a} for s, a in zip((5, 6), ages, strict=True)]
+        out["_curves"] = {"avg_age": np.array([[a, a] for a in ages])}
+        return out
+
+    pooled = nested([result([10.0, 12.0]), result([14.0, 18.0])], [0, 1])
+    assert pooled["per_training_seed"] == {"ergodic_age": [11.0, 16.0]}
+    assert pooled["ergodic_age"] == 13.5
+    assert pooled["ci95"]["ergodic_age"]["half_width"] == t_interval([11.0, 16.0]).half_width  # 12.706 x 2.5
+    assert pooled["ci95"]["ergodic_age"]["half_width"] == pytest.approx(12.7062 * 2.5, rel=1e-4)
+    assert pooled["replications"] == [{"seed": 5, "ergodic_age": 12.0}, {"seed": 6, "ergodic_age": 15.0}]
+    assert pooled["_curves"]["avg_age"].shape == (4, 2) and pooled["training_seeds"] == [0, 1]
+    one = nested([result([10.0, 12.0])], [3])
+    assert one["ergodic_age"] == 11.0 and one["training_seeds"] == [3] and "per_training_seed" not in one
+    with pytest.raises(ValueError, match="same seeds"):
+        other = result([1.0, 2.0])
+        other["replications"][0]["seed"] = 9
+        nested([result([10.0, 12.0]), other], [0, 1])

@@ -130,9 +130,14 @@ def test_the_declarations_agree():
 
 
 def test_a_run_like_the_documented_one_passes_the_check(summaries):
+    """The synthetic run has one training seed (paired evaluation seeds are the unit): on it the claims that
+    the documented run's 3 training seeds leave within noise (claims.SEED_SPREAD) hold too."""
     v = verdicts(summaries)
-    assert {k for k, x in v.items() if x.verdict == HOLDS} == EXPECTED_TO_HOLD, {k: x.reason for k, x in v.items()}
-    assert all(x.verdict == FAILS for k, x in v.items() if k not in EXPECTED_TO_HOLD)
+    one_seed = {c.key for c in CLAIMS if c.why == claims.SEED_SPREAD}
+    assert len(one_seed) == 3
+    assert {k for k, x in v.items() if x.verdict == HOLDS} == EXPECTED_TO_HOLD | one_seed, \
+        {k: x.reason for k, x in v.items()}
+    assert all(x.verdict == FAILS for k, x in v.items() if k not in EXPECTED_TO_HOLD | one_seed)
     text, rc = check(summaries)
     assert rc == 0 and "FAILED" not in text
     assert text.count("\n| ") == len(CLAIMS) + 1  # one row per claim under the header and rule

@@ -262,8 +262,8 @@ def test_the_claims_are_judged_on_the_smoke_summaries(smoke):
             assert missing and not missing & grid, (r.claim.key, v.reason)
         else:
             assert v.ours != "—", r.claim.key
-        if r.claim.figure.startswith(("Fig. 8", "Fig. 9")) and v.verdict != NA:  # paired over smoke's 2 seeds
-            assert f"{SMOKE.replications} paired evaluation seeds; rests on one training seed ({SMOKE.seed})" in v.reason
+        if r.claim.figure.startswith(("Fig. 8", "Fig. 9")) and v.verdict != NA:  # the unit: smoke's training seeds
+            assert "(2 training seeds (0, 1))" in v.reason, (r.claim.key, v.reason)
     assert any(r.verdict.verdict != NA for r in rows if r.claim.key.startswith("fig9."))
     bad = check_failures(rows)
     res = subprocess.run([sys.executable, "-m", "desim_cli.main", "figures", "--check", str(out)],
@@ -282,8 +282,8 @@ def test_the_run_records_each_scripts_wall_time(smoke):
     entries = json.loads((out.parent / f"{out.name}-timings.json").read_text())
     assert entries.keys() == timings.load(out).keys() >= set(FIGURES)
     assert all(e["profile"] == "smoke" and e["finished"] >= e["started"] and e["wall_s"] >= 0 for e in entries.values())
-    wall, procs, sittings = timings.wall_time({k: entries[k] for k in FIGURES})
-    assert sittings == 1 and procs[0][0] == list(FIGURES)
+    wall, procs, sittings = timings.wall_time(entries)
+    assert sittings == 1 and procs[0][0] == ["agents", *FIGURES]  # every agent trained first, then the scripts
     assert wall == pytest.approx(max(e["finished"] for e in entries.values()) - min(e["started"] for e in entries.values()))
 
 
@@ -297,3 +297,24 @@ def test_wall_time_of_two_processes_and_of_several_sittings():
     assert wall_time(two) == (1000, [(["fig8", "table3", "fig4a"], 999), (["fig9"], 900)], 1)
     apart = {"fig8": e(0, 400, 1), "fig9": e(5000, 5100, 2)}  # a rerun of one script long after
     assert wall_time(apart)[0] == 500 and wall_time(apart)[2] == 2
+
+
+def test_the_figures_train_their_agents_through_the_sweeps_scheduler(tmp_path):
+    """The figures' agents are the sweep's: one AgentStore, one scheduler; a pool trains the same bytes."""
+    from analysis.sweep.backends import make_backend
+    from paper_figures import agent_cache, agent_specs
+
+    specs = [s for s in agent_specs(SMOKE, ["fig8"]) if s.predictor in ("fa", "genie")]
+    assert len(specs) == 2 * len(SMOKE.train_seeds)
+    assert {s.train_seed for s in specs} == set(SMOKE.train_seeds)
+    agent_cache.train_all(specs, tmp_path / "one")
+    agent_cache.train_all(specs, tmp_path / "pool", make_backend("local", 2))
+    one, pool = agent_cache.store(tmp_path / "one"), agent_cache.store(tmp_path / "pool")
+    for s in specs:
+        assert one.is_trained(s.agent_id) and pool.is_trained(s.agent_id)
+        for name in ("policy.pt", "best.pt", "eval.csv"):
+            assert (one.dir(s.agent_id) / name).read_bytes() == (pool.dir(s.agent_id) / name).read_bytes(), name
+    # a second call finds them trained and trains nothing
+    before = {p: p.stat().st_mtime_ns for p in (tmp_path / "one").rglob("*.pt")}
+    agent_cache.train_all(specs, tmp_path / "one")
+    assert before == {p: p.stat().st_mtime_ns for p in (tmp_path / "one").rglob("*.pt")}

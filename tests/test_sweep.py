@@ -272,7 +272,7 @@ SAFETY_S = 60
 def _stop_when_paused(cmd: list[str], sig: int) -> tuple[subprocess.Popen, str, float]:
     """Start ``cmd`` held after its first run (the runner's test hook), signal it once it says so;
     returns the process, its stderr and the seconds from the signal to its exit."""
-    from analysis.sweep.runner import PAUSE_ENV
+    from analysis.sweep.scheduler import PAUSE_ENV
 
     # a session of its own: its pool workers can be reaped with it, whatever the signal did to the driver
     proc = subprocess.Popen(DEFAULT_SIGNALS + ["-m", "desim_cli.main", *cmd], stdout=subprocess.DEVNULL,
@@ -422,7 +422,7 @@ def test_plot_writes_png_and_pdf_per_metric(tmp_path, capsys):
 
 
 def test_a_worker_with_other_library_versions_is_refused():
-    from analysis.sweep.runner import version_mismatch
+    from analysis.sweep.scheduler import version_mismatch
     from analysis.sweep.store import versions
 
     mine = versions()

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from analysis.sweep import SweepStore, expand, load_spec, open_sweep
-from analysis.sweep.runner import PAUSE_ENV, SEGMENT_ENV
+from analysis.sweep.scheduler import PAUSE_ENV, SEGMENT_ENV
 from analysis.sweep.spec import agents_of, parse_spec
 from desim_cli.main import main
 from desim_uav.atomic import is_temporary
@@ -133,11 +133,11 @@ def test_a_learned_study_trains_each_agent_once_and_labels_its_runs(reference, t
     assert all(r["train_seed"] == r["agent_id"] == "" for r in rows if r["policy"] == "random")
     store = SweepStore(out)
     for aid, agent in sw.agents.items():  # each agent folder is a `desim-uav train` run folder
-        folder = store.agent_dir(aid)
+        folder = store.agents.dir(aid)
         cfg = json.loads((folder / "config.json").read_text())
         assert cfg["seed"] == agent.train_seed and cfg["predictor"] == "fa"
         assert (folder / "scenario.toml").read_text() == agent.scenario_toml
-        assert store.agent_state(aid) == "trained"
+        assert store.agents.state(aid) == "trained"
     # the same agents serve another spec over the same folder (--force): nothing is trained again
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
@@ -153,7 +153,7 @@ def test_an_agent_folder_acts_as_a_policy_anywhere(reference, capsys):
     run = next(r for r in sw.plan if r.agent is not None)
     sc = Path(out) / "point.toml"
     sc.write_text(run.scenario_toml)
-    assert main(["simulate", "-s", str(sc), "--policy", str(SweepStore(out).agent_dir(run.agent_id)),
+    assert main(["simulate", "-s", str(sc), "--policy", str(SweepStore(out).agents.dir(run.agent_id)),
                  "--seed", str(run.seed), "--slots", str(run.slots), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     rec = SweepStore(out).record(run.run_id)["summary"]
@@ -169,7 +169,7 @@ def test_status_counts_agents_and_shows_a_training_in_flight(reference, tmp_path
     agent = sw.to_train[0]  # one stretch of the first agent, as an interrupted sweep leaves it
     res = execute({**agent.task({}), "segment_s": 0.0})
     assert not res["finished"] and 0 < res["step"] < agent.steps
-    assert sw.store.write_agent(agent, res, 1, "local") is False
+    assert sw.store.agents.write(agent, res, 1, "local") is False
     assert main(["sweep", "status", str(out), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     states = {k: len(v) for k, v in doc["agents"].items()}
@@ -217,7 +217,7 @@ def test_killed_during_a_training_the_rerun_goes_on_from_its_checkpoint(referenc
     store = SweepStore(out)
     st = store.status()
     assert st.agents["training"], "no training was in flight"
-    before = sum(store.agent_progress(e["agent_id"])["step"] for e in st.agents["training"]) \
+    before = sum(store.agents.progress(e["agent_id"])["step"] for e in st.agents["training"]) \
         + 600 * len(st.agents["trained"])  # a training's checkpoint is at its log's last row
     assert before > 0
     res, sw = sweep(spec, out)
@@ -226,8 +226,8 @@ def test_killed_during_a_training_the_rerun_goes_on_from_its_checkpoint(referenc
     assert (out / "results.csv").read_bytes() == (ref / "results.csv").read_bytes()
     for aid in sw.agents:  # and the agents themselves are the uninterrupted ones
         for name in ("policy.pt", "best.pt", "log.csv", "eval.csv"):
-            a = (store.agent_dir(aid) / name).read_bytes()
-            b = (SweepStore(ref).agent_dir(aid) / name).read_bytes()
+            a = (store.agents.dir(aid) / name).read_bytes()
+            b = (SweepStore(ref).agents.dir(aid) / name).read_bytes()
             assert a == b or name == "log.csv" and _without_rate(a) == _without_rate(b), (aid, name)
     assert not [f for f in out.rglob("*") if is_temporary(f.name)]
 
@@ -249,4 +249,24 @@ def test_the_learned_study_is_the_same_bytes_on_every_backend(tmp_path):
     assert (tmp_path / "pool" / "results.csv").read_bytes() == ref
     ray, rsw = sweep(str(STUDY), tmp_path / "ray", backend="ray", jobs=2)
     assert (tmp_path / "ray" / "results.csv").read_bytes() == ref
-    assert json.loads((rsw.store.agent_dir(next(iter(rsw.agents))) / "agent.json").read_text())["backend"] == "ray"
+    assert json.loads((rsw.store.agents.dir(next(iter(rsw.agents))) / "agent.json").read_text())["backend"] == "ray"
+
+
+def test_a_learned_policy_is_summarised_over_its_training_seeds():
+    """The unit of a learned policy's interval is the training seed (its evaluation seeds nested in it);
+    a baseline's stays the evaluation seed."""
+    from analysis.confidence import t_interval
+    from analysis.sweep.plot import unit_interval
+
+    def rec(policy, seed, train_seed, age):
+        return {"policy": policy, "seed": seed, "train_seed": train_seed, "vary": {"uav.count": 2},
+                "summary": {"ergodic_age": age}}
+
+    ages = {0: (10.0, 11.0, 12.0), 1: (14.0, 15.0, 16.0)}  # training seed -> ages over evaluation seeds 0, 1, 2
+    records = [rec("drl@fa", s, t, a) for t, row in ages.items() for s, a in enumerate(row)]
+    records += [rec("greedy", s, None, a) for s, a in enumerate((9.0, 9.5, 10.0))]
+    iv = unit_interval(records, "ergodic_age", "drl@fa", "uav.count", 2)
+    assert (iv.n, iv.mean) == (2, 13.0)
+    assert iv.half_width == pytest.approx(t_interval([11.0, 15.0]).half_width)  # 12.71 x 2: two units
+    base = unit_interval(records, "ergodic_age", "greedy")
+    assert (base.n, base.mean) == (3, 9.5)

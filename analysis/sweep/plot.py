@@ -1,12 +1,15 @@
 """``desim-uav sweep plot``: each metric against each varied key, one line per policy.
 
-A point is the mean over seeds with a 95 % Student-t band
-(:func:`analysis.confidence.t_interval`). When several keys vary, the plot
-against key k shows the *marginal* effect of k: each seed first averages the
-metric over every combination of the other keys, and the band is taken over
-those per-seed averages (seeds are the independent replications; the other
-keys' values are held to the same design for every point). With no varied
-key, each metric is a bar per policy.
+A point is the mean over independent units with a 95 % Student-t band
+(:func:`analysis.confidence.t_interval`). The unit is the seed for a policy
+that is not learned, and the training seed for a learned one (``drl@P``): each
+agent's runs are first averaged over its evaluation seeds, which are nested in
+it, so the band says how much another training would move the point. When
+several keys vary, the plot against key k shows the *marginal* effect of k:
+each unit first averages the metric over every combination of the other keys,
+and the band is taken over those per-unit averages (the other keys' values
+are held to the same design for every point). With no varied key, each metric
+is a bar per policy.
 """
 
 from __future__ import annotations
@@ -34,17 +37,29 @@ def _numeric(values) -> bool:
     return all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
 
 
-def marginal(records: list[dict[str, Any]], metric: str, key: str, value: Any, policy: str):
-    """The t-interval over seeds of the metric at ``key = value``, averaged over the other keys."""
-    per_seed: dict[int, list[float]] = defaultdict(list)
+def unit(record: dict[str, Any]) -> int:
+    """The independent unit a run belongs to: its training seed if it is learned, else its seed."""
+    return record["seed"] if record.get("train_seed") is None else record["train_seed"]
+
+
+def unit_interval(records: list[dict[str, Any]], metric: str, policy: str, key: str | None = None,
+                  value: Any = None):
+    """The t-interval over units (:func:`unit`) of ``policy``'s metric (at ``key = value`` when given),
+    each unit's runs averaged first."""
+    per_unit: dict[int, list[float]] = defaultdict(list)
     for r in records:
-        if r["policy"] == policy and _key(r["vary"][key]) == _key(value):
+        if r["policy"] == policy and (key is None or _key(r["vary"][key]) == _key(value)):
             v = r["summary"].get(metric)
             if v is not None:
-                per_seed[r["seed"]].append(float(v))
-    if not per_seed:
+                per_unit[unit(r)].append(float(v))
+    if not per_unit:
         return None
-    return t_interval([sum(v) / len(v) for v in per_seed.values()])
+    return t_interval([sum(v) / len(v) for v in per_unit.values()])
+
+
+def marginal(records: list[dict[str, Any]], metric: str, key: str, value: Any, policy: str):
+    """The t-interval over units of the metric at ``key = value``, averaged over the other keys."""
+    return unit_interval(records, metric, policy, key, value)
 
 
 def plot_sweep(root: str | Path, metrics=DEFAULT_METRICS, out: str | Path | None = None) -> list[Path]:
@@ -68,7 +83,9 @@ def plot_sweep(root: str | Path, metrics=DEFAULT_METRICS, out: str | Path | None
         else:
             fig = _bars(records, metric, label, scale, policies)
         n_seeds = len({r["seed"] for r in records})
-        fig.suptitle(f"{label}: mean over {n_seeds} seeds, 95% t-interval")
+        n_train = len({r["train_seed"] for r in records if r.get("train_seed") is not None})
+        over = f"{n_seeds} seeds" + (f" (learned policies: {n_train} training seeds)" if n_train else "")
+        fig.suptitle(f"{label}: mean over {over}, 95% t-interval")
         fig.tight_layout()
         written += save_figure(fig, out / metric)
     return written
@@ -102,10 +119,7 @@ def _lines(records, metric, label, scale, policies, vary):
 
 def _bars(records, metric, label, scale, policies):
     fig, ax = plt.subplots(figsize=(1.2 * len(policies) + 3, 4))
-    ivs = []
-    for policy in policies:
-        vals = [r["summary"][metric] for r in records if r["policy"] == policy and r["summary"].get(metric) is not None]
-        ivs.append(t_interval(vals) if vals else None)
+    ivs = [unit_interval(records, metric, policy) for policy in policies]
     names = [p for p, iv in zip(policies, ivs, strict=True) if iv is not None]
     ivs = [iv for iv in ivs if iv is not None]
     ax.bar(names, [iv.mean * scale for iv in ivs], yerr=[iv.half_width * scale for iv in ivs], capsize=4)

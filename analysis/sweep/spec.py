@@ -116,7 +116,7 @@ class RunSpec:
 
     def task(self, agent_files: dict[str, bytes] | None = None) -> dict[str, Any]:
         """The plain dict a worker needs (picklable, no paths but a run folder's); a learned policy's run
-        carries its agent's weights, ``agent_files`` (:meth:`analysis.sweep.store.SweepStore.policy_files`)."""
+        carries its agent's weights, ``agent_files`` (:meth:`analysis.sweep.agents.AgentStore.policy_files`)."""
         return {
             "kind": "run",
             "agent_files": agent_files,

@@ -39,10 +39,11 @@ from typing import Any
 
 import numpy as np
 
+from analysis.sweep.agents import TO_DO, TRAINED, TRAINING, AgentStore, agent_entry, read_json
 from analysis.sweep.spec import RunSpec, SweepSpec
 from analysis.sweep.training import AgentSpec
 from desim_uav import __version__
-from desim_uav.atomic import atomic_path, atomic_write_bytes, atomic_write_text, is_temporary
+from desim_uav.atomic import atomic_path, atomic_write_text, is_temporary
 from desim_uav.errors import DesimError
 from desim_uav.metrics import SUMMARY_METRICS
 from desim_uav.recorder import atomic_savez
@@ -52,12 +53,6 @@ from desim_uav.recorder import atomic_savez
 PINNED = ("desim_uav", "numpy", "scipy", "simpy", "networkx", "torch")
 LIBRARIES = ("numpy", "scipy", "simpy", "torch", "networkx", "matplotlib", "rich", "ray")
 LABEL_COLUMNS = ("run_id", "policy", "predictor", "seed", "slots", "train_seed", "agent_id")
-#: an agent's files a run needs to act (the rest, checkpoint.pt above all, only a training does)
-POLICY_FILES = ("best.pt", "policy.pt", "config.json", "scenario.toml")
-#: written last, so a checkpoint on disk never runs ahead of the log it truncates on resume
-CHECKPOINT = "checkpoint.pt"
-AGENT_DONE = "agent.json"
-TRAINED, TRAINING, TO_DO = "trained", "training", "to do"
 
 
 def _json(obj: Any) -> str:
@@ -119,7 +114,7 @@ class SweepStore:
         self.runs = self.root / "runs"
         self.manifest_path = self.root / "manifest.json"
         self.csv_path = self.root / "results.csv"
-        self.agents = self.root / "agents"
+        self.agents = AgentStore(self.root / "agents")
         self._manifest: dict[str, Any] | None = None
 
     # -- manifest -----------------------------------------------------------------
@@ -183,7 +178,7 @@ class SweepStore:
         }
         agents = _agents(plan)
         if agents:
-            manifest["agents"] = [_agent_entry(a) for a in agents.values()]
+            manifest["agents"] = [agent_entry(a) for a in agents.values()]
         try:
             atomic_write_text(self.manifest_path, _json(manifest) + "\n")
             self.runs.mkdir(exist_ok=True)
@@ -211,8 +206,7 @@ class SweepStore:
     def _remove_temporaries(self) -> None:
         """Temporaries of the atomic writer that a killed driver left (only a live writer holds
         one otherwise, and one driver writes a folder at a time)."""
-        folders = [self.root, self.runs, *(p for p in self.agents.iterdir() if p.is_dir())] \
-            if self.agents.is_dir() else [self.root, self.runs]
+        folders = [self.root, self.runs, *self.agents.folders()]
         for folder in folders:
             for f in folder.iterdir():
                 if f.is_file() and is_temporary(f.name):
@@ -228,7 +222,7 @@ class SweepStore:
                 shutil.move(str(f), dest / "runs" / f.name)
                 moved += 1
         keep_agents = set(keep_agents or ())
-        for f in sorted(self.agents.iterdir()) if self.agents.exists() else []:
+        for f in sorted(self.agents.root.iterdir()) if self.agents.root.exists() else []:
             if f.name.split(".")[0] not in keep_agents:
                 (dest / "agents").mkdir(parents=True, exist_ok=True)
                 shutil.move(str(f), dest / "agents" / f.name)
@@ -236,7 +230,7 @@ class SweepStore:
         with atomic_path(dest / "manifest.json") as tmp:
             shutil.copy2(self.manifest_path, tmp)
         kept = sum(1 for f in self.runs.glob("*.npz"))
-        agents = f" and {sum(self.is_trained(a) for a in keep_agents)} trained agents" if keep_agents else ""
+        agents = f" and {sum(self.agents.is_trained(a) for a in keep_agents)} trained agents" if keep_agents else ""
         return (f"spec changed (--force): kept {kept} finished runs{agents} the new spec shares, "
                 f"moved {moved} files to {dest}")
 
@@ -279,7 +273,7 @@ class SweepStore:
         atomic_write_text(self.error_path(run.run_id), _json(record) + "\n")
 
     def error(self, rid: str) -> dict[str, Any] | None:
-        return _read_json(self.error_path(rid))
+        return read_json(self.error_path(rid))
 
     def record(self, rid: str) -> dict[str, Any] | None:
         """A finished run's record (labels and summary), or None if it is not done or unreadable."""
@@ -293,68 +287,6 @@ class SweepStore:
         with np.load(self.run_path(rid), allow_pickle=False) as z:
             return {k[len("series_"):]: z[k] for k in z.files if k.startswith("series_")}
 
-    # -- agents ---------------------------------------------------------------------
-    def agent_dir(self, aid: str) -> Path:
-        return self.agents / aid
-
-    def agent_error_path(self, aid: str) -> Path:
-        return self.agents / f"{aid}.error.json"
-
-    def is_trained(self, aid: str) -> bool:
-        return (self.agent_dir(aid) / AGENT_DONE).exists()
-
-    def agent_state(self, aid: str) -> str:
-        """:data:`TRAINED`, :data:`TRAINING` (a checkpoint to go on from) or :data:`TO_DO`."""
-        if self.is_trained(aid):
-            return TRAINED
-        return TRAINING if (self.agent_dir(aid) / CHECKPOINT).exists() else TO_DO
-
-    def agent_files(self, aid: str, names: tuple[str, ...] | None = None) -> dict[str, bytes]:
-        """The agent folder's files (``names`` only, where given), name -> bytes; none before its first stretch."""
-        folder = self.agent_dir(aid)
-        if not folder.is_dir():
-            return {}
-        return {p.name: p.read_bytes() for p in sorted(folder.iterdir())
-                if p.is_file() and p.name != AGENT_DONE and not is_temporary(p.name)
-                and (names is None or p.name in names)}
-
-    def policy_files(self, aid: str) -> dict[str, bytes]:
-        """What a run of the agent needs to act: its weights (``best.pt`` or ``policy.pt``), settings, scenario."""
-        return self.agent_files(aid, POLICY_FILES)
-
-    def write_agent(self, agent: AgentSpec, result: dict[str, Any], attempts: int, backend: str) -> bool:
-        """Write what a training stretch returned; returns whether the agent is trained."""
-        folder = self.agent_dir(agent.agent_id)
-        folder.mkdir(parents=True, exist_ok=True)
-        files = result["files"]
-        for name in sorted(files, key=lambda n: n == CHECKPOINT):  # the checkpoint last
-            atomic_write_bytes(folder / name, files[name])
-        self.agent_error_path(agent.agent_id).unlink(missing_ok=True)
-        if result["finished"]:
-            record = {**_agent_entry(agent), "host": result["host"], "attempts": attempts, "backend": backend}
-            atomic_write_text(folder / AGENT_DONE, _json(record) + "\n")
-        return bool(result["finished"])
-
-    def write_agent_error(self, agent: AgentSpec, result: dict[str, Any], attempts: int, backend: str) -> None:
-        self.agents.mkdir(exist_ok=True)
-        record = {**_agent_entry(agent), "message": result.get("message") or "unknown error",
-                  "error": result["error"], "attempts": attempts, "host": result.get("host"), "backend": backend}
-        atomic_write_text(self.agent_error_path(agent.agent_id), _json(record) + "\n")
-
-    def agent_error(self, aid: str) -> dict[str, Any] | None:
-        return _read_json(self.agent_error_path(aid))
-
-    def agent_progress(self, aid: str) -> dict[str, Any]:
-        """What the agent folder says so far: the steps of its log and its latest held-out score."""
-        out: dict[str, Any] = {"step": 0, "held_out": None}
-        folder = self.agent_dir(aid)
-        for name, key in (("log.csv", "step"), ("eval.csv", "held_out")):
-            rows = _csv_rows(folder / name)
-            if rows:
-                last = rows[-1]
-                out[key] = int(float(last["step"])) if key == "step" else {k: _number(v) for k, v in last.items()}
-        return out
-
     # -- reading it back ---------------------------------------------------------------
     def status(self) -> Status:
         st = Status([], [], [])
@@ -362,7 +294,7 @@ class SweepStore:
         if man.get("agents"):
             st.agents = {TRAINED: [], TRAINING: [], TO_DO: []}
             for entry in man["agents"]:
-                st.agents[self.agent_state(entry["agent_id"])].append(entry)
+                st.agents[self.agents.state(entry["agent_id"])].append(entry)
         for entry in self.manifest()["plan"]:
             rid = entry["run_id"]
             if self.is_done(rid):
@@ -419,36 +351,8 @@ def _plan_entry(run: RunSpec) -> dict[str, Any]:
     }
 
 
-def _agent_entry(agent: AgentSpec) -> dict[str, Any]:
-    return {"agent_id": agent.agent_id, "policy": agent.policy, "predictor": agent.predictor,
-            "train_seed": agent.train_seed, "steps": agent.steps, "vary": dict(agent.vary)}
-
-
 def _agents(plan: list[RunSpec]) -> dict[str, AgentSpec]:
     from analysis.sweep.spec import agents_of
 
     return agents_of(plan)
 
-
-def _read_json(p: Path) -> dict[str, Any] | None:
-    if not p.exists():
-        return None
-    try:
-        return json.loads(p.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError):
-        return {"error": "unreadable error record", "attempts": 0}
-
-
-def _csv_rows(p: Path) -> list[dict[str, str]]:
-    try:
-        with p.open(newline="") as fh:
-            return list(csv.DictReader(fh))
-    except OSError:
-        return []
-
-
-def _number(v: str) -> Any:
-    try:
-        return float(v)
-    except ValueError:
-        return v
