@@ -136,6 +136,7 @@ def nested(results: list[dict[str, Any]], training_seeds, level: float = 0.95) -
         raise ValueError(f"{len(results)} results for {len(seeds)} training seeds")
     if len(results) == 1:
         return {**results[0], "training_seeds": seeds}
+    results = [_replicated(r) for r in results]
     first = results[0]
     if any([s["seed"] for s in r["replications"]] != [s["seed"] for s in first["replications"]] for r in results):
         raise ValueError("every training seed's agent must be evaluated on the same seeds")
@@ -156,3 +157,14 @@ def nested(results: list[dict[str, Any]], training_seeds, level: float = 0.95) -
     if "_curves" in first:
         out["_curves"] = {k: np.concatenate([r["_curves"][k] for r in results]) for k in first["_curves"]}
     return out
+
+
+def _replicated(result: dict[str, Any]) -> dict[str, Any]:
+    """A one-replication result of ``run_replications`` (its means are the run's values) in the form of several:
+    ``ci95`` and ``replications`` added."""
+    if "ci95" in result:
+        return result
+    keys = [k for k, v in result.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
+            and k not in ("seed", "slots", "n_replications")]
+    return {**result, "ci95": {k: t_interval([result[k]]).as_dict() for k in keys},
+            "replications": [{"seed": result["seed"], **{k: result[k] for k in keys}}]}

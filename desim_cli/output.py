@@ -96,9 +96,10 @@ def print_comparison(results: list[dict[str, Any]], title: str) -> None:
     from rich.table import Table
 
     base = results[0]["policy"]
+    over = " (a '+' family's: over its training seeds)" if any(r.get("per_training_seed") for r in results) else ""
     table = Table(
         title=title,
-        caption=f"mean ± 95% CI half-width over replications; Δ: paired per-seed difference from {base} [95% CI]",
+        caption=f"mean ± 95% CI half-width over replications{over}; Δ: paired per-seed difference from {base} [95% CI]",
     )
     table.add_column("policy", no_wrap=True)
     keys = tuple(SHORT)

@@ -66,7 +66,8 @@ def add_parsers(sub) -> None:
     )
     _common(c, policy=False)
     c.add_argument(
-        "--policies", required=True, type=policy_list, help="comma-separated policies, each optionally name@predictor, e.g. random,tdma,greedy@fa,genie"
+        "--policies", required=True, type=policy_list, help="comma-separated policies, each optionally name@predictor, e.g. random,tdma,greedy@fa,genie; "
+        "RUN_A+RUN_B+RUN_C is one learned policy trained with several seeds (its interval is over them)"
     )
     c.add_argument("--replications", "-r", type=positive_int, default=5, help="replications per policy (default 5)")
     c.add_argument("--warmup", type=nonneg_int, help="slots dropped before metrics (default: sim.warmup)")
@@ -82,6 +83,9 @@ def _resolve(args):
 
     sc = load_scenario(args.scenario)
     for spec in getattr(args, "policies", None) or [args.policy]:
+        if FAMILY in spec:
+            family(spec)
+            continue
         name, pred = parse_policy_spec(spec)
         make_policy(name)  # fail fast on an unknown name
         if pred is not None and pred not in predictor_names():
@@ -92,6 +96,42 @@ def _resolve(args):
     if warmup is not None and warmup >= slots:
         raise DesimError(f"--warmup {warmup} must be smaller than --slots ({slots})")
     return sc, slots, seed
+
+
+#: joins the run folders of one learned policy trained with several seeds: ``compare --policies A+B+C``
+FAMILY = "+"
+
+
+def family(spec: str) -> list[tuple[str, int]]:
+    """The (run folder, training seed) pairs of ``RUN_A+RUN_B+...``: one learned policy over its training seeds."""
+    from policies.dqn.agent import is_run_dir, run_config
+
+    parts = [p for p in spec.split(FAMILY)]
+    bad = [p for p in parts if not p or not is_run_dir(p)]
+    if bad:
+        raise DesimError(f"--policies {spec!r}: {bad[0]!r} is not a trained run folder; '+' joins the run folders "
+                         "of one policy trained with several seeds (e.g. a sweep's agents/<id> folders)")
+    seeds = [int(run_config(p).get("seed", i)) for i, p in enumerate(parts)]
+    if len(set(seeds)) != len(seeds):
+        raise DesimError(f"--policies {spec!r}: two folders were trained with the same seed; join different seeds")
+    return list(zip(parts, seeds, strict=True))
+
+
+def evaluate_policy(sc, spec: str, slots: int, seed: int, replications: int, progress=None, **kw) -> dict:
+    """``run_replications`` for one policy, or for a family ``RUN_A+RUN_B`` (:func:`family`): each folder on the
+    same seeds, summarised with the training seed as the unit (:func:`analysis.confidence.nested`)."""
+    from analysis.confidence import nested
+    from analysis.experiment import run_replications
+
+    if FAMILY not in spec:
+        return run_replications(sc, spec, slots, seed, replications, progress=progress, **kw)
+    members = family(spec)
+    results = []
+    for i, (folder, _) in enumerate(members):
+        cb = (lambda k, base=i * slots * replications: progress(base + k)) if progress else None
+        results.append(run_replications(sc, folder, slots, seed, replications, progress=cb, **kw))
+    label = f"drl@{results[0]['predictor']} seeds " + ",".join(str(s) for _, s in members)  # short, for tables and plots
+    return {**nested(results, [s for _, s in members]), "policy": label, "members": [f for f, _ in members]}
 
 
 def cmd_simulate(args) -> int:
@@ -125,7 +165,6 @@ def cmd_trace(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from analysis.experiment import run_replications
     from analysis.plots import compare_figure, save_figure
     from desim_cli.output import _clean
 
@@ -136,13 +175,14 @@ def cmd_compare(args) -> int:
     except OSError as exc:
         raise DesimError(f"cannot create output folder {str(out)!r}: {exc.strerror}") from None
     results = []
-    total = slots * args.replications * len(args.policies)
+    sizes = [len(p.split(FAMILY)) if FAMILY in p else 1 for p in args.policies]
+    total = slots * args.replications * sum(sizes)
     with slot_progress(total, "compare", enabled=not args.no_progress) as cb:
         for i, name in enumerate(args.policies):
-            base = i * slots * args.replications
+            base = sum(sizes[:i]) * slots * args.replications
             pcb = (lambda k, base=base: cb(base + k)) if cb else None
             results.append(
-                run_replications(
+                evaluate_policy(
                     sc, name, slots, seed, args.replications, progress=pcb, keep_series="first",
                     warmup=args.warmup, predictor=args.predictor,
                 )

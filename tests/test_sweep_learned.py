@@ -270,3 +270,31 @@ def test_a_learned_policy_is_summarised_over_its_training_seeds():
     assert iv.half_width == pytest.approx(t_interval([11.0, 15.0]).half_width)  # 12.71 x 2: two units
     base = unit_interval(records, "ergodic_age", "greedy")
     assert (base.n, base.mean) == (3, 9.5)
+
+
+def test_compare_summarises_a_family_of_run_folders_over_its_training_seeds(reference, tmp_path, capsys):
+    """`compare --policies random,A+B`: the agents of one point and two training seeds as one policy; its
+    interval is over the two seeds' means, and each is what `compare` gives for that folder alone."""
+    from analysis.confidence import t_interval
+
+    _, out, _, sw = reference
+    run = next(r for r in sw.plan if r.agent is not None)
+    folders = sorted({str(SweepStore(out).agents.dir(r.agent_id)) for r in sw.plan
+                      if r.agent is not None and r.vary == run.vary}, key=lambda f: f)
+    assert len(folders) == 2
+    sc = tmp_path / "point.toml"
+    sc.write_text(run.scenario_toml)
+    args = ["compare", "-s", str(sc), "--slots", "200", "--replications", "2", "--seed", "3", "--json", "--no-progress"]
+    assert main([*args, "--policies", "random," + "+".join(folders), "--out", str(tmp_path / "c")]) == 0
+    random, fam = json.loads(capsys.readouterr().out)
+    alone = []
+    for f in folders:
+        assert main([*args, "--policies", f, "--out", str(tmp_path / "one")]) == 0
+        alone.append(json.loads(capsys.readouterr().out)[0]["ergodic_age"])
+    seeds = [json.loads((Path(f) / "config.json").read_text())["seed"] for f in folders]
+    assert fam["training_seeds"] == seeds and fam["per_training_seed"]["ergodic_age"] == pytest.approx(alone)
+    assert fam["ergodic_age"] == pytest.approx(sum(alone) / 2)
+    assert fam["ci95"]["ergodic_age"]["half_width"] == pytest.approx(t_interval(alone).half_width)
+    assert [r["seed"] for r in fam["replications"]] == [r["seed"] for r in random["replications"]] == [3, 4]
+    assert main([*args, "--policies", f"{folders[0]}+{tmp_path}", "--out", str(tmp_path / "bad")]) == 2
+    assert "is not a trained run folder" in capsys.readouterr().err
