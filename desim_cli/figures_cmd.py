@@ -28,7 +28,7 @@ def add_parser(sub) -> None:
         "agents are cached in OUT/agents and evaluations in OUT/evals: a rerun reuses them, and an "
         "interrupted run resumes from the agents' last checkpoints. Every agent the figures need (one per "
         "setting and training seed) is trained first, through the scheduler of `desim-uav sweep` (--jobs N, "
-        "--backend ray), into OUT/agents/<id>/.\n\nprofiles (estimated times from "
+        "--backend ray), into OUT/agents/<id>/, and so is every evaluation of Figs. 8 and 9 (into OUT/evals).\n\nprofiles (estimated times from "
         "measured per-step costs; `smoke` takes seconds):\n  "
         + "\n  ".join(describe(p) for p in PROFILES.values())
         + "\n\nsmoke only exercises the code; quick is what docs/REPRODUCTION.md shows (with the quick run's "
@@ -49,8 +49,8 @@ def add_parser(sub) -> None:
     f.add_argument("--only", type=_names, default=None,
                    help=f"comma-separated subset of {','.join(FIGURES)} (default: all)")
     f.add_argument("--jobs", "-j", type=positive_int, default=1,
-                   help="train the agents on N worker processes, or N local Ray CPUs (default 1: in this process); "
-                   "the evaluations run in this process")
+                   help="train the agents and run Figs. 8 and 9's evaluations on N worker processes, or N local Ray "
+                   "CPUs (default 1: in this process); the scripts then read them from OUT")
     f.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="where the agents train: a local process pool (default) or Ray tasks, as `desim-uav sweep`")
     f.add_argument("--address", help="Ray cluster address (ray.init(address=...)); needs --backend ray")

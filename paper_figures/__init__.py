@@ -42,21 +42,53 @@ def agent_specs(profile, names) -> list:
     return list({a.agent_id: a for a in specs}.values())
 
 
+def eval_requests(profile, names, out_dir: Path) -> list:
+    """Every evaluation of Figs. 8 and 9 among ``names`` (:class:`paper_figures.eval_cache.Request`), as the
+    scripts ask :func:`paper_figures.eval_cache.evaluate` for them."""
+    from paper_figures import agent_cache
+    from paper_figures.eval_cache import request
+    from paper_figures.style import BASELINES
+
+    agents = agent_cache.store(out_dir)
+    out = []
+
+    def learned(sc, predictor, slots, reps):
+        for s in profile.train_seeds:
+            a = agent_cache.spec(profile, sc, predictor, s)
+            folder = agents.dir(a.agent_id)
+            out.append(request(sc, str(folder), slots, profile.eval_seed, reps, folder.name, a.agent_id))
+
+    base = agent_cache.scenario_for(profile)
+    if "fig8" in names:
+        out += [request(base, b, profile.eval_slots, profile.eval_seed, profile.replications, b) for b in BASELINES]
+        for p in profile.drl_predictors:
+            learned(base, p, profile.eval_slots, profile.replications)
+    if "fig9" in names:
+        for p in profile.fig9_predictors:
+            for z in profile.zeta_grid:
+                learned(agent_cache.scenario_for(profile, z), p, profile.eval_slots, profile.fig9_replications)
+        out += [request(base, b, profile.eval_slots, profile.eval_seed, profile.fig9_replications)
+                for b in BASELINES]
+    return out
+
+
 def run_all(profile, out_dir: str | Path, only=None, progress=None, backend=None) -> dict[str, list[Path]]:
     """Run the figure scripts (all, or ``only`` those named) and return the files each wrote.
 
-    Every agent they need is trained first, on ``backend`` (:func:`analysis.sweep.backends.make_backend`;
-    default: in this process). Each script's wall time, and the agents', goes to ``OUT/timings.json``
-    (:mod:`paper_figures.timings`).
+    Every agent they need is trained first, and every evaluation of Figs. 8 and 9 run, on ``backend``
+    (:func:`analysis.sweep.backends.make_backend`; default: in this process), one scheduler for both
+    (an agent's evaluations start once it is trained). Each script's wall time, and that work's as
+    ``agents``, goes to ``OUT/timings.json`` (:mod:`paper_figures.timings`).
     """
     names = check_names(only) if only else list(FIGURES)
     import time
 
-    from paper_figures import agent_cache, timings
+    from paper_figures import eval_cache, timings
     from paper_figures.runner import OVERALL, report
 
     started = time.time()
-    agent_cache.train_all(agent_specs(profile, names), Path(out_dir), backend, progress)
+    eval_cache.run_ahead(agent_specs(profile, names), eval_requests(profile, names, Path(out_dir)), Path(out_dir),
+                         backend, progress)
     timings.record(Path(out_dir), "agents", started, time.time(), profile.name)
     written: dict[str, list[Path]] = {}
     for i, name in enumerate(names):

@@ -73,7 +73,6 @@ def train_all(specs: list[AgentSpec], out_dir: Path, backend=None, progress: Pro
     from analysis.sweep.backends import InProcess
     from analysis.sweep.scheduler import TRAIN, Scheduler
     from analysis.sweep.store import versions
-    from desim_uav.errors import DesimError
 
     agents = store(out_dir)
     todo = [a for a in {s.agent_id: s for s in specs}.values() if not agents.is_trained(a.agent_id)]
@@ -88,7 +87,14 @@ def train_all(specs: list[AgentSpec], out_dir: Path, backend=None, progress: Pro
 
     Scheduler(agents, backend, versions()).run(todo, [], run_task=None, done=None, failed=None,
                                                           progress=tell if progress else None)
-    bad = [a for a in todo if not agents.is_trained(a.agent_id)]
+    check_trained(agents, todo)
+
+
+def check_trained(agents: AgentStore, specs: list[AgentSpec]) -> None:
+    """One line naming the first agent of ``specs`` that did not finish training, and how many did not."""
+    from desim_uav.errors import DesimError
+
+    bad = [a for a in specs if not agents.is_trained(a.agent_id)]
     if bad:
         err = agents.error(bad[0].agent_id) or {}
         raise DesimError(f"{len(bad)} agents failed to train, e.g. {bad[0].policy} seed {bad[0].train_seed}: "

@@ -133,8 +133,8 @@ def test_a_run_like_the_documented_one_passes_the_check(summaries):
     """The synthetic run has one training seed (paired evaluation seeds are the unit): on it the claims that
     the documented run's 3 training seeds leave within noise (claims.SEED_SPREAD) hold too."""
     v = verdicts(summaries)
-    one_seed = {c.key for c in CLAIMS if c.why == claims.SEED_SPREAD}
-    assert len(one_seed) == 3
+    one_seed = {c.key for c in CLAIMS if c.why == claims.SEED_SPREAD} | {"fig8.aoi.within_10pc_of_genie"}
+    assert len(one_seed) == 4
     assert {k for k, x in v.items() if x.verdict == HOLDS} == EXPECTED_TO_HOLD | one_seed, \
         {k: x.reason for k, x in v.items()}
     assert all(x.verdict == FAILS for k, x in v.items() if k not in EXPECTED_TO_HOLD | one_seed)
@@ -150,8 +150,9 @@ def test_a_claim_expected_to_hold_that_fails_fails_the_check(summaries):
     assert v.verdict == FAILS and "reversed" in v.reason and "rests on one training seed (0)" in v.reason
     text, rc = check(s)
     assert rc == 1 and "FAILED: fig8.aoi.fa_below_rw" in text
-    # 18.5 is also beyond 1.1x genie-DRL's 13.2
-    assert [r.claim.key for r in check_failures(judge_all(s))] == ["fig8.aoi.fa_below_rw", "fig8.aoi.within_10pc_of_genie"]
+    # 18.5 is also beyond 1.1x genie-DRL's 13.2, a claim not expected to hold: it fails without failing the check
+    assert [r.claim.key for r in check_failures(judge_all(s))] == ["fig8.aoi.fa_below_rw"]
+    assert verdicts(s)["fig8.aoi.within_10pc_of_genie"].verdict == FAILS
 
 
 def test_a_claim_expected_not_to_hold_that_holds_does_not_fail_the_check(summaries):

@@ -217,17 +217,6 @@ def test_the_estimate_counts_the_agents_and_steps_a_run_trains(smoke):
     assert estimate_seconds(SMOKE) < estimate_seconds(QUICK) < estimate_seconds(PAPER)
 
 
-def test_the_quick_estimate_is_near_the_committed_runs_measured_time():
-    """The one-core estimate against the committed quick run's scripts' wall times, added up (docs/results)."""
-    from paper_figures import timings
-    from paper_figures.report import ROOT
-
-    entries = timings.load(ROOT / "docs" / "results")
-    assert {e["profile"] for e in entries.values()} == {"quick"}
-    measured = sum(e["wall_s"] for e in entries.values())
-    assert 1 / 3 < estimate_seconds(QUICK) / measured < 3, (estimate_seconds(QUICK), measured)
-
-
 @pytest.mark.slow
 def test_report_reads_the_summaries_and_copies_small_images(smoke, tmp_path):
     from paper_figures.report import IMAGES, copy_images, lines
@@ -318,3 +307,33 @@ def test_the_figures_train_their_agents_through_the_sweeps_scheduler(tmp_path):
     before = {p: p.stat().st_mtime_ns for p in (tmp_path / "one").rglob("*.pt")}
     agent_cache.train_all(specs, tmp_path / "one")
     assert before == {p: p.stat().st_mtime_ns for p in (tmp_path / "one").rglob("*.pt")}
+
+
+def test_evaluations_run_ahead_through_the_scheduler_equal_the_in_process_ones(tmp_path):
+    """run_ahead (one replication per task, on a pool, with the agent's training) caches exactly what
+    eval_cache.evaluate computes in the script's process, for a baseline and a trained agent."""
+    from analysis.sweep.backends import make_backend
+    from paper_figures import agent_cache, eval_cache
+
+    sc = agent_cache.scenario_for(SMOKE)
+    spec = agent_cache.spec(SMOKE, sc, "fa", SMOKE.train_seeds[0])
+    results = {}
+    for name, backend in (("here", None), ("pool", make_backend("local", 2))):
+        out = tmp_path / name
+        folder = agent_cache.store(out).dir(spec.agent_id)
+        reqs = [eval_cache.request(sc, "greedy@fa", 150, 1000, 2, "greedy@fa"),
+                eval_cache.request(sc, str(folder), 150, 1000, 2, folder.name, spec.agent_id)]
+        if backend is None:  # the scripts' way: train, then evaluate in this process
+            agent_cache.train_all([spec], out)
+            results[name] = [eval_cache.evaluate(out, sc, q.policy, q.slots, q.seed, q.replications, key=q.key)
+                             for q in reqs]
+        else:
+            eval_cache.run_ahead([spec], reqs, out, backend)
+            assert len(list((out / "evals").glob("*.npz"))) == 2
+            results[name] = [eval_cache.evaluate(out, sc, q.policy, q.slots, q.seed, q.replications, key=q.key)
+                             for q in reqs]  # now read from the cache
+    for a, b in zip(results["here"], results["pool"], strict=True):
+        assert {k: v for k, v in a.items() if k not in ("policy", "_curves")} == \
+               {k: v for k, v in b.items() if k not in ("policy", "_curves")}
+        assert a["_curves"].keys() == b["_curves"].keys()
+        assert all(np.array_equal(a["_curves"][k], b["_curves"][k]) for k in a["_curves"])

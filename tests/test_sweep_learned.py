@@ -298,3 +298,25 @@ def test_compare_summarises_a_family_of_run_folders_over_its_training_seeds(refe
     assert [r["seed"] for r in fam["replications"]] == [r["seed"] for r in random["replications"]] == [3, 4]
     assert main([*args, "--policies", f"{folders[0]}+{tmp_path}", "--out", str(tmp_path / "bad")]) == 2
     assert "is not a trained run folder" in capsys.readouterr().err
+
+
+def test_an_lstm_drl_agent_does_not_depend_on_what_its_process_trained_before(tmp_path):
+    """The online LSTM is trained once per traffic model and process; training it must not move torch's
+    global generator, or an LSTM-DRL agent would differ between a fresh worker and one that had the LSTM
+    cached (so between --jobs 1 and --jobs 2)."""
+    import desim_uav.prediction.lstm as lstm
+    from analysis.sweep.worker import execute
+    from desim_uav.scenario import dump_toml, load_scenario
+
+    sc = load_scenario("paper").override({"observation.lstm_train_slots": 1024})
+    from analysis.sweep.training import TrainSettings, make_agent
+
+    train = TrainSettings("tuned", 400, (0, 1), {"learning_starts": 100, "horizon": 100})
+    first, second = (make_agent("drl@lstm", dump_toml(sc, with_docs=False), (), train, s) for s in (0, 1))
+    lstm._CACHE.clear()
+    alone = execute(second.task({}))  # a fresh process: the LSTM is trained for this agent
+    lstm._CACHE.clear()
+    execute(first.task({}))
+    after = execute(second.task({}))  # the LSTM cached by another agent's training
+    assert alone["finished"] and after["finished"]
+    assert alone["files"]["policy.pt"] == after["files"]["policy.pt"]

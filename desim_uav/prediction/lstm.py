@@ -320,8 +320,9 @@ class LstmPredictor:
 
     At :meth:`reset` it trains (once per distinct traffic model, cached in the
     process) on ``train_slots`` slots of activity drawn from the world's own
-    model with the ``predictor`` stream, so the simulated trace itself is never
-    used for training. It hands on the predicted activity vector W(t), 1 where
+    model with the ``predictor`` stream of its layout seed (the scenario's seed
+    with a fixed world), so the simulated trace itself is never used for
+    training and the model does not depend on which run trained it first. It hands on the predicted activity vector W(t), 1 where
     P(w_d(t) = 1) > 0.5 (the paper's LSTM-DRL state, Sec. V-A.1), or with
     ``observation.lstm_output = "probability"`` the probabilities themselves.
     The model's own recurrence always runs on probabilities.
@@ -344,16 +345,22 @@ class LstmPredictor:
         # the paper's LSTM-DRL state is the predicted activity vector W(t); probabilities are the option
         self.binary = world.scenario.observation.lstm_output == "binary"
         ev = world.scenario.events
+        # the training trace is a function of the traffic model alone (its layout seed, the scenario's with a
+        # fixed world), never of the run seed: the model a run gets must not depend on which run of the
+        # process trained it first
         key = (world.eps_on.tobytes(), world.eps_off.tobytes(), world.activation.tobytes(), ev.holding,
-               ev.holding_cv, n, self.config.seed)
+               ev.holding_cv, n, self.config.seed, world.layout_seed)
         model = _CACHE.get(key)
         if model is None:
             from desim_uav.prediction.synthetic import sample_activity
 
-            w, _ = sample_activity(world.eps_on, world.eps_off, world.activation, n, world.seed,
+            w, _ = sample_activity(world.eps_on, world.eps_off, world.activation, n, world.layout_seed,
                                    holding=ev.holding, holding_cv=ev.holding_cv)
-            model = LstmModel(world.n_devices, self.config)
-            model.fit(w)
+            # the model seeds torch's global generator: fork it, so that whatever runs in this process after
+            # (a DQN's training) sees the same random stream whether this model was trained here or cached
+            with torch.random.fork_rng(devices=[]):
+                model = LstmModel(world.n_devices, self.config)
+                model.fit(w)
             _CACHE[key] = model
         self.model = model
         self._raw = model.start()
