@@ -68,25 +68,31 @@ def store(out_dir: Path) -> AgentStore:
     return AgentStore(Path(out_dir) / "agents")
 
 
-def train_all(specs: list[AgentSpec], out_dir: Path, backend=None, progress: Progress | None = None) -> None:
-    """Train every agent of ``specs`` that is not trained yet, on ``backend`` (default: in this process)."""
+def train_all(specs: list[AgentSpec], out_dir: Path, backend=None, progress: Progress | None = None,
+              runs: list | None = None, run_label: str = "", run_task=None, done=None, failed=None) -> None:
+    """Train every agent of ``specs`` that is not trained yet, on ``backend`` (default: in this process).
+
+    ``runs`` go through the same scheduler with ``run_task``, ``done`` and ``failed``
+    (:meth:`analysis.sweep.scheduler.Scheduler.run`), each as soon as its agent is trained; their progress
+    is reported as ``run_label``.
+    """
     from analysis.sweep.backends import InProcess
     from analysis.sweep.scheduler import TRAIN, Scheduler
     from analysis.sweep.store import versions
 
     agents = store(out_dir)
     todo = [a for a in {s.agent_id: s for s in specs}.values() if not agents.is_trained(a.agent_id)]
+    runs = runs or []
     backend = backend or InProcess()
-    if not todo:
+    if not todo and not runs:
         backend.close()
         return
 
     def tell(kind: str, done: int, total: int) -> None:
-        if kind == TRAIN:
-            report(progress, TRAIN_LABEL, done, total)
+        report(progress, TRAIN_LABEL if kind == TRAIN else run_label, done, total)
 
-    Scheduler(agents, backend, versions()).run(todo, [], run_task=None, done=None, failed=None,
-                                                          progress=tell if progress else None)
+    Scheduler(agents, backend, versions()).run(todo, runs, run_task=run_task, done=done, failed=failed,
+                                               progress=tell if progress else None)
     check_trained(agents, todo)
 
 

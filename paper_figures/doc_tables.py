@@ -73,9 +73,9 @@ def walltime(s: dict) -> str:
         return (f"The `{', '.join(profile)}` summaries come from {sittings} sittings{on}; "
                 f"their scripts' wall times add up to {num(wall, 0)} s: " + ", ".join(parts) + ".")
     how = "one process" if len(procs) == 1 else f"{len(procs)} processes side by side: " + " beside ".join(parts)
-    return (f"Measured wall time of the last sitting of the `{', '.join(profile)}` run these numbers come from "
-            f"({day}{on}): **{num(wall, 0)} s** ({wall / 60:.0f} min) for the whole set, as {how} (agents and "
-            "evaluations an earlier sitting left in the output folder are reused, not redone).")
+    return (f"Measured wall time of the `{', '.join(profile)}` run these numbers come from, as `timings.json` "
+            f"records its last sitting ({day}{on}): **{num(wall, 0)} s** ({wall / 60:.0f} min) for the whole set, "
+            f"as {how}; agents and evaluations already in the output folder are read, not recomputed.")
 
 
 # --- traffic prediction (Fig. 4a, Table II) ------------------------------------------------------------

@@ -137,20 +137,11 @@ def run_ahead(agents: list, requests: list[Request], out_dir: Path, backend=None
               progress: Progress | None = None) -> None:
     """Train ``agents`` (:class:`analysis.sweep.training.AgentSpec`) that are not trained and compute every
     request not cached yet, on ``backend`` (default: in this process), one scheduler for both."""
-    from analysis.sweep.backends import InProcess
-    from analysis.sweep.scheduler import TRAIN, Scheduler
-    from analysis.sweep.store import versions
     from desim_uav.errors import DesimError
-    from paper_figures.agent_cache import TRAIN_LABEL, check_trained, store
+    from paper_figures.agent_cache import train_all
 
-    agent_store = store(out_dir)
-    todo = [a for a in {s.agent_id: s for s in agents}.values() if not agent_store.is_trained(a.agent_id)]
     pending = [q for q in {q.stem: q for q in requests}.values() if _read(out_dir, q) is None]
     reps = [_Replication(q, r) for q in pending for r in range(q.replications)]
-    backend = backend or InProcess()
-    if not todo and not reps:
-        backend.close()
-        return
     got: dict[str, dict[int, dict]] = {q.stem: {} for q in pending}
     failures: list[str] = []
 
@@ -164,11 +155,7 @@ def run_ahead(agents: list, requests: list[Request], out_dir: Path, backend=None
     def failed(rep: _Replication, res: dict, tries: int) -> None:
         failures.append(f"{rep.req.key} seed {rep.req.seed + rep.r}: {res.get('message') or 'unknown error'}")
 
-    def tell(kind: str, n: int, total: int) -> None:
-        report(progress, TRAIN_LABEL if kind == TRAIN else EVAL_LABEL, n, total)
-
-    Scheduler(agent_store, backend, versions()).run(todo, reps, run_task=lambda rep, files: rep.task(files),
-                                                   done=done, failed=failed, progress=tell if progress else None)
-    check_trained(agent_store, todo)
+    train_all(agents, out_dir, backend, progress, runs=reps, run_label=EVAL_LABEL,
+              run_task=lambda rep, files: rep.task(files), done=done, failed=failed)
     if failures:
         raise DesimError(f"{len(failures)} evaluation runs failed, e.g. {failures[0]}")
