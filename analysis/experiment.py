@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from analysis.confidence import aggregate
+from desim_uav.lockstep import MAX_BATCH, batches, simulate_many
 from desim_uav.metrics import series, summarize
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import simulate
@@ -70,18 +71,20 @@ def run_replications(
     summaries = []
     kept: dict[str, list] = {}
     used_predictor = None
-    for r in range(replications):
-        base = r * n
-        cb = (lambda k, base=base: progress(base + k)) if progress else None
-        rec, summ = run_once(sc, pol, n, seed + r, progress=cb, warmup=warmup, predictor=pred)
-        used_predictor = rec.meta["predictor"]
-        summ = {"seed": seed + r, **summ}
-        summaries.append(summ)
-        if keep_series == "all" or (keep_series == "first" and r == 0):
-            for key, values in series(rec, warmup).items():
-                kept.setdefault(key, []).append(values)
+    # a policy that decides for a batch runs MAX_BATCH replications side by side (desim_uav.lockstep: the same
+    # records); any other, one at a time
+    chunk = MAX_BATCH if batches(pol) else 1
+    for first in range(0, replications, chunk):
+        seeds = [seed + r for r in range(first, min(first + chunk, replications))]
+        cb = (lambda k, base=first * n: progress(base + k)) if progress else None
+        for r, rec in enumerate(simulate_many(sc, pol, n, seeds, predictor=pred, progress=cb), start=first):
+            used_predictor = rec.meta["predictor"]
+            summaries.append({"seed": seed + r, **summarize(rec, warmup)})
+            if keep_series == "all" or (keep_series == "first" and r == 0):
+                for key, values in series(rec, warmup).items():
+                    kept.setdefault(key, []).append(values)
         if progress:
-            progress(base + n)
+            progress(first * n + len(seeds) * n)
     out: dict[str, Any] = {
         "scenario": sc.name,
         "policy": policy if isinstance(policy, str) else getattr(policy, "name", type(policy).__name__),

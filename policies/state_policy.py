@@ -35,6 +35,11 @@ class StatePolicy(Policy):
         marks the actions the environment's mask forbids."""
         raise NotImplementedError
 
+    def choose_batch(self, xs: np.ndarray, invalid: np.ndarray) -> np.ndarray:
+        """:meth:`choose` for a batch of states (B, n) and masks (B, n_actions); a subclass that scores a
+        batch in one call overrides it (the DQN: one forward pass)."""
+        return np.array([self.choose(x, inv) for x, inv in zip(xs, invalid, strict=True)], dtype=np.int64)
+
     def _reset(self, context: PolicyContext) -> None:
         sc = context.scenario
         self._layout = StateLayout(context.n_devices, context.n_uavs)
@@ -47,16 +52,30 @@ class StatePolicy(Policy):
         self._D, self._U = context.n_devices, context.n_uavs
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
-        taken: list[int] = []
-        moves: list[int] = []
-        rows = []
-        shared = encode_shared(obs, *self._enc)
+        return self._decide([obs], lambda xs, invalid: [self.choose(xs[0], invalid[0])])[0]
+
+    def predict_batch(self, observations: list[Observation]) -> list[np.ndarray]:
+        """The (U, 2) actions of several runs' current slots, one :meth:`choose_batch` per UAV turn
+        (:func:`desim_uav.lockstep.simulate_many`); each equal to :meth:`predict` of its observation."""
+        if not self.privileged:
+            observations = [o.without_truth() if o.active is not None else o for o in observations]
+        return self._decide(observations, self.choose_batch)
+
+    def _decide(self, observations: list[Observation], choose) -> list[np.ndarray]:
+        n, cells = len(observations), self._enc[1]
+        taken: list[list[int]] = [[] for _ in range(n)]
+        moves: list[list[int]] = [[] for _ in range(n)]
+        rows = np.empty((n, self._U, 2), dtype=np.int64)
+        shared = [encode_shared(obs, *self._enc) for obs in observations]
         for u in range(self._U):
             # as the Gymnasium env builds it: earlier UAVs at their post-move cells, their devices taken
-            x = with_turn(shared, self._layout, u, taken, moved_positions(obs, moves, self._enc[1]))
-            dev, mv = decode(self.choose(x, action_mask(obs, u, taken, self._D) == 0))
-            rows.append((dev, mv))
-            moves.append(mv)
-            if dev >= 0:
-                taken.append(dev)
-        return np.array(rows, dtype=np.int64)
+            xs = np.stack([with_turn(shared[i], self._layout, u, taken[i], moved_positions(obs, moves[i], cells))
+                           for i, obs in enumerate(observations)])
+            invalid = np.stack([action_mask(obs, u, taken[i], self._D) == 0 for i, obs in enumerate(observations)])
+            for i, a in enumerate(choose(xs, invalid)):
+                dev, mv = decode(int(a))
+                rows[i, u] = dev, mv
+                moves[i].append(mv)
+                if dev >= 0:
+                    taken[i].append(dev)
+        return list(rows)

@@ -51,19 +51,21 @@ def test_numpy_forward_equals_the_torch_module(move_features, decomposed):
 
 
 @pytest.mark.parametrize("move_features, decomposed", [(False, False), (True, True)])
-def test_numpy_forward_keeps_per_cell_constants_right(move_features, decomposed):
-    """One acting function over many states whose UAVs revisit grid cells (its per-cell values are kept):
-    every state still agrees with the torch module."""
+def test_numpy_forward_of_a_batch_equals_the_module_and_each_state_alone(move_features, decomposed):
+    """One call on 200 states whose UAVs share few cells (turns, taken devices and the global view mixed)."""
     net, rng = _net(3, move_features=move_features, decomposed=decomposed), np.random.default_rng(3)
     f = net.numpy_forward()
     xs = []
     for i in range(200):
         x = _state(rng, turn=None if i % 9 == 0 else i % U, taken=(i % D,) if i % 3 else ())
-        x[2 * D : 2 * D + 2 * U] = rng.integers(0, 4, 2 * U) / 10.0  # few cells: most calls reuse a cell's values
+        x[2 * D : 2 * D + 2 * U] = rng.integers(0, 4, 2 * U) / 10.0
         xs.append(x)
-    want = net(torch.from_numpy(np.stack(xs))).detach().numpy()
-    for x, w in zip(xs, want, strict=True):
-        np.testing.assert_allclose(f(x), w, rtol=1e-5, atol=1e-5)
+    xs = np.stack(xs)
+    want = net(torch.from_numpy(xs)).detach().numpy()
+    got = f(xs)
+    assert got.shape == want.shape == (200, 5 * (D + 1))
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(np.stack([f(x) for x in xs[:20]]), got[:20], rtol=1e-6, atol=1e-6)
 
 
 def test_move_distances_by_hand():

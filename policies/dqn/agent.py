@@ -39,7 +39,7 @@ class DqnPolicy(StatePolicy):
         self._forward = self.q.numpy_forward()
 
     def q_values(self, x: np.ndarray) -> np.ndarray:
-        """Q(s, .) for one float32 state, in numpy."""
+        """Q(s, .) for one float32 state (or a batch of them), in numpy."""
         return self._forward(x)
 
     @classmethod
@@ -83,12 +83,16 @@ class DqnPolicy(StatePolicy):
 
     def choose(self, x: np.ndarray, invalid: np.ndarray) -> int:
         """argmax of Q(x, .) over the valid actions."""
+        return int(self.choose_batch(x[None], invalid[None])[0])
+
+    def choose_batch(self, xs: np.ndarray, invalid: np.ndarray) -> np.ndarray:
+        """argmax of Q(x, .) over the valid actions of each state, one forward pass for the batch."""
         if self.use_torch:
             with torch.inference_mode():
-                return int(masked_argmax(self.q(torch.from_numpy(x)), torch.from_numpy(~invalid)))
-        q = self.q_values(x)
+                return masked_argmax(self.q(torch.from_numpy(xs)), torch.from_numpy(~invalid)).numpy()
+        q = self._forward(xs)
         q[invalid] = -np.inf
-        return int(q.argmax())
+        return q.argmax(1)
 
 
 def is_run_dir(path: str) -> bool:

@@ -62,11 +62,18 @@ Delta, away            the deciding UAV's energy margin and away flag
 x_d, y_d               the device's own cell, / (cells - 1)
 =====================  ==============================================
 
-:meth:`DeviceQNetwork.numpy_forward` is the same forward pass in numpy for one state
-(the acting path), equal to the torch module within float32 (tested).
+:meth:`DeviceQNetwork.numpy_forward` is the acting path: the same code as the torch
+module, run on numpy arrays that view the module's own layers
+(:func:`policies.dqn.layers.numpy_layer`), for a batch of states; equal to the torch
+module within float32 (tested). The forward is written once, over a small
+table of array operations (:data:`TORCH`, :data:`NUMPY`), so a change to the
+network cannot leave a stale copy behind.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -74,11 +81,43 @@ from torch import nn
 
 from desim_uav.envs.features import StateLayout
 from desim_uav.model.grid import MOVES
-from policies.dqn.layers import linear_views
+from policies.dqn.layers import numpy_layer
 
 N_FEATURES = 12
 _OTHER_FAR = 4.0  # added to the deciding UAV's own distance so that the min skips it
 _OTHER_CAP = 2.0
+
+
+@dataclass(frozen=True)
+class _Ops:
+    """The array operations the forward pass uses, for one array library (torch or numpy)."""
+
+    cat: Any
+    stack: Any
+    minimum: Any
+    clamp_max: Any
+    relu: Any
+    matmul: Any
+    broadcast_to: Any
+
+
+TORCH = _Ops(torch.cat, torch.stack, torch.minimum, lambda x, c: x.clamp(max=c), torch.relu, torch.matmul,
+             torch.broadcast_to)
+NUMPY = _Ops(np.concatenate, np.stack, np.minimum, np.minimum, lambda x: np.maximum(x, 0.0), np.matmul,
+             np.broadcast_to)
+
+
+@dataclass(frozen=True)
+class _Kit:
+    """One array library's view of a network: its operations, its layers as functions, its constants."""
+
+    ops: _Ops
+    ctx: Any
+    enc: Any  # () -> (W_var (8, h), W_delta_away (2, h), W_cells (2, h), bias (h,))
+    head: Any
+    move_coef: Any
+    device_cells: Any  # (D, 2)
+    move_steps: Any  # (5, 2), or None
 
 
 class DeviceQNetwork(nn.Module):
@@ -87,6 +126,7 @@ class DeviceQNetwork(nn.Module):
         super().__init__()
         self.decomposed = bool(decomposed)
         self.n_devices, self.n_uavs = int(n_devices), int(n_uavs)
+        self.width, self.grid_cells = int(width), int(grid_cells)
         self.layout = StateLayout(self.n_devices, self.n_uavs)
         cells = np.zeros((n_devices, 2)) if device_cells is None else np.asarray(device_cells, dtype=float)
         self.register_buffer("device_cells", torch.as_tensor(cells, dtype=torch.float32).reshape(n_devices, 2))
@@ -101,48 +141,113 @@ class DeviceQNetwork(nn.Module):
                                   nn.Linear(h, 15 if self.decomposed else 5))
         if self.move_features:
             self.move_coef = nn.Linear(h, 2)
+        self._torch_kit = _Kit(TORCH, self.ctx, self._torch_enc, self.head, getattr(self, "move_coef", None),
+                               None, None)
 
-    def _per_uav(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def spec(self) -> dict[str, Any]:
+        """What rebuilds this network (its constants come back with its state dict):
+        :func:`policies.dqn.network.network_from_spec`."""
+        return {"kind": "device", "n_devices": self.n_devices, "n_uavs": self.n_uavs, "width": self.width,
+                "move_features": self.move_features, "grid_cells": self.grid_cells, "decomposed": self.decomposed}
+
+    # -- the forward pass, written once for both array libraries (k: a _Kit) -------------------------
+    def _torch_enc(self) -> tuple:
+        w = self.enc.weight.T
+        return w[:8], w[8:10], w[10:12], self.enc.bias
+
+    def _kit(self) -> _Kit:
+        k = self._torch_kit  # the buffers are read at each call: load_state_dict may have replaced them
+        return _Kit(k.ops, k.ctx, k.enc, k.head, k.move_coef, self.device_cells,
+                    self.move_steps if self.move_features else None)
+
+    def _per_uav(self, s, k: _Kit) -> tuple:
         """The deciding-UAV one-hot (B, U); every UAV's x, y, Delta, away (B, U, 4); the deciding UAV's
         four (B, 4), picked by one product with the one-hot (exact: one term, or none in the global view)."""
         lay, b, u = self.layout, s.shape[0], self.n_uavs
         turn = s[:, lay.turn]
-        per = torch.cat([s[:, lay.pos].reshape(b, u, 2), s[:, lay.delta, None], s[:, lay.away, None]], 2)
-        return turn, per, torch.bmm(turn[:, None, :], per)[:, 0]
+        per = k.ops.cat([s[:, lay.pos].reshape(b, u, 2), s[:, lay.delta, None], s[:, lay.away, None]], 2)
+        return turn, per, k.ops.matmul(turn[:, None, :], per)[:, 0]
 
-    def features(self, s: torch.Tensor, per_uav: tuple | None = None) -> torch.Tensor:
-        """phi_d(s) of the module docstring, (B, D, N_FEATURES); ``per_uav``: :meth:`_per_uav` of ``s``.
+    def _features(self, s, k: _Kit, per_uav: tuple):
+        """The first 8 columns of phi_d(s) in the module docstring, (B, D, 8): those that differ between
+        devices and states. The other 4 (the deciding UAV's Delta and away flag, the device's own cell)
+        enter the encoder as one term per state and one per device (:meth:`_rows`), not as columns.
 
         Written per coordinate, as sums of two terms rather than reductions over a last axis of 2:
         the same float32 operations, without torch's slow kernels for tiny trailing axes.
         """
-        d, u, lay = self.n_devices, self.n_uavs, self.layout
-        b = s.shape[0]
-        turn, per, me = self._per_uav(s) if per_uav is None else per_uav
-        aoi, prob, taken = s[:, lay.aoi], s[:, lay.prob], s[:, lay.taken]
-        dx, dy = self.device_cells[:, 0], self.device_cells[:, 1]
+        u, lay, ops = self.n_uavs, self.layout, k.ops
+        turn, per, me = per_uav
+        aoi, prob = s[:, lay.aoi], s[:, lay.prob]
+        dx, dy = k.device_cells[:, 0], k.device_cells[:, 1]
         rx, ry = dx[None] - me[:, 0:1], dy[None] - me[:, 1:2]
-        far = (dx - per[..., 0:1]).abs() + (dy - per[..., 1:2]).abs() + turn[:, :, None] * _OTHER_FAR  # (B, U, D)
+        far = abs(dx - per[..., 0:1]) + abs(dy - per[..., 1:2]) + turn[:, :, None] * _OTHER_FAR  # (B, U, D)
         other = far[:, 0]
         for v in range(1, u):
-            other = torch.minimum(other, far[:, v])
-        cols = [aoi, prob, taken, aoi * prob, rx, ry, rx.abs() + ry.abs(), other.clamp(max=_OTHER_CAP),
-                me[:, 2:3].expand(b, d), me[:, 3:4].expand(b, d), dx[None].expand(b, d), dy[None].expand(b, d)]
-        return torch.stack(cols, -1)
+            other = ops.minimum(other, far[:, v])
+        cols = [aoi, prob, s[:, lay.taken], aoi * prob, rx, ry, abs(rx) + abs(ry), ops.clamp_max(other, _OTHER_CAP)]
+        return ops.stack(cols, -1)
 
-    def move_distances(self, s: torch.Tensor, per_uav: tuple | None = None) -> torch.Tensor:
+    def _move_distances(self, k: _Kit, per_uav: tuple):
         """(B, 2, D, 5): L1_dm, then L2_dm, of the module docstring (``move_features`` only)."""
-        _, _, me = self._per_uav(s) if per_uav is None else per_uav
-        after = me[:, None, 0:2] + self.move_steps[None]  # (B, 5, 2)
-        ox = self.device_cells[None, :, 0, None] - after[:, None, :, 0]  # (B, D, 5)
-        oy = self.device_cells[None, :, 1, None] - after[:, None, :, 1]
-        return torch.stack([ox.abs() + oy.abs(), ox * ox + oy * oy], 1)
+        me = per_uav[2]
+        after = me[:, None, 0:2] + k.move_steps[None]  # (B, 5, 2)
+        ox = k.device_cells[None, :, 0, None] - after[:, None, :, 0]  # (B, D, 5)
+        oy = k.device_cells[None, :, 1, None] - after[:, None, :, 1]
+        return k.ops.stack([abs(ox) + abs(oy), ox * ox + oy * oy], 1)
 
-    def inputs(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """What :meth:`rows` derives from ``s`` without parameters: phi_d(s) and, with ``move_features``,
-        the post-move distances. A batch of states and next states can share one call (update.py)."""
-        per_uav = self._per_uav(s)
-        return self.features(s, per_uav), self.move_distances(s, per_uav) if self.move_features else None
+    def _inputs(self, s, k: _Kit) -> tuple:
+        """(phi's 8 varying columns, the deciding UAV's (Delta, away) (B, 2), the post-move distances or None)."""
+        per_uav = self._per_uav(s, k)
+        moves = self._move_distances(k, per_uav) if self.move_features else None
+        return self._features(s, k, per_uav), per_uav[2][:, 2:4], moves
+
+    def _rows(self, s, k: _Kit, inputs: tuple | None = None):
+        ops, (b, d) = k.ops, (s.shape[0], self.n_devices)
+        phi, delta_away, moves = self._inputs(s, k) if inputs is None else inputs
+        w_var, w_delta_away, w_cells, bias = k.enc()  # enc's weight by its columns: 8, 2, 2
+        # enc(phi_d) + ctx(s) = phi_var W_var + cell_d W_cells + (the state's part: Delta, away, bias, ctx)
+        state = k.ctx(s) + ops.matmul(delta_away, w_delta_away) + bias  # (B, h): also 'nobody's row, phi_0 = 0
+        h = state.shape[1]
+        dev = ops.matmul(phi.reshape(b * d, 8), w_var).reshape(b, d, h) + ops.matmul(k.device_cells, w_cells)
+        e = ops.relu(ops.cat([state[:, None, :], dev + state[:, None, :]], 1))  # (B, D + 1, h), row 0 'nobody'
+        n = d + 1
+        q = k.head(e.reshape(b * n, h)).reshape(b, n, -1)
+        if self.move_features:  # on the device rows' serve values only: 'nobody' serves no one
+            kk = k.move_coef(e[:, 1:].reshape(b * d, h)).reshape(b, d, 2)
+            move = kk[..., 0:1] * moves[:, 0] + kk[..., 1:2] * moves[:, 1]  # (B, D, 5)
+            q = ops.cat([q[:, :1], ops.cat([q[:, 1:, :5] + move, q[:, 1:, 5:]], 2)], 1)
+        return q
+
+    def _values(self, q, k: _Kit):
+        """Q(s, .) (B, 5 (D + 1)) from the rows: decomposed, Q(s, (d', m)) = sum_d skip_d(m) + glob_d'(m),
+        plus serve_d'(m) - skip_d'(m) when d' is a device."""
+        b = q.shape[0]
+        if self.decomposed:
+            serve, skip, glob = q[..., :5], q[..., 5:10], q[..., 10:]
+            total = glob + skip[:, 1:].sum(1)[:, None]
+            q = k.ops.cat([total[:, :1], total[:, 1:] + serve[:, 1:] - skip[:, 1:]], 1)
+        return q.reshape(b, 5 * (self.n_devices + 1))
+
+    # -- the torch module -----------------------------------------------------------------------------
+    def features(self, s: torch.Tensor) -> torch.Tensor:
+        """phi_d(s) of the module docstring, all 12 columns, (B, D, N_FEATURES) (the forward pass feeds the
+        last 4 to the encoder without materialising them: :meth:`_rows`)."""
+        k = self._kit()
+        per_uav = self._per_uav(s, k)
+        b, d = s.shape[0], self.n_devices
+        rest = torch.cat([per_uav[2][:, None, 2:4].expand(b, d, 2), self.device_cells[None].expand(b, d, 2)], 2)
+        return torch.cat([self._features(s, k, per_uav), rest], 2)
+
+    def move_distances(self, s: torch.Tensor) -> torch.Tensor:
+        """(B, 2, D, 5): L1_dm, then L2_dm, of the module docstring (``move_features`` only)."""
+        k = self._kit()
+        return self._move_distances(k, self._per_uav(s, k))
+
+    def inputs(self, s: torch.Tensor) -> tuple:
+        """What :meth:`rows` derives from ``s`` without parameters (:meth:`_inputs`): the device features,
+        the deciding UAV's Delta and away flag, and with ``move_features`` the post-move distances. A batch of states and next states can share one call (update.py)."""
+        return self._inputs(s, self._kit())
 
     def same_inputs(self, other: DeviceQNetwork) -> bool:
         """Whether :meth:`inputs` of ``other`` equal this network's for every state (same buffers)."""
@@ -153,17 +258,7 @@ class DeviceQNetwork(nn.Module):
         """The head's outputs for every row (B, D + 1, 5), row 0 'nobody'; decomposed: (B, D + 1, 15),
         [serve | skip | glob]. The move term (``move_features``) is already on the device rows' serve values.
         ``inputs``: :meth:`inputs` of ``s``, if already computed."""
-        c = self.ctx(s)
-        phi, moves = self.inputs(s) if inputs is None else inputs
-        none = torch.zeros_like(phi[:, :1])  # the virtual device 'nobody': only the deciding UAV's Delta, away
-        none[..., 8:10] = phi[:, :1, 8:10]
-        e = torch.relu(self.enc(torch.cat([none, phi], 1)) + c[:, None, :])  # (B, D + 1, h)
-        q = self.head(e)
-        if self.move_features:  # on the device rows' serve values only: 'nobody' serves no one
-            k = self.move_coef(e[:, 1:])  # (B, D, 2)
-            move = k[..., 0:1] * moves[:, 0] + k[..., 1:2] * moves[:, 1]  # (B, D, 5)
-            q = q + nn.functional.pad(move, (0, q.shape[2] - 5, 1, 0))  # zeros: 'nobody', skip and glob
-        return q
+        return self._rows(s, self._kit(), inputs)
 
     def forward(self, s: torch.Tensor) -> torch.Tensor:
         if s.dim() == 1:  # one state, as QNetwork accepts
@@ -172,17 +267,11 @@ class DeviceQNetwork(nn.Module):
 
     def values(self, q: torch.Tensor) -> torch.Tensor:
         """Q(s, .) (B, 5 (D + 1)) from :meth:`rows`."""
-        if self.decomposed:
-            return self.total(q)
-        return q.reshape(q.shape[0], 5 * (self.n_devices + 1))
+        return self._values(q, self._torch_kit)
 
     def total(self, q: torch.Tensor) -> torch.Tensor:
-        """Q(s, .) (B, 5 (D + 1)) from :meth:`rows`: Q(s, (d', m)) = sum_d skip_d(m) + glob_d'(m), plus
-        serve_d'(m) - skip_d'(m) when d' is a device."""
-        serve, skip, glob = q[..., :5], q[..., 5:10], q[..., 10:]
-        total = glob + skip[:, 1:].sum(1, keepdim=True)
-        total = torch.cat([total[:, :1], total[:, 1:] + serve[:, 1:] - skip[:, 1:]], 1)
-        return total.reshape(q.shape[0], 5 * (self.n_devices + 1))
+        """Q(s, .) (B, 5 (D + 1)) from the rows of a decomposed network (:meth:`_values`)."""
+        return self._values(q, self._torch_kit)
 
     def parts(self, s: torch.Tensor, a: torch.Tensor, q: torch.Tensor | None = None) -> torch.Tensor:
         """(B, D + 1): the parts Q_d(s, a), then Q_R(s, a), of actions ``a`` (``decomposed`` only);
@@ -197,83 +286,21 @@ class DeviceQNetwork(nn.Module):
         glob = q[torch.arange(b), row, 10 + m]
         return torch.cat([torch.where(served, serve, skip), glob[:, None]], 1)
 
+    # -- the acting path --------------------------------------------------------------------------------
     def numpy_forward(self):
-        """A function x -> Q(x, .) for one float32 state, on numpy *views* of the parameters
-        (so it follows the optimiser's in-place updates, :func:`~policies.dqn.layers.linear_views`).
-
-        Written for few numpy calls (each costs ≈ 1 µs here, more than its arithmetic at D ≈ 10): the
-        per-device columns go into one preallocated block, and the features that are the same for
-        every device (the deciding UAV's Δ and away flag) or constant (the device cells) enter the
-        encoder as one vector and one matrix product instead of as columns. What depends only on a
-        UAV's cell and the network's device cells (the offsets, the Manhattan distances, and the
-        post-move distances) is computed once per cell and kept, with the same operations; so the
-        parameters are followed, but the device cells and move steps (buffers) are those of the time the
-        function is built (build it after ``load_state_dict``, as training and ``DqnPolicy`` do).
-        """
-        net, lay = self, self.layout
-        d, u = net.n_devices, net.n_uavs
-        dev = net.device_cells.numpy()
-        (c1, cb1), (c2, cb2) = linear_views(net.ctx)
-        we, be = net.enc.weight.detach().numpy().T, net.enc.bias.detach().numpy()
-        w_var, w_delta, w_away, w_cells = we[:8], we[8], we[9], we[10:12]
-        (h1, hb1), (h2, hb2), (h3, hb3) = linear_views(net.head)
-        relu, dot = np.maximum, np.dot  # np.dot: the same BLAS call as `@` without the ufunc dispatch
-        o_pos, o_delta, o_away, o_turn, o_taken = (lay.pos.start, lay.delta.start, lay.away.start, lay.turn.start,
-                                                    lay.taken.start)
-        s_aoi, s_prob = lay.aoi, lay.prob
-        phi = np.empty((8, d), dtype=np.float32)  # rows: the first 8 features of the module docstring
-        pre = np.empty((d + 1, we.shape[1]), dtype=np.float32)  # encoder input of 'nobody' (row 0) and the devices
-        moves, decomposed = net.move_features, net.decomposed
-        if moves:
-            mk, mkb = net.move_coef.weight.detach().numpy().T, net.move_coef.bias.detach().numpy()
-            steps = net.move_steps.numpy()
-            dev_m = np.ascontiguousarray(dev[:, None, :] - steps[None])  # (D, 5, 2): device minus move, per pair
-
-        at_cell: dict[bytes, tuple] = {}  # a UAV position's constants (below), by the position's float32 bytes
-
-        def cell(p: np.ndarray) -> tuple:
-            """For a UAV at position p (2,): device offsets dev - p (D, 2), their Manhattan lengths (D,),
-            and with the move term the post-move Manhattan and squared distances (D, 5)."""
-            key = p.tobytes()
-            hit = at_cell.get(key)
-            if hit is None:
-                rel = dev - p
-                hit = (rel, np.abs(rel).sum(1))
-                if moves:
-                    off = dev_m - p  # (D, 5, 2)
-                    hit += (np.abs(off).sum(-1), (off * off).sum(-1))
-                at_cell[key] = hit
-            return hit
+        """A function X -> Q(X, .) for float32 states, (B, n_in) -> (B, 5 (D + 1)) (one state (n_in,) ->
+        (5 (D + 1),)): the forward pass above on numpy views of this module's layers and buffers, so it
+        follows the optimiser's in-place updates (build it after ``load_state_dict``, as training and
+        ``DqnPolicy`` do)."""
+        w = self.enc.weight.detach().numpy().T
+        pieces = (w[:8], w[8:10], w[10:12], self.enc.bias.detach().numpy())
+        k = _Kit(NUMPY, numpy_layer(self.ctx), lambda: pieces, numpy_layer(self.head),
+                 numpy_layer(self.move_coef) if self.move_features else None, self.device_cells.numpy(),
+                 self.move_steps.numpy() if self.move_features else None)
 
         def forward(x: np.ndarray) -> np.ndarray:
-            pos = x[o_pos:o_delta].reshape(u, 2)
-            turn = x[o_turn:o_taken]
-            me = cell(dot(turn, pos))
-            phi[0] = x[s_aoi]
-            phi[1] = x[s_prob]
-            phi[2] = x[o_taken:]
-            np.multiply(phi[0], phi[1], out=phi[3])
-            phi[4:6] = me[0].T
-            phi[6] = me[1]
-            # the nearest other UAV: the deciding one's own distance + 4 exceeds the cap of 2, so it never counts
-            others = [cell(pos[v])[1] for v in range(u) if not turn[v]]
-            if not others:
-                phi[7] = _OTHER_CAP
-            else:
-                np.minimum(np.minimum.reduce(others) if len(others) > 1 else others[0], _OTHER_CAP, out=phi[7])
-            c = dot(relu(dot(x, c1) + cb1, 0.0), c2) + cb2
-            shared = c + be + dot(turn, x[o_delta:o_away]) * w_delta + dot(turn, x[o_away:o_turn]) * w_away
-            pre[0] = shared  # 'nobody': all its features are 0 but Delta and away, which 'shared' holds
-            pre[1:] = dot(phi.T, w_var) + dot(dev, w_cells) + shared
-            e = relu(pre, 0.0)
-            q = dot(relu(dot(relu(dot(e, h1) + hb1, 0.0), h2) + hb2, 0.0), h3) + hb3  # (D + 1, 5), or (D + 1, 15) decomposed
-            if moves:
-                k = dot(e[1:], mk) + mkb  # (D, 2)
-                q[1:, :5] += me[2] * k[:, :1] + me[3] * k[:, 1:]
-            if decomposed:  # DeviceQNetwork.total for one state
-                total = q[:, 10:] + q[1:, 5:10].sum(0)
-                total[1:] += q[1:, :5] - q[1:, 5:10]
-                return total.ravel()
-            return q.ravel()
+            if x.ndim == 1:
+                return forward(x[None])[0]
+            return self._values(self._rows(x, k), k)
 
         return forward

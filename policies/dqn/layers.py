@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
+import numpy as np
 import torch
 from torch import nn
 
@@ -15,11 +18,28 @@ def masked_max(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return torch.where(mask.bool(), q, torch.finfo(q.dtype).min).max(dim=-1).values
 
 
-def linear_views(seq: nn.Sequential) -> list[tuple]:
-    """(W^T, b) of every linear layer of ``seq``, in order, as numpy *views* of the parameters.
+def numpy_layer(module: nn.Module) -> Callable[[np.ndarray], np.ndarray]:
+    """``module`` as a function of a float32 numpy array of rows, on numpy *views* of its parameters.
 
-    The optimiser and ``load_state_dict`` update parameters in place, so the
-    views always hold the current weights: a numpy forward pass built on them
-    follows training without copying.
+    ``nn.Linear``, ``nn.ReLU`` and ``nn.Sequential`` of them; any other layer is refused, so a network
+    that gains one fails here instead of acting with a forward pass that skips it. The optimiser and
+    ``load_state_dict`` update parameters in place, so the views always hold the current weights: the
+    function follows training without copying (build it after any re-pointing of the parameters, as
+    :class:`~policies.dqn.optim.FlatAdam` does, which keeps them in place from then on).
     """
-    return [(m.weight.detach().numpy().T, m.bias.detach().numpy()) for m in seq if isinstance(m, nn.Linear)]
+    if isinstance(module, nn.Linear):
+        w, b = module.weight.detach().numpy().T, module.bias.detach().numpy()
+        dot = np.dot  # the same BLAS call as `@` without the ufunc dispatch
+        return lambda x: dot(x, w) + b
+    if isinstance(module, nn.ReLU):
+        return lambda x: np.maximum(x, 0.0)
+    if isinstance(module, nn.Sequential):
+        steps = [numpy_layer(m) for m in module]
+
+        def run(x: np.ndarray) -> np.ndarray:
+            for f in steps:
+                x = f(x)
+            return x
+
+        return run
+    raise TypeError(f"no numpy counterpart for {type(module).__name__}; add one to policies/dqn/layers.py")

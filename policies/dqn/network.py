@@ -1,6 +1,12 @@
-"""The estimate / target network: an MLP Q(s, . | theta) with ReLU (Table I), and the factory of both networks."""
+"""The estimate / target network: an MLP Q(s, . | theta) with ReLU (Table I), and the factory of both networks.
+
+Every network says what rebuilds it (:meth:`spec`, stored in each checkpoint) and gives its acting path,
+:meth:`numpy_forward`, from its own layers (:func:`policies.dqn.layers.numpy_layer`).
+"""
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 import torch
@@ -8,12 +14,13 @@ from torch import nn
 
 from desim_uav.envs.features import StateLayout
 from policies.dqn.device_network import DeviceQNetwork
-from policies.dqn.layers import linear_views
+from policies.dqn.layers import numpy_layer
 
 
 class QNetwork(nn.Module):
     def __init__(self, n_inputs: int, n_actions: int, hidden=(64, 128, 128, 64)):
         super().__init__()
+        self.n_inputs, self.n_actions, self.hidden = int(n_inputs), int(n_actions), tuple(int(h) for h in hidden)
         layers: list[nn.Module] = []
         width = n_inputs
         for h in hidden:
@@ -25,18 +32,13 @@ class QNetwork(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
 
+    def spec(self) -> dict[str, Any]:
+        return {"kind": "mlp", "n_inputs": self.n_inputs, "n_actions": self.n_actions, "hidden": list(self.hidden)}
+
     def numpy_forward(self):
-        """x -> Q(x, .) for one float32 state in numpy, on views of the current parameters
-        (:func:`~policies.dqn.layers.linear_views`): the forward pass without torch's per-call dispatch."""
-        *hidden, (w_out, b_out) = linear_views(self.net)
-        dot, relu = np.dot, np.maximum  # np.dot: the same BLAS call as `@` without the ufunc dispatch
-
-        def forward(x: np.ndarray) -> np.ndarray:
-            for w, b in hidden:
-                x = relu(dot(x, w) + b, 0.0)
-            return dot(x, w_out) + b_out
-
-        return forward
+        """X -> Q(X, .) for float32 states in numpy, (B, n_in) -> (B, n_actions) or one state (n_in,) ->
+        (n_actions,), on views of the current parameters: the forward pass without torch's per-call dispatch."""
+        return numpy_layer(self.net)
 
 
 def build_q_network(network: str, n_inputs: int, n_actions: int, hidden=(64, 128, 128, 64), width: int = 64,
@@ -49,3 +51,17 @@ def build_q_network(network: str, n_inputs: int, n_actions: int, hidden=(64, 128
     layout = StateLayout.from_sizes(n_inputs, n_actions)
     return DeviceQNetwork(layout.n_devices, layout.n_uavs, width, device_cells, move_features, grid_cells,
                           decomposed)
+
+
+def network_from_spec(spec: dict[str, Any]) -> nn.Module:
+    """The network a checkpoint's ``spec`` describes (:meth:`QNetwork.spec`, :meth:`DeviceQNetwork.spec`),
+    with fresh weights; its state dict (buffers included) comes after."""
+    s = dict(spec)
+    kind = s.pop("kind")
+    if kind == "mlp":
+        return QNetwork(s["n_inputs"], s["n_actions"], tuple(s["hidden"]))
+    if kind == "device":
+        return DeviceQNetwork(s["n_devices"], s["n_uavs"], s["width"], None, s["move_features"], s["grid_cells"],
+                              s["decomposed"])
+    raise ValueError(f"unknown network kind {kind!r}")
+

@@ -3,7 +3,8 @@
 As Stable-Baselines3's ``EvalCallback`` does: at the first episode end after
 every ``eval_every`` steps, and once more at the end of the run, the greedy
 policy of the current weights is simulated for ``eval_episodes`` runs of
-``eval_slots`` slots on held-out seeds ``EVAL_SEED + i``. Its mean reward r(t)
+``eval_slots`` slots on held-out seeds ``EVAL_SEED + i``, side by side
+(:func:`desim_uav.lockstep.simulate_many`: the runs' records are those of one run at a time). Its mean reward r(t)
 of eq. (reward_function), the quantity the DQN maximises, is the score.
 
 * ``eval.csv`` in the run folder lists every evaluation (step, score, ergodic AoI, regret).
@@ -30,7 +31,7 @@ from typing import Any
 
 from desim_uav.atomic import atomic_write_text
 from desim_uav.metrics import summarize
-from desim_uav.simulation import simulate
+from desim_uav.lockstep import simulate_many
 from policies.dqn import checkpoint
 from policies.dqn.agent import DqnPolicy
 from policies.dqn.callbacks import Callback
@@ -71,8 +72,8 @@ class BestSelector(Callback):
     def evaluate(self, q, step: int, meta: dict) -> float:
         """Score the current weights of ``q``; keep them in ``best.pt`` if they are the best so far."""
         policy = DqnPolicy(q, self.n_inputs, self.predictor, str(self.run_dir))
-        runs = [summarize(simulate(self.scenario, policy, self.slots, seed=EVAL_SEED + i, predictor=self.predictor))
-                for i in range(self.episodes)]
+        seeds = [EVAL_SEED + i for i in range(self.episodes)]  # in lockstep: one forward pass per UAV turn
+        runs = [summarize(r) for r in simulate_many(self.scenario, policy, self.slots, seeds, predictor=self.predictor)]
         q.train()  # DqnPolicy put the module in eval mode (no layer here depends on it)
         score = sum(r["mean_reward"] for r in runs) / len(runs)
         aoi = sum(r["ergodic_age"] for r in runs) / len(runs)
