@@ -276,8 +276,7 @@ def test_decomposed_parts_sum_to_q_and_follow_the_served_device():
 def test_env_reward_parts_sum_to_the_reward(tmp_path):
     from desim_uav.envs import UavAoIEnv
 
-    env = UavAoIEnv(scenario="paper", predictor="fa", horizon=60)
-    env.core.decompose = True
+    env = UavAoIEnv(scenario="paper", predictor="fa", horizon=60, reward_parts=True)
     D = env.core.n_devices
     r = env.core.scenario.reward
     assert (r.zeta1, r.zeta2, r.power_unit, r.regret_per_device) == (25.0, 500.0, "nW", True)

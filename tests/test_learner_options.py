@@ -69,7 +69,7 @@ def test_demonstrator_steps_reproduce_greedys_run_through_the_adapter():
 
     env = UavAoIEnv(scenario="paper", predictor="genie", horizon=300)
     obs, info = env.reset(seed=4)
-    guide, masked, done = Demonstrator("greedy", env.core), 0, False
+    guide, masked, done = Demonstrator("greedy", env.view), 0, False
     while not done:
         a = guide.action(info["uav"], info["action_mask"])
         if a is None:  # never for greedy's own plan: it schedules distinct devices and hovers when away
@@ -90,7 +90,7 @@ def test_demonstrator_returns_none_for_a_masked_action():
 
     env = UavAoIEnv(scenario="paper", predictor="genie", horizon=50)
     _, info = env.reset(seed=1)
-    guide = Demonstrator("greedy", env.core)
+    guide = Demonstrator("greedy", env.view)
     a = guide.action(0, info["action_mask"])
     assert a is not None
     assert guide.action(0, np.zeros_like(info["action_mask"])) is None
@@ -256,7 +256,7 @@ def test_demonstrations_are_greedys_actions_and_stay_in_memory(tmp_path):
     # the same environment seed, acted by the demonstrator adapter alone: the same first 400 actions
     env = UavAoIEnv(scenario="scenarios/tiny.toml", predictor="genie", horizon=40)
     _, info = env.reset(seed=DEMO["seed"])
-    guide, acted = Demonstrator("greedy", env.core), []
+    guide, acted = Demonstrator("greedy", env.view), []
     while len(acted) < 400:
         a = guide.action(info["uav"], info["action_mask"])
         a = int(np.flatnonzero(info["action_mask"])[0]) if a is None else a

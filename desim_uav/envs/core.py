@@ -37,10 +37,32 @@ class ExternalAgent:
         raise RuntimeError("a stepped simulation takes its actions from Simulation.act()")
 
 
+class EnvView:
+    """What a learner may read of an environment beside its observations, read-only: the state's
+    layout, the devices' cells (a fixed world's), the current world and its decision-point observation."""
+
+    def __init__(self, core: EnvCore) -> None:
+        self._core = core
+        self.layout: StateLayout = core.layout
+        self.n_devices: int = core.n_devices
+        self.device_cell: np.ndarray = core.device_cell.copy()
+        self.device_cell.flags.writeable = False
+
+    @property
+    def world(self):
+        """The current episode's :class:`~desim_uav.world.World` (None before the first reset)."""
+        return None if self._core.sim is None else self._core.sim.world
+
+    @property
+    def observation(self):
+        """The current slot's :class:`~desim_uav.observation.Observation` (the policies' view)."""
+        return self._core.obs
+
+
 class EnvCore:
     """One episode at a time of the SimPy model, driven slot by slot."""
 
-    def __init__(self, scenario: Any, predictor: str | None, horizon: int | None):
+    def __init__(self, scenario: Any, predictor: str | None, horizon: int | None, reward_parts: bool = False):
         self.scenario = load_scenario(scenario)
         sc = self.scenario
         self.predictor = predictor or sc.observation.predictor
@@ -52,8 +74,8 @@ class EnvCore:
         self._regret_w = regret_weight(r.zeta2, r.regret_per_device, world.n_devices)
         self.device_cell = world.device_cell  # the layout of sim.fixed_world (per-device networks read it)
         self.sim: Simulation | None = None
-        #: also return r(t)'s per-device terms (``reward_parts``; reward decomposition, policies/dqn)
-        self.decompose = False
+        #: also return r(t)'s per-device terms (``info["reward_parts"]``; reward decomposition, policies/dqn)
+        self.reward_parts_on = bool(reward_parts)
         self.obs = None
         self._shared_key = None
         self._shared = None
@@ -82,7 +104,7 @@ class EnvCore:
         p = power_in_reward_unit(mean_power_w, r.power_unit, self._ref_w)
         reward = immediate_reward(mean_age, p, regret, r.zeta1, self._regret_w)
         info = {"mean_aoi": mean_age, "mean_power_w": mean_power_w, "regret": regret}
-        if self.decompose:
+        if self.reward_parts_on:
             info["reward_parts"] = self.reward_parts(regret)
         return reward, info
 

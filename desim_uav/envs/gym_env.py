@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from desim_uav.envs.core import EnvCore
+from desim_uav.envs.core import EnvCore, EnvView
 from desim_uav.envs.features import StateLayout, decode, n_actions
 from desim_uav.envs.render import RENDER_MODES, check_render_mode
 
@@ -33,20 +33,24 @@ class UavAoIEnv(gym.Env):
         scenario's ``observation.predictor``): ``fa``, ``bayes``, ``lstm``,
         ``genie`` or ``stationary``.
     horizon : slots per episode (default ``sim.slots``).
+    reward_parts : also give r(t)'s D + 1 terms (they sum to it) as ``info["reward_parts"]`` on the
+        step that completes a slot (reward decomposition; :meth:`desim_uav.envs.core.EnvCore.reward_parts`).
     render_mode : None, or ``"rgb_array"``: :meth:`render` returns the grid, UAVs, devices
         (active ones marked) and depots as an (H, W, 3) uint8 array
         (:mod:`desim_uav.envs.render`), so ``gymnasium.wrappers.RecordVideo`` works
         (it needs ``pip install moviepy``).
 
-    ``info["action_mask"]`` (and :meth:`action_masks`) give the valid actions.
+    ``info["action_mask"]`` (and :meth:`action_masks`) give the valid actions; :attr:`view` is what a
+    learner may read beside the observations (:class:`~desim_uav.envs.core.EnvView`).
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
 
     def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None,
-                 render_mode: str | None = None):
+                 render_mode: str | None = None, reward_parts: bool = False):
         self.render_mode = check_render_mode(render_mode)
-        self.core = EnvCore(scenario, predictor, horizon)
+        self.core = EnvCore(scenario, predictor, horizon, reward_parts)
+        self.view = EnvView(self.core)
         d, u = self.core.n_devices, self.core.n_uavs
         self.action_space = spaces.Discrete(n_actions(d))
         self.observation_space = spaces.Box(0.0, 1.0, shape=(StateLayout(d, u).size,), dtype=np.float32)

@@ -12,9 +12,8 @@ from desim_uav.envs.features import cell_fraction
 from desim_uav.errors import DesimError
 from desim_uav.observation import PolicyContext
 from policies.dqn import checkpoint
-from policies.dqn.config import DqnConfig
 from policies.dqn.layers import masked_argmax
-from policies.dqn.network import build_q_network
+from policies.dqn.network import network_from_spec
 from policies.state_policy import StatePolicy
 
 
@@ -63,9 +62,7 @@ class DqnPolicy(StatePolicy):
         else:
             name = checkpoint.FILENAME
         ck = checkpoint.load(run_dir, name)
-        cfg = DqnConfig.from_dict(ck["config"])
-        q = build_q_network(cfg.network, ck["n_inputs"], ck["n_actions"], cfg.hidden, cfg.device_width,
-                            move_features=cfg.move_features, decomposed=cfg.decompose)  # the buffers (device cells, move steps) load below
+        q = network_from_spec(checkpoint.network_spec(ck))  # its buffers (device cells, move steps) load below
         q.load_state_dict(ck["q"])
         return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir))
 

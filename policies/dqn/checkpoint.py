@@ -27,6 +27,20 @@ BEST_FILENAME = "best.pt"
 EVAL_LOG = "eval.csv"
 
 
+def network_spec(ck: dict[str, Any]) -> dict[str, Any]:
+    """The network spec of a checkpoint (:func:`policies.dqn.network.network_from_spec`). Files written
+    before checkpoints carried it (same version, no ``network`` entry) get it from their settings."""
+    if "network" in ck:
+        return ck["network"]
+    cfg, n_in, n_act = ck["config"], ck["n_inputs"], ck["n_actions"]
+    if cfg.get("network", "mlp") == "mlp":
+        return {"kind": "mlp", "n_inputs": n_in, "n_actions": n_act, "hidden": list(cfg.get("hidden", (64, 128, 128, 64)))}
+    n_devices = n_act // 5 - 1
+    return {"kind": "device", "n_devices": n_devices, "n_uavs": (n_in - 3 * n_devices) // 5,
+            "width": cfg.get("device_width", 64), "move_features": bool(cfg.get("move_features", False)),
+            "grid_cells": 11, "decomposed": bool(cfg.get("decompose", False))}
+
+
 def save(run_dir: Path, payload: dict[str, Any], filename: str = FILENAME) -> Path:
     run_dir.mkdir(parents=True, exist_ok=True)
     target = run_dir / filename

@@ -43,27 +43,28 @@ from policies.registry import make_policy
 
 
 class Demonstrator:
-    """A registered policy's action for one UAV of the current slot of an :class:`~desim_uav.envs.core.EnvCore`."""
+    """A registered policy's action for one UAV of the current slot of an environment, read through its
+    :class:`~desim_uav.envs.core.EnvView`."""
 
-    def __init__(self, name: str, core) -> None:
+    def __init__(self, name: str, view) -> None:
         self.policy = make_policy(name)
-        self.core = core
-        self._sim = None
+        self.view = view
+        self._world = None
         self._t = -1
         self._rows: list[list[int]] = []
 
     def action(self, turn: int, mask: np.ndarray) -> int | None:
         """The policy's action for UAV ``turn`` as a discrete action, or None where ``mask`` forbids it."""
-        core = self.core
-        sim, t = core.sim, int(core.obs.t)
-        if sim is not self._sim:  # a new episode: the policy starts afresh on its world
-            self.policy.reset(0, policy_context(sim.world))
-            self._sim, self._t = sim, -1
+        world, obs = self.view.world, self.view.observation
+        t = int(obs.t)
+        if world is not self._world:  # a new episode: the policy starts afresh on its world
+            self.policy.reset(0, policy_context(world))
+            self._world, self._t = world, -1
         if t != self._t:  # one slot action per slot, computed before any UAV of it decides
-            self._rows = self.policy.predict(core.obs)[0].tolist()
+            self._rows = self.policy.predict(obs)[0].tolist()
             self._t = t
         dev, mv = self._rows[turn]
-        if core.obs.tolist("away")[turn]:  # an away UAV's move is ignored; the mask asks for 'hover'
+        if obs.tolist("away")[turn]:  # an away UAV's move is ignored; the mask asks for 'hover'
             mv = 0
         a = encode_action(dev, mv)
         return a if mask[a] else None
@@ -72,8 +73,8 @@ class Demonstrator:
 class Demonstrations(Callback):
     """The first ``steps`` steps are acted by the demonstrator, its action the expert label (step 1 above)."""
 
-    def __init__(self, name: str, core, steps: int) -> None:
-        self.demonstrator = Demonstrator(name, core)
+    def __init__(self, name: str, view, steps: int) -> None:
+        self.demonstrator = Demonstrator(name, view)
         self.steps = int(steps)
 
     def propose(self, step: int, info: dict, uniform):

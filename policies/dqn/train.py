@@ -8,11 +8,14 @@ that completes the slot. Discounting is per slot: a transition between two
 UAVs of the same slot has discount 1, the one that completes the slot gamma
 (the paper's MDP has one step per slot; docs/MODEL.md L1).
 
-The options that are not Algorithm 1 (demonstrations, reward shaping, held-out
-selection, TensorBoard) are callbacks (``policies/dqn/callbacks.py``): the loop
-calls their hooks and knows nothing else about them. Reward decomposition
-(``decompose``) changes what the replay memory stores and the loss
-(``update.td_loss_decomposed``), not the loop's order.
+:func:`train` reads as Algorithm 1: set up (:class:`Run`), resume or start, then
+per step :meth:`Run.act`, :meth:`Run.store`, :meth:`Run.learn`, and at each
+episode end :meth:`Run.end_episode` (log row, callbacks, checkpoint). The options
+that are not Algorithm 1 (demonstrations, reward shaping, held-out selection,
+TensorBoard) are callbacks (``policies/dqn/callbacks.py``): the loop calls their
+hooks and knows nothing else about them. Reward decomposition (``decompose``)
+asks the environment for r(t)'s parts and changes what the replay memory stores
+and the loss (``update.td_loss_decomposed``), not the loop's order.
 
 Checkpoints are taken at episode boundaries, where the environment's whole
 state is its random generator (a running SimPy episode holds generator frames,
@@ -66,12 +69,6 @@ class TrainResult:
     finished: bool = False  #: the run reached total_timesteps (False: paused or stopped early)
 
 
-def _env(scenario, predictor: str, horizon: int):
-    from desim_uav.envs import UavAoIEnv
-
-    return UavAoIEnv(scenario=scenario, predictor=predictor, horizon=horizon)
-
-
 def train(
     scenario: Any,
     predictor: str,
@@ -96,199 +93,266 @@ def train(
     if run_dir.exists() and not run_dir.is_dir():
         raise DesimError(f"--out {str(run_dir)!r} is a file; give a new folder, or the folder of the run to resume")
     board = TensorBoard(tensorboard, LOG_FIELDS[2:]) if tensorboard else None  # a missing package fails first
-    sc = load_scenario(scenario)
-    torch.set_num_threads(1)
-    cfg = config
+    run = Run(load_scenario(scenario), predictor, config, run_dir, board)
+    if (run_dir / checkpoint.FILENAME).exists():
+        if run.resume():
+            return run.result(finished=True)
+    else:
+        run.start()
+    total, ran = config.total_timesteps, 0
+    with run.open_log() as log:
+        obs, info = run.obs, run.info
+        # -- Algorithm 1, lines 10-19: episodes of steps ---------------------------------
+        while run.step < total:
+            action, expert = run.act(obs, info)  # line 12
+            next_obs, done, next_info = run.store(obs, info, action, expert)  # line 13
+            run.learn()  # lines 14-15
+            run.step += 1
+            ran += 1
+            obs, info = next_obs, next_info
+            if progress is not None and run.step % 256 == 0:
+                progress(run.step, total)
+            if done:
+                if run.end_episode(log) and pause is not None and pause():
+                    return run.result()
+                obs, info = run.env.reset()
+            if stop_after is not None and ran >= stop_after:
+                return run.result()
+    run.finish()
+    if progress is not None:
+        progress(run.step, total)
+    return run.result(finished=True)
+
+
+class Run:
+    """One training run: the environment, both networks, Adam, the replay memory, the generators, the
+    options as callbacks, and the counters a checkpoint holds."""
 
     # -- Algorithm 1, lines 1-2: devices, the state, epsilon, gamma, alpha, O -----------
-    env = _env(sc, predictor, cfg.horizon)
-    n_in = int(env.observation_space.shape[0])
-    n_act = int(env.action_space.n)
-    torch.manual_seed(cfg.seed)
-    cells = _device_cells(sc, env, "network=device", "--set network=mlp") if cfg.network == "device" else None
-    net = (cfg.network, n_in, n_act, cfg.hidden, cfg.device_width, cells, cfg.move_features, sc.grid.cells,
-           cfg.decompose)
-    q = build_q_network(*net)  # estimate network, theta_1
-    target = build_q_network(*net)  # target network, theta_2
-    target.load_state_dict(q.state_dict())
-    optimizer = FlatAdam(q, cfg.learning_rate)  # Adam (Table I), over one flat buffer: optim.py
-    demo_steps = cfg.demo_steps if cfg.demo != "none" else 0  # demonstrations (demo.py, option)
-    n_parts = env.core.n_devices + 1 if cfg.decompose else 0  # r(t)'s terms (reward decomposition, option)
-    env.core.decompose = bool(n_parts)
-    no_parts = np.zeros(n_parts)  # a mid-slot step's terms (read only: memory.add copies it)
-    memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), n_in, n_act, keep=demo_steps, n_parts=n_parts)
-    rng = np.random.default_rng(cfg.seed)
-    step, episode, epsilon, log_rows = 0, 0, cfg.start_e, 0
-    scenario_toml = dump_toml(sc, with_docs=False)
+    def __init__(self, sc, predictor: str, cfg: DqnConfig, run_dir: Path, board: TensorBoard | None) -> None:
+        from desim_uav.envs import UavAoIEnv
 
-    # -- the options, as callbacks (callbacks.py): each hooks into the loop below only where it is on
-    callbacks: list[Callback] = []
-    if demo_steps:  # the first demo_steps steps acted by greedy (demo.py)
-        callbacks.append(Demonstrations(cfg.demo, env.core, demo_steps))
-    if cfg.shaping:  # potential-based shaping of the learner's rewards (shaping.py)
-        callbacks.append(Shaping(cfg.shaping, env.core.layout, sc.aoi.a_max))
-    if cfg.eval_every:  # held-out evaluations and best.pt (selection.py)
-        callbacks.append(BestSelector(sc, predictor, cfg.eval_every, cfg.eval_episodes, cfg.eval_slots, run_dir, n_in))
-    if board is not None:
-        callbacks.append(board)
-    resumed_from = 0
-    if (run_dir / checkpoint.FILENAME).exists():
-        ck = checkpoint.load(run_dir)
-        _check_same_run(ck, cfg, scenario_toml, predictor, run_dir)
-        q.load_state_dict(ck["q"])
-        target.load_state_dict(ck["target"])
-        optimizer.load_state_dict(ck["optimizer"])
-        memory.load_state_dict(ck["replay"])
-        rng.bit_generator.state = ck["rng"]["numpy"]
-        torch.set_rng_state(ck["rng"]["torch"])
-        step, episode, epsilon, log_rows = ck["step"], ck["episode"], ck["epsilon"], ck["log_rows"]
-        for cb in callbacks:
-            if cb.key:
-                cb.load_state_dict(ck[cb.key])
-        resumed_from = step
-        if ck.get("finished"):
-            return TrainResult(run_dir, step, episode, resumed_from, finished=True)
-        env.reset(seed=0)  # builds the environment, then its generator is put back
-        env.np_random.bit_generator.state = ck["rng"]["env"]
-        obs, info = env.reset()
-    else:
+        torch.set_num_threads(1)
+        self.sc, self.predictor, self.cfg, self.run_dir, self.board = sc, predictor, cfg, run_dir, board
+        self.env = env = UavAoIEnv(scenario=sc, predictor=predictor, horizon=cfg.horizon, reward_parts=cfg.decompose)
+        view = env.view
+        self.n_in, self.n_act = int(env.observation_space.shape[0]), int(env.action_space.n)
+        torch.manual_seed(cfg.seed)
+        cells = _device_cells(sc, view, "network=device", "--set network=mlp") if cfg.network == "device" else None
+        net = (cfg.network, self.n_in, self.n_act, cfg.hidden, cfg.device_width, cells, cfg.move_features,
+               sc.grid.cells, cfg.decompose)
+        self.q = build_q_network(*net)  # estimate network, theta_1
+        self.target = build_q_network(*net)  # target network, theta_2
+        self.target.load_state_dict(self.q.state_dict())
+        self.optimizer = FlatAdam(self.q, cfg.learning_rate)  # Adam (Table I), over one flat buffer: optim.py
+        self.q_forward = self.q.numpy_forward()  # the acting path, on views of the (now flat) parameters
+        demo_steps = cfg.demo_steps if cfg.demo != "none" else 0
+        self.n_parts = view.n_devices + 1 if cfg.decompose else 0  # r(t)'s terms (reward decomposition)
+        self.no_parts = np.zeros(self.n_parts)  # a mid-slot step's terms (read only: memory.add copies it)
+        self.memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), self.n_in, self.n_act, keep=demo_steps,
+                                   n_parts=self.n_parts)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.loss_fn = td_loss_decomposed if cfg.decompose else td_loss  # per part of r(t) when decomposed
+        self.demo_loss = (cfg.demo_margin, cfg.demo_weight) if demo_steps else None
+        self.scenario_toml = dump_toml(sc, with_docs=False)
+        self.callbacks: list[Callback] = []  # the options (callbacks.py), each only where it is on
+        if demo_steps:  # the first demo_steps steps acted by greedy (demo.py)
+            self.callbacks.append(Demonstrations(cfg.demo, view, demo_steps))
+        if cfg.shaping:  # potential-based shaping of the learner's rewards (shaping.py)
+            self.callbacks.append(Shaping(cfg.shaping, view.layout, sc.aoi.a_max))
+        if cfg.eval_every:  # held-out evaluations and best.pt (selection.py)
+            self.callbacks.append(BestSelector(sc, predictor, cfg.eval_every, cfg.eval_episodes, cfg.eval_slots,
+                                               run_dir, self.n_in))
+        if board is not None:
+            self.callbacks.append(board)
+        self.linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
+        self.every = max(1, cfg.total_timesteps // cfg.checkpoints)
+        self.step, self.episode, self.epsilon, self.log_rows, self.resumed_from = 0, 0, cfg.start_e, 0, 0
+        self.loss, self.episode_reward, self.episode_aoi, self.n_slots = float("nan"), 0.0, 0.0, 0
+        self.obs = self.info = None
+
+    # -- a fresh run, or back to the last checkpoint ---------------------------------------
+    def start(self) -> None:
+        cfg, run_dir = self.cfg, self.run_dir
         run_dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(run_dir / "scenario.toml", scenario_toml)
-        atomic_write_text(run_dir / "config.json", json.dumps({"predictor": predictor, **cfg.to_dict()}, indent=2) + "\n")
+        atomic_write_text(run_dir / "scenario.toml", self.scenario_toml)
+        atomic_write_text(run_dir / "config.json", json.dumps({"predictor": self.predictor, **cfg.to_dict()}, indent=2) + "\n")
         for stale in (BEST_FILENAME, EVAL_LOG):  # a fresh start: nothing of an abandoned run may act or show
             (run_dir / stale).unlink(missing_ok=True)
-        obs, info = env.reset(seed=cfg.seed)
-    log_path = run_dir / "log.csv"
-    _truncate_log(log_path, log_rows)
-    if board is not None:
-        board.open(step)
-    q_forward = q.numpy_forward()
-    demo_loss = (cfg.demo_margin, cfg.demo_weight) if demo_steps else None
-    loss_fn = td_loss_decomposed if cfg.decompose else td_loss  # per part of r(t) when decomposed (update.py)
+        self.obs, self.info = self.env.reset(seed=cfg.seed)
+        self._started()
 
-    def gradient_step(batch) -> float:
-        optimizer.zero_grad()
-        with torch.enable_grad():
-            value = loss_fn(q, target, batch, demo_loss)
-            value.backward()
-        optimizer.step()
-        return float(value.detach())
+    def resume(self) -> bool:
+        """Back to the checkpoint of the folder; True if that run had finished."""
+        ck = checkpoint.load(self.run_dir)
+        _check_same_run(ck, self.cfg, self.scenario_toml, self.predictor, self.run_dir)
+        self.q.load_state_dict(ck["q"])
+        self.target.load_state_dict(ck["target"])
+        self.optimizer.load_state_dict(ck["optimizer"])
+        self.memory.load_state_dict(ck["replay"])
+        self.rng.bit_generator.state = ck["rng"]["numpy"]
+        torch.set_rng_state(ck["rng"]["torch"])
+        self.step, self.episode, self.epsilon, self.log_rows = ck["step"], ck["episode"], ck["epsilon"], ck["log_rows"]
+        for cb in self.callbacks:
+            if cb.key:
+                cb.load_state_dict(ck[cb.key])
+        self.resumed_from = self.step
+        if ck.get("finished"):
+            return True
+        self.env.reset(seed=0)  # builds the environment, then its generator is put back
+        self.env.np_random.bit_generator.state = ck["rng"]["env"]
+        self.obs, self.info = self.env.reset()
+        self._started()
+        return False
 
-    linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
-    every = max(1, cfg.total_timesteps // cfg.checkpoints)
-    next_checkpoint = (step // every + 1) * every
-    loss_value, episode_reward, episode_aoi, n_slots = float("nan"), 0.0, 0.0, 0
-    t_start, s_start = time.perf_counter(), step
-    ran = 0
+    def _started(self) -> None:
+        self.next_checkpoint = (self.step // self.every + 1) * self.every
+        self.t_start, self.s_start = time.perf_counter(), self.step
+        _truncate_log(self.run_dir / "log.csv", self.log_rows)
+        if self.board is not None:
+            self.board.open(self.step)
 
-    def uniform(mask) -> int:
+    def open_log(self):
+        return _Log(self.run_dir / "log.csv", header=self.log_rows == 0)
+
+    # -- one step ---------------------------------------------------------------------------
+    def uniform(self, mask: np.ndarray) -> int:
         """A uniformly random valid action: the same draw as rng.choice(valid), cheaper."""
         valid = np.flatnonzero(mask)
-        return int(valid[rng.integers(len(valid))])
+        return int(valid[self.rng.integers(len(valid))])
 
-    def run_meta(finished: bool) -> dict:
+    def act(self, obs: np.ndarray, info: dict) -> tuple[int, int]:
+        """Line 12: a random valid action with probability epsilon, else the greedy one; an option may act
+        instead (demonstrations). Returns (action, expert label or -1)."""
+        cfg = self.cfg
+        if self.linear_e:
+            self.epsilon = max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * self.step / self.linear_e)
+        mask = info["action_mask"]
+        for cb in self.callbacks:
+            proposal = cb.propose(self.step, info, self.uniform)
+            if proposal is not None:
+                return proposal
+        if self.rng.random() < self.epsilon:
+            return self.uniform(mask), -1
+        q_obs = self.q_forward(obs)  # the estimate network's current weights, through numpy views
+        q_obs[mask == 0] = -np.inf
+        return int(q_obs.argmax()), -1
+
+    def store(self, obs: np.ndarray, info: dict, action: int, expert: int) -> tuple[np.ndarray, bool, dict]:
+        """Line 13: step the environment and save <s, a, r, s'> with the discount of its TD target: gamma on
+        the step that completes the slot, 1 between the UAVs of a slot (0 after a termination)."""
+        cfg = self.cfg
+        next_obs, reward, terminated, truncated, next_info = self.env.step(action)
+        if not math.isfinite(reward):
+            raise TrainingDiverged(f"step {self.step}: the reward is {reward}; check the scenario's reward weights")
+        ends_slot = "mean_aoi" in next_info
+        discount = 0.0 if terminated else cfg.gamma if ends_slot else 1.0
+        learn_r = reward
+        parts = next_info.get("reward_parts", self.no_parts) if self.n_parts else None  # r(t)'s terms, 0 mid-slot
+        for cb in self.callbacks:  # what the learner sees (shaping)
+            learn_r, parts = cb.learner_reward(learn_r, parts, obs, next_obs, discount)
+        self.memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, discount, next_info["action_mask"], expert,
+                        None if parts is None else parts * cfg.reward_scale)
+        self.episode_reward += reward
+        if ends_slot:
+            self.episode_aoi += next_info["mean_aoi"]
+            self.n_slots += 1
+        return next_obs, terminated or truncated, next_info
+
+    def learn(self) -> None:
+        """Lines 14-15: every train_frequency steps a gradient step on a mini-batch's TD error
+        (y = r + discount max_a' Q(s', a' | theta_2), update.py); theta_2 <- theta_1 every O steps."""
+        cfg, step = self.cfg, self.step
+        if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
+            batch = self.memory.sample(cfg.batch_size, self.rng)
+            if cfg.lr_schedule == "linear":
+                self.optimizer.lr = cfg.learning_rate * (1.0 - step / cfg.total_timesteps)
+            self.optimizer.zero_grad()
+            with torch.enable_grad():
+                value = self.loss_fn(self.q, self.target, batch, self.demo_loss)
+                value.backward()
+            self.optimizer.step()
+            self.loss = float(value.detach())
+            if not np.isfinite(self.loss):
+                raise TrainingDiverged(f"step {step}: the loss is {self.loss}; lower the learning rate or the reward scale")
+        if step % cfg.target_network_frequency == 0:
+            self.target.load_state_dict(self.q.state_dict())
+
+    # -- episode ends, checkpoints, the end --------------------------------------------------
+    def end_episode(self, log: _Log) -> bool:
+        """The log row, the callbacks' hooks, and a checkpoint when one is due (True: one was taken)."""
+        cfg = self.cfg
+        self.episode += 1
+        if not self.linear_e:
+            self.epsilon = max(cfg.end_e, self.epsilon * cfg.e_decay)
+        rate = (self.step - self.s_start) / max(time.perf_counter() - self.t_start, 1e-9)
+        row = [self.step, self.episode, self.episode_reward, self.episode_aoi / max(self.n_slots, 1), self.epsilon,
+               self.loss, round(rate, 1)]
+        log.write(row)
+        self.log_rows += 1
+        self.episode_reward, self.episode_aoi, self.n_slots = 0.0, 0.0, 0
+        for cb in self.callbacks:
+            cb.on_log(row[2:], self.step)
+            cb.on_episode_end(self.step, self.q, self.meta, cfg.total_timesteps)
+        if self.step >= self.next_checkpoint and self.step < cfg.total_timesteps:
+            self.snapshot(finished=False)
+            self.next_checkpoint = (self.step // self.every + 1) * self.every
+            return True
+        return False
+
+    def finish(self) -> None:
+        for cb in self.callbacks:
+            cb.on_finish(self.step, self.q, self.meta)
+        self.snapshot(finished=True)
+
+    def meta(self, finished: bool) -> dict:
+        """What every checkpoint file says about the run (the network's spec rebuilds it)."""
+        cfg = self.cfg
         return {
-            "config": cfg.to_dict(), "config_digest": cfg.digest(), "scenario_toml": scenario_toml,
-            "predictor": predictor, "n_inputs": n_in, "n_actions": n_act,
-            "step": step, "episode": episode, "epsilon": epsilon, "log_rows": log_rows, "finished": finished,
+            "config": cfg.to_dict(), "config_digest": cfg.digest(), "scenario_toml": self.scenario_toml,
+            "predictor": self.predictor, "n_inputs": self.n_in, "n_actions": self.n_act, "network": self.q.spec(),
+            "step": self.step, "episode": self.episode, "epsilon": self.epsilon, "log_rows": self.log_rows,
+            "finished": finished,
         }
 
-    def snapshot(finished: bool) -> None:
-        meta = run_meta(finished)
-        extra = {cb.key: cb.state_dict() for cb in callbacks if cb.key}
-        checkpoint.save(run_dir, {
-            **meta, **extra, "q": q.state_dict(), "target": target.state_dict(), "optimizer": optimizer.state_dict(),
-            "replay": memory.state_dict(),
-            "rng": {"numpy": rng.bit_generator.state, "torch": torch.get_rng_state(),
-                    "env": env.np_random.bit_generator.state},
+    def snapshot(self, finished: bool) -> None:
+        meta = self.meta(finished)
+        extra = {cb.key: cb.state_dict() for cb in self.callbacks if cb.key}
+        checkpoint.save(self.run_dir, {
+            **meta, **extra, "q": self.q.state_dict(), "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(), "replay": self.memory.state_dict(),
+            "rng": {"numpy": self.rng.bit_generator.state, "torch": torch.get_rng_state(),
+                    "env": self.env.np_random.bit_generator.state},
         })
         # the weights alone, for `--policy RUN_DIR` (a kill between the two files leaves the
         # policy one checkpoint behind; the next snapshot, or the resumed run's, catches up)
-        checkpoint.save(run_dir, {**meta, "q": q.state_dict()}, checkpoint.POLICY_FILENAME)
+        checkpoint.save(self.run_dir, {**meta, "q": self.q.state_dict()}, checkpoint.POLICY_FILENAME)
 
-    with log_path.open("a", newline="") as fh:
-        log = csv.writer(fh)
-        if log_rows == 0:
-            log.writerow(LOG_FIELDS)
-        # -- Algorithm 1, lines 10-19: episodes of steps ---------------------------------
-        while step < cfg.total_timesteps:
-            # line 12: a random valid action with probability epsilon, else the greedy one
-            if linear_e:
-                epsilon = max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * step / linear_e)
-            mask = info["action_mask"]
-            expert = -1
-            proposal = next((p for cb in callbacks if (p := cb.propose(step, info, uniform)) is not None), None)
-            if proposal is not None:  # an option acts instead (demonstrations)
-                action, expert = proposal
-            elif rng.random() < epsilon:
-                action = uniform(mask)
-            else:  # the estimate network's current weights, read through numpy views
-                q_obs = q_forward(obs)
-                q_obs[mask == 0] = -np.inf
-                action = int(q_obs.argmax())
-            next_obs, reward, terminated, truncated, next_info = env.step(action)
-            if not math.isfinite(reward):
-                raise TrainingDiverged(f"step {step}: the reward is {reward}; check the scenario's reward weights")
-            # line 13: save <s, a, r, s'> in the replay memory, with the discount of its TD target:
-            # gamma on the step that completes the slot, 1 between the UAVs of a slot (0 after a termination)
-            discount = 0.0 if terminated else cfg.gamma if "mean_aoi" in next_info else 1.0
-            learn_r = reward
-            parts = next_info.get("reward_parts", no_parts) if n_parts else None  # r(t)'s terms, 0 mid-slot
-            for cb in callbacks:  # what the learner sees (shaping)
-                learn_r, parts = cb.learner_reward(learn_r, parts, obs, next_obs, discount)
-            memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, discount, next_info["action_mask"], expert,
-                       None if parts is None else parts * cfg.reward_scale)
-            episode_reward += reward
-            if "mean_aoi" in next_info:
-                episode_aoi += next_info["mean_aoi"]
-                n_slots += 1
-            # lines 14-15: sample a mini-batch and take a gradient step on the TD error
-            if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
-                # (y = r + discount max_a' Q(s', a' | theta_2); gradient_step above)
-                batch = memory.sample(cfg.batch_size, rng)
-                if cfg.lr_schedule == "linear":
-                    optimizer.lr = cfg.learning_rate * (1.0 - step / cfg.total_timesteps)
-                loss_value = gradient_step(batch)
-                if not np.isfinite(loss_value):
-                    raise TrainingDiverged(f"step {step}: the loss is {loss_value}; lower the learning rate or the reward scale")
-            # line 15: theta_2 <- theta_1 every O steps
-            if step % cfg.target_network_frequency == 0:
-                target.load_state_dict(q.state_dict())
-            step += 1
-            ran += 1
-            obs, info = next_obs, next_info
-            if progress is not None and step % 256 == 0:
-                progress(step, cfg.total_timesteps)
-            if terminated or truncated:
-                episode += 1
-                if not linear_e:
-                    epsilon = max(cfg.end_e, epsilon * cfg.e_decay)
-                rate = (step - s_start) / max(time.perf_counter() - t_start, 1e-9)
-                row = [step, episode, episode_reward, episode_aoi / max(n_slots, 1), epsilon, loss_value, round(rate, 1)]
-                log.writerow(row)
-                fh.flush()
-                log_rows += 1
-                episode_reward, episode_aoi, n_slots = 0.0, 0.0, 0
-                for cb in callbacks:
-                    cb.on_log(row[2:], step)
-                    cb.on_episode_end(step, q, run_meta, cfg.total_timesteps)
-                if step >= next_checkpoint and step < cfg.total_timesteps:
-                    snapshot(finished=False)
-                    next_checkpoint = (step // every + 1) * every
-                    if pause is not None and pause():
-                        return TrainResult(run_dir, step, episode, resumed_from)
-                obs, info = env.reset()
-            if stop_after is not None and ran >= stop_after:
-                return TrainResult(run_dir, step, episode, resumed_from)
-    for cb in callbacks:
-        cb.on_finish(step, q, run_meta)
-    snapshot(finished=True)
-    if progress is not None:
-        progress(step, cfg.total_timesteps)
-    return TrainResult(run_dir, step, episode, resumed_from, finished=True)
+    def result(self, finished: bool = False) -> TrainResult:
+        return TrainResult(self.run_dir, self.step, self.episode, self.resumed_from, finished=finished)
 
 
-def _device_cells(sc, env, setting: str, fix: str) -> np.ndarray:
+class _Log:
+    """log.csv, one row per episode, flushed at each (a context manager)."""
+
+    def __init__(self, path: Path, header: bool) -> None:
+        self.fh = path.open("a", newline="")
+        self.writer = csv.writer(self.fh)
+        if header:
+            self.writer.writerow(LOG_FIELDS)
+
+    def write(self, row: list) -> None:
+        self.writer.writerow(row)
+        self.fh.flush()
+
+    def __enter__(self) -> _Log:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.fh.close()
+
+
+def _device_cells(sc, view, setting: str, fix: str) -> np.ndarray:
     """The devices' grid cells as the state scales them: constants of the per-device network, so
     ``setting`` needs a fixed layout (``fix``: how to do without it)."""
     from desim_uav.envs.features import cell_fraction
@@ -296,9 +360,7 @@ def _device_cells(sc, env, setting: str, fix: str) -> np.ndarray:
     if not sc.sim.fixed_world:
         raise DesimError(f"{setting} needs sim.fixed_world = true: the device positions are part of it; "
                          f"set it in the scenario or use {fix}")
-    return cell_fraction(env.core.device_cell, sc.grid.cells)
-
-
+    return cell_fraction(view.device_cell, sc.grid.cells)
 def _check_same_run(ck: dict, cfg: DqnConfig, scenario_toml: str, predictor: str, run_dir: Path) -> None:
     if ck.get("config_digest") != cfg.digest():
         raise DesimError(f"{run_dir} holds a run with other settings; give a new --out folder or the same settings to resume")
