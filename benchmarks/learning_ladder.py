@@ -16,6 +16,8 @@ Cases (D devices, U UAVs, grid, zeta, predictor, steps):
 * ``zeta0``: ``paper`` (D = 10, U = 2), zeta = 0, genie, 100 000 steps
 * ``paper-genie``: ``paper``, zeta = (25, 500), genie, 60 000 steps (the quick profile's budget)
 * ``paper-fa``: ``paper``, zeta = (25, 500), FA, 60 000 steps
+* ``zeta0-fa``: ``paper``, zeta = 0, FA, 100 000 steps: the reward is the AoI alone, so greedy fed the same FA
+  is the rung (the agent must age no more than it)
 * ``paper-lstm``, ``paper-lstm-prob`` (not run by default): LSTM-DRL as ``paper-fa``, its state the predicted
   activity vector (the paper's) or the LSTM's probabilities (``observation.lstm_output``)
 
@@ -34,9 +36,9 @@ import numpy as np
 
 from analysis.confidence import t_interval
 from desim_cli.learn_cmds import parse_settings
+from desim_uav.lockstep import simulate_many
 from desim_uav.metrics import summarize
 from desim_uav.scenario import preset
-from desim_uav.simulation import simulate
 from policies.registry import resolve_policy
 
 CASES = {
@@ -45,10 +47,11 @@ CASES = {
     "zeta0": ({"reward.zeta1": 0.0, "reward.zeta2": 0.0}, "genie", 100_000),
     "paper-genie": ({}, "genie", 60_000),
     "paper-fa": ({}, "fa", 60_000),
+    "zeta0-fa": ({"reward.zeta1": 0.0, "reward.zeta2": 0.0}, "fa", 100_000),
     "paper-lstm": ({}, "lstm", 60_000),
     "paper-lstm-prob": ({"observation.lstm_output": "probability"}, "lstm", 60_000),
 }
-DEFAULT_CASES = ("small", "zeta0", "paper-genie", "paper-fa")
+DEFAULT_CASES = ("small", "zeta0", "zeta0-fa", "paper-genie", "paper-fa")
 EVAL_SEEDS = tuple(range(1000, 1010))
 EVAL_SLOTS = 4000
 
@@ -69,7 +72,7 @@ def _train(job: tuple) -> tuple[str, int, Path, float]:
 
 def _scores(sc, policy: str, predictor: str) -> dict[str, np.ndarray]:
     pol, _ = resolve_policy(policy)
-    rows = [summarize(simulate(sc, pol, EVAL_SLOTS, seed=s, predictor=predictor)) for s in EVAL_SEEDS]
+    rows = [summarize(r) for r in simulate_many(sc, pol, EVAL_SLOTS, EVAL_SEEDS, predictor=predictor)]
     return {k: np.array([r[k] for r in rows], dtype=float)
             for k in ("ergodic_age", "mean_reward", "accumulative_regret", "ergodic_power_w")}
 
