@@ -42,6 +42,31 @@ def run_once(
     return rec, summarize(rec, warmup)
 
 
+def run_seeds(
+    scenario: Any,
+    policy: Any,
+    slots: int | None,
+    seeds: list[int],
+    *,
+    warmup: int | None = None,
+    predictor: str | None = None,
+) -> list[dict[str, Any]]:
+    """One result per seed, each what ``run_replications(scenario, policy, slots, seed, 1, keep_series="first",
+    warmup=warmup, predictor=predictor)`` gives for that seed; a policy that decides for a batch runs the seeds
+    side by side (:func:`desim_uav.lockstep.simulate_many`, the same records). All records are held at once:
+    pass at most :data:`~desim_uav.lockstep.MAX_BATCH` seeds of a batching policy at a time to bound memory."""
+    sc = load_scenario(scenario)
+    n = sc.sim.slots if slots is None else slots
+    pol, pred = resolve_policy(policy, predictor)
+    name = policy if isinstance(policy, str) else getattr(policy, "name", type(policy).__name__)
+    out = []
+    for seed, rec in zip(seeds, simulate_many(sc, pol, n, list(seeds), predictor=pred), strict=True):
+        summary = summarize(rec, warmup)
+        out.append({"scenario": sc.name, "policy": name, "predictor": rec.meta["predictor"], "slots": n, "seed": seed,
+                    **summary, "n_replications": 1, "_series": series(rec, warmup)})
+    return out
+
+
 def run_replications(
     scenario: Any,
     policy: str,

@@ -31,15 +31,16 @@ import time
 import torch
 
 
-def ours(scenario: str, steps: int, freq: int | None, recipe: str = "table1", **settings) -> float:
+def ours(scenario: str, steps: int, freq: int | None, recipe: str = "table1", settings: dict | None = None) -> float:
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
     d = tempfile.mkdtemp()
     try:
         t = time.perf_counter()
-        extra = ({} if freq is None else {"train_frequency": freq}) | settings
-        cfg = DqnConfig.from_recipe(recipe, total_timesteps=steps, learning_starts=1000, horizon=200, **extra)
+        extra = ({} if freq is None else {"update.train_frequency": freq}) | (settings or {})
+        cfg = DqnConfig.from_settings(recipe, {"total_timesteps": steps, "update.learning_starts": 1000, "horizon": 200,
+                                               **extra})
         train(scenario, "fa", cfg, d)
         return steps / (time.perf_counter() - t)
     finally:
@@ -61,8 +62,8 @@ def _device_policy(env, tuned):
     class DevicePolicy(DQNPolicy):
         def make_q_net(self):
             net = super().make_q_net()
-            net.q_net = DeviceQNetwork(core.n_devices, core.n_uavs, tuned.device_width, cells, tuned.move_features,
-                                       grid).to(self.device)
+            net.q_net = DeviceQNetwork(core.n_devices, core.n_uavs, tuned.network.width, cells,
+                                       tuned.network.move_features, grid).to(self.device)
             return net
 
     return DevicePolicy
@@ -71,8 +72,8 @@ def _device_policy(env, tuned):
 def sb3(scenario: str, steps: int, freq: int, tuned=None, evaluate: bool = False) -> float:
     """SB3's DQN with Table I's MLP, or with ``tuned`` (a DqnConfig) the default recipe's network.
 
-    ``evaluate``: also the held-out evaluations the default recipe runs (``eval_every``,
-    ``eval_episodes`` of ``eval_slots`` slots, policies/dqn/selection.py), through SB3's own
+    ``evaluate``: also the held-out evaluations the default recipe runs (``eval.every``,
+    ``eval.episodes`` of ``eval.slots`` slots, policies/dqn/selection.py), through SB3's own
     ``EvalCallback`` and one more ``evaluate_policy`` at the end, as ours does.
     """
     import stable_baselines3 as sb
@@ -87,21 +88,40 @@ def sb3(scenario: str, steps: int, freq: int, tuned=None, evaluate: bool = False
         policy, kwargs = "MlpPolicy", {"batch_size": 64, "gamma": 0.99, "learning_rate": 4e-4,
                                        "policy_kwargs": {"net_arch": [64, 128, 128, 64]}}
     else:  # the default recipe's network, batch, gamma, learning rate and reward scale
-        env = _scaled_reward(env, tuned.reward_scale)
-        policy, kwargs = _device_policy(env, tuned), {"batch_size": tuned.batch_size, "gamma": tuned.gamma,
-                                                     "learning_rate": tuned.learning_rate}
+        u = tuned.update
+        env = _scaled_reward(env, u.reward_scale)
+        policy, kwargs = _device_policy(env, tuned), {"batch_size": u.batch_size, "gamma": u.gamma,
+                                                     "learning_rate": u.learning_rate}
     model = sb.DQN(
         policy, env, buffer_size=100_000, learning_starts=1000, train_freq=freq,
         gradient_steps=1, target_update_interval=500, seed=0, verbose=0, device="cpu", **kwargs,
     )
     callback = None
     if evaluate:
-        held_out = Monitor(UavAoIEnv(scenario=scenario, predictor="fa", horizon=tuned.eval_slots))
-        callback = EvalCallback(held_out, n_eval_episodes=tuned.eval_episodes, eval_freq=tuned.eval_every, verbose=0)
+        ev = tuned.eval
+        held_out = Monitor(UavAoIEnv(scenario=scenario, predictor="fa", horizon=ev.slots))
+        callback = EvalCallback(held_out, n_eval_episodes=ev.episodes, eval_freq=ev.every, verbose=0)
     t = time.perf_counter()
     model.learn(total_timesteps=steps, callback=callback)
     if evaluate:
-        evaluate_policy(model, held_out, n_eval_episodes=tuned.eval_episodes)
+        evaluate_policy(model, held_out, n_eval_episodes=tuned.eval.episodes)
+    return steps / (time.perf_counter() - t)
+
+
+def env_ceiling(scenario: str, steps: int) -> float:
+    """Env steps/s with random valid actions through the Gym env fed by the FA (no learner): the ceiling."""
+    import numpy as np
+
+    from desim_uav.envs import UavAoIEnv
+
+    env, rng = UavAoIEnv(scenario=scenario, predictor="fa", horizon=200), np.random.default_rng(0)
+    t = time.perf_counter()
+    _, info = env.reset(seed=0)
+    for _ in range(steps):
+        valid = np.flatnonzero(info["action_mask"])
+        _, _, _, truncated, info = env.step(int(valid[rng.integers(len(valid))]))
+        if truncated:
+            _, info = env.reset()
     return steps / (time.perf_counter() - t)
 
 
@@ -118,7 +138,7 @@ def profile(scenario: str, steps: int) -> None:
 
     pr = cProfile.Profile()
     pr.enable()
-    rate = ours(scenario, steps, None, "tuned", eval_every=0)
+    rate = ours(scenario, steps, None, "tuned", {"eval": None})
     pr.disable()
     stats = pstats.Stats(pr).stats  # (file, line, name) -> (calls, primitive calls, own, cumulative, callers)
     total = sum(v[2] for v in stats.values())
@@ -127,7 +147,7 @@ def profile(scenario: str, steps: int) -> None:
         return sum(v[3] for (f, _, n), v in stats.items() if f.endswith(file_end) and n == name)
 
     parts = {
-        "gradient steps (policies/dqn/train.py::gradient_step)": cum("dqn/train.py", "gradient_step"),
+        "gradient steps (policies/dqn/train.py::Run.learn)": cum("dqn/train.py", "learn"),
         "environment steps (UavAoIEnv.step)": cum("envs/gym_env.py", "step"),
         "acting: the numpy forward pass (device_network.py)": cum("dqn/device_network.py", "forward"),
     }
@@ -155,18 +175,21 @@ def main() -> None:
     b = sb3(args.scenario, args.steps, args.train_frequency)
     print(f"| trainer | env steps/s |\n| --- | ---: |\n| desim-uav DQN | {a:,.0f} |\n| Stable-Baselines3 DQN | {b:,.0f} |")
     print(f"\nratio {a / b:.2f}x ({args.steps} steps, {args.scenario}, train_frequency {args.train_frequency})")
-    c = ours(args.scenario, args.steps, None, "tuned", eval_every=0, decompose=False)
+    c = ours(args.scenario, args.steps, None, "tuned", {"eval": None, "network.decompose": False})
     tuned = DqnConfig.from_recipe("tuned")
-    d = sb3(args.scenario, args.steps, tuned.train_frequency, tuned)
+    d = sb3(args.scenario, args.steps, tuned.update.train_frequency, tuned)
     e = ours(args.scenario, args.steps, None, "tuned")
-    f = sb3(args.scenario, args.steps, tuned.train_frequency, tuned, evaluate=True)
+    f = sb3(args.scenario, args.steps, tuned.update.train_frequency, tuned, evaluate=True)
+    g = env_ceiling(args.scenario, args.steps)
     print("\n| the default recipe's per-device network | env steps/s |\n| --- | ---: |")
     print(f"| desim-uav DQN, `tuned` without decomposition and evaluations | {c:,.0f} |")
     print(f"| Stable-Baselines3 DQN, same module | {d:,.0f} |")
     print(f"| desim-uav DQN, `tuned` as `desim-uav train` runs it | {e:,.0f} |")
     print(f"| Stable-Baselines3 DQN, same module, with the same held-out evaluations (EvalCallback) | {f:,.0f} |")
+    print(f"| the environment alone: random valid actions through the Gym env, FA | {g:,.0f} |")
     print(f"\nratio, same network {c / d:.2f}x; the default recipe against SB3 on the same network {e / d:.2f}x, "
-          f"against SB3 with the same evaluations {e / f:.2f}x")
+          f"against SB3 with the same evaluations {e / f:.2f}x; the default recipe at {e / g:.1%} of the env's own "
+          "speed")
 
 
 if __name__ == "__main__":

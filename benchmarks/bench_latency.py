@@ -49,7 +49,7 @@ def main() -> None:
     print("| --- | --- | ---: | ---: | ---: |")
     for pred, recipe in [(p, r) for r in args.recipes.split(",") for p in args.predictors.split(",")]:
         run = tempfile.mkdtemp(prefix=f"lat-{pred}-")
-        cfg = DqnConfig.from_recipe(recipe, total_timesteps=args.train_steps, learning_starts=500, horizon=200)
+        cfg = DqnConfig.from_recipe(recipe, total_timesteps=args.train_steps, horizon=200, update={"learning_starts": 500})
         train(sc, pred, cfg, run)
         policy = DqnPolicy.load(run)
         simulate(world, policy, args.slots, predictor=pred)  # warm: LSTM training, imports, caches

@@ -36,7 +36,8 @@ def main() -> None:
     args = ap.parse_args()
     sol = solve(SCENARIO, gamma=args.gamma)
     v0 = sol.start_value(tuple(build_world(SCENARIO).start_cells[0]))
-    cfg = DqnConfig.from_recipe(args.recipe, total_timesteps=args.steps, horizon=200, gamma=args.gamma, seed=args.seed)
+    cfg = DqnConfig.from_recipe(args.recipe, total_timesteps=args.steps, horizon=200, seed=args.seed,
+                                update={"gamma": args.gamma})
     train(SCENARIO, "genie", cfg, args.out)
     policy = make_policy(args.out)
     T = horizon_for(args.gamma)

@@ -1,7 +1,7 @@
 """Does the default DQN recipe learn? Paired comparisons on cases with known answers, as a Markdown table.
 
     python benchmarks/learning_ladder.py [--cases small,zeta0,paper-genie,paper-fa] [--seeds 0,1,2]
-                                         [--set decompose=false] [--jobs 2] [--out runs/ladder]
+                                         [--set network.decompose=false] [--jobs 2] [--out runs/ladder]
 
 Each case trains one agent per training seed with ``tuned`` (``desim-uav train``'s default;
 ``--set`` overrides settings as in ``train --set``) and evaluates it, random walk (RW) and greedy
@@ -62,7 +62,7 @@ def _train(job: tuple) -> tuple[str, int, Path, float]:
 
     case, seed, settings, out = job
     over, predictor, steps = CASES[case]
-    cfg = DqnConfig.from_recipe("tuned", **{"total_timesteps": steps, "seed": seed, **settings})  # --set wins
+    cfg = DqnConfig.from_settings("tuned", {"total_timesteps": steps, "seed": seed, **settings})  # --set wins
     run = Path(out) / f"{case}_s{seed}"
     train(preset("paper").override(over), predictor, cfg, run)
     with open(run / "log.csv") as fh:  # the training's own rate (its last row), also for a run trained before

@@ -36,9 +36,10 @@ def add_parsers(sub) -> None:
     t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (default 200)")
     t.add_argument("--reward-scale", type=float, default=None, help="multiply rewards in the TD targets (tuned: 0.01, table1: 1)")
     t.add_argument("--out", "-o", required=True, help="run folder")
-    t.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
-                   help="any other DQN setting by its DqnConfig name, repeatable: e.g. --set learning_rate=1e-3 "
-                   "--set train_frequency=1 --set e_decay=0.98 --set hidden=64,128,128,64 (see policies/dqn/config.py)")
+    t.add_argument("--set", metavar="PATH=VALUE", action="append", default=[], dest="settings",
+                   help="any other DQN setting by its path, repeatable: e.g. --set update.learning_rate=1e-3 "
+                   "--set update.train_frequency=1 --set network.kind=mlp --set network.hidden=64,128,128,64 "
+                   "--set eval=none (groups: update, network, exploration, demo, eval; see policies/dqn/config.py)")
     t.add_argument("--tensorboard", metavar="DIR", default=None,
                    help="also write the log's scalars as TensorBoard events to DIR (needs: pip install tensorboard)")
     t.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
@@ -77,7 +78,7 @@ def add_parsers(sub) -> None:
     e.add_argument("--slots", "-n", type=positive_int, default=None, help="slots per replication (default: training horizon)")
     e.add_argument("--seed", type=nonneg_int, default=1000, help="first evaluation seed (default 1000)")
     e.add_argument("--weights", choices=("auto", "best", "last"), default="auto",
-                   help="which weights act: 'best' (best.pt, from training with --set eval_every=N), 'last', "
+                   help="which weights act: 'best' (best.pt, from training with held-out selection, eval.every), 'last', "
                    "or 'auto' (best.pt where the run has one, else the last; the same rule as --policy RUN_DIR)")
     e.add_argument("--json", action="store_true", help="print JSON")
     e.set_defaults(func=cmd_evaluate)
@@ -88,8 +89,8 @@ def cmd_train(args) -> int:
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
-    flags = {"horizon": args.horizon, "reward_scale": args.reward_scale}
-    cfg = DqnConfig.from_recipe(args.recipe, **{
+    flags = {"horizon": args.horizon, "update.reward_scale": args.reward_scale}
+    cfg = DqnConfig.from_settings(args.recipe, {
         "total_timesteps": args.steps, "seed": args.seed, **{k: v for k, v in flags.items() if v is not None},
         **parse_settings(args.settings),
     })
@@ -102,19 +103,21 @@ def cmd_train(args) -> int:
 
 
 def parse_settings(items: list[str]) -> dict:
-    """``["learning_rate=1e-3", "hidden=64,128"]`` -> ``{"learning_rate": 0.001, "hidden": [64, 128]}``."""
+    """``["update.learning_rate=1e-3", "network.hidden=64,128", "eval=none"]`` ->
+    ``{"update.learning_rate": 0.001, "network.hidden": [64, 128], "eval": None}``."""
     import json
 
     out = {}
     for item in items:
         key, eq, text = item.partition("=")
+        key = key.strip()
         if not eq or not key:
-            raise DesimError(f"--set {item!r}: expected KEY=VALUE, e.g. --set learning_rate=1e-3")
+            raise DesimError(f"--set {item!r}: expected PATH=VALUE, e.g. --set update.learning_rate=1e-3")
         try:
-            value = json.loads(f"[{text}]") if key == "hidden" else json.loads(text)
+            value = json.loads(f"[{text}]") if key.rpartition(".")[2] == "hidden" else json.loads(text)
         except ValueError:
-            value = text  # a bare word such as linear
-        out[key.strip()] = value
+            value = None if text.strip() == "none" else text  # a bare word such as linear; none: a group off
+        out[key] = value
     return out
 
 

@@ -38,7 +38,7 @@ The spec (TOML):
   recipe = "tuned"                    # default: `desim-uav train`'s
   steps = 20000                       # per agent (default 40000)
   seeds = [0, 1]                      # training seeds: one agent per seed and point
-  learning_rate = 1e-3                # any other DqnConfig key, as `train --set`
+  update.learning_rate = 1e-3         # any other DQN setting by its path, as `train --set`
 
 A drl@P agent is trained on each resolved scenario with predictor P, once per
 training seed, into DIR/agents/<id>/ (a `desim-uav train` run folder): trained

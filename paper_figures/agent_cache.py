@@ -51,9 +51,9 @@ def train_settings(profile: Profile, n_uavs: int) -> TrainSettings:
     """The profile's DQN settings as a sweep's ``[train]`` table."""
     from policies.dqn.config import DqnConfig
 
-    settings = {"horizon": profile.horizon, "learning_starts": profile.learning_starts}
-    if DqnConfig.from_recipe(profile.recipe).eval_every:  # the recipe selects held-out best weights
-        settings["eval_slots"] = profile.selection_slots
+    settings = {"horizon": profile.horizon, "update.learning_starts": profile.learning_starts}
+    if DqnConfig.from_recipe(profile.recipe).eval is not None:  # the recipe selects held-out best weights
+        settings["eval.slots"] = profile.selection_slots
     return TrainSettings(profile.recipe, profile.train_steps(n_uavs), tuple(profile.train_seeds), settings)
 
 

@@ -4,7 +4,8 @@ The trainings go first (they are the long tasks), each in stretches of about
 :data:`analysis.sweep.worker.SEGMENT_S` seconds that end at a checkpoint: the
 driver writes what each stretch returns into the :class:`AgentStore` and hands
 on the next at once. A run that needs an agent waits for it, and nothing else
-does: an agent's runs start as soon as its last stretch is in. A task that
+does: an agent's runs start as soon as its last stretch is in, those that differ in their
+seed only as one task (up to ten, run side by side: :mod:`desim_uav.lockstep`). A task that
 raises is retried up to ``retries`` times in this invocation; a training given
 up on fails its runs with its message. On Ctrl+C the scheduler cancels what is
 in flight and lets the KeyboardInterrupt through: everything settled is
@@ -84,11 +85,10 @@ class Scheduler:
         pause_after = int(os.environ.get(PAUSE_ENV, "0") or 0)
         queue: deque[tuple[str, Any, int]] = deque((TRAIN, a, 0) for a in trainings)
         waiting: dict[str, list[Any]] = {a.agent_id: [] for a in trainings}
+        ready: list[Any] = []
         for r in runs:
-            if r.agent_id in waiting:
-                waiting[r.agent_id].append(r)
-            else:
-                queue.append((RUN, r, 0))
+            (waiting[r.agent_id] if r.agent_id in waiting else ready).append(r)
+        queue.extend((RUN, batch, 0) for batch in _batches(ready, run_task))
         steps = {a.agent_id: self.resume_step(a) for a in trainings}
         first = sum(steps.values())
         total_steps = sum(a.steps for a in trainings)
@@ -108,8 +108,11 @@ class Scheduler:
                         task = item.task(store.files(item.agent_id))
                         if segment is not None:
                             task["segment_s"] = float(segment)
-                    else:
-                        task = run_task(item, store.policy_files(item.agent_id) if item.agent_id else None)
+                    else:  # a batch of runs (one, or a learned policy's runs that differ in their seed only)
+                        agent = item[0].agent_id
+                        files = store.policy_files(agent) if agent else None
+                        task = (run_task(item[0], files) if len(item) == 1 else
+                                {"kind": "runs", "agent_files": files, "tasks": [run_task(r, None) for r in item]})
                     inflight[backend.submit(task)] = (kind, item, tries)
                 for handle in backend.wait(list(inflight)):
                     kind, item, tries = inflight.pop(handle)
@@ -118,20 +121,22 @@ class Scheduler:
                         res = {"error": why, "host": res.get("host")}
                     settled += 1
                     if kind == TRAIN:
-                        self._settle_training(item, res, tries, queue, waiting, steps, tally, failed)
+                        self._settle_training(item, res, tries, queue, waiting, steps, tally, run_task, failed)
                         tell(TRAIN)
                         tell(RUN)
-                    elif "error" not in res:
-                        done(item, res, tries)
-                        tally.done += 1
-                        tell(RUN)
-                    elif tries < self.retries:
-                        queue.append((RUN, item, tries + 1))
-                        continue
                     else:
-                        failed(item, res, tries)
-                        tally.failed += 1
-                        tell(RUN)
+                        results = res["results"] if "results" in res else [res] * len(item)
+                        for run, one in zip(item, results, strict=True):
+                            if "error" not in one:
+                                done(run, one, tries)
+                                tally.done += 1
+                            elif tries < self.retries:
+                                queue.append((RUN, [run], tries + 1))  # alone: one bad run does not sink a batch
+                                continue
+                            else:
+                                failed(run, one, tries)
+                                tally.failed += 1
+                            tell(RUN)
                     if pause_after and settled >= pause_after:
                         sys.stderr.write(f"{PAUSE_ENV}: paused after {settled} tasks\n")
                         sys.stderr.flush()
@@ -148,13 +153,13 @@ class Scheduler:
         return tally
 
     def _settle_training(self, agent: AgentSpec, res: dict, tries: int, queue, waiting, steps, tally: Tally,
-                         failed) -> None:
+                         run_task, failed) -> None:
         store, backend = self.agents, self.backend
         if "error" not in res:
             steps[agent.agent_id] = min(int(res["step"]), agent.steps)
             if store.write(agent, res, tries + 1, backend.name):
                 tally.trained += 1
-                queue.extendleft((RUN, r, 0) for r in reversed(waiting.pop(agent.agent_id)))
+                queue.extendleft((RUN, b, 0) for b in reversed(_batches(waiting.pop(agent.agent_id), run_task)))
             else:
                 queue.appendleft((TRAIN, agent, 0))  # the next stretch, at once
         elif tries < self.retries:
@@ -166,3 +171,26 @@ class Scheduler:
             for run in waiting.pop(agent.agent_id):
                 failed(run, {"error": f"{why}\n{res['error']}", "message": why, "host": res.get("host")}, 0)
                 tally.failed += 1
+
+
+def _batches(runs: list[Any], run_task: Callable[[Any, dict | None], dict]) -> list[list[Any]]:
+    """``runs`` in the order given, as tasks: a learned policy's runs that differ in their seed only go together,
+    up to :data:`desim_uav.lockstep.MAX_BATCH` (its decisions batched across them, the same results); every
+    other run alone."""
+    from desim_uav.lockstep import MAX_BATCH
+
+    groups: dict[tuple, list[Any]] = {}
+    out: list[list[Any]] = []
+    for r in runs:
+        if r.agent_id is None:
+            out.append([r])
+            continue
+        t = run_task(r, None)
+        key = (r.agent_id, t["scenario_toml"], t["policy_arg"], t["slots"], t["warmup"])
+        if key not in groups:
+            groups[key] = []
+            out.append(groups[key])
+        groups[key].append(r)
+        if len(groups[key]) == MAX_BATCH:
+            del groups[key]  # full: the next such run starts a new batch
+    return out

@@ -7,7 +7,8 @@
     recipe = "tuned"             # default: the default recipe (`desim-uav train`'s)
     steps = 20000                # environment steps per agent (default 40000, as `train --steps`)
     seeds = [0, 1, 2]            # training seeds (default [0]): one agent per seed and scenario variant
-    learning_rate = 1e-3         # any other DqnConfig key, as `train --set` takes it
+    update.learning_rate = 1e-3  # any other DQN setting by its path, as `train --set` takes it
+    eval = "none"                # a group switched off (demo, eval)
 
 An agent is a pure function of (resolved scenario, predictor, DQN settings
 with its seed): its id is a hash of them (:func:`agent_id`), so every vary
@@ -28,7 +29,7 @@ from desim_uav.errors import DesimError, show_value
 #: the policy name of a learned policy in a spec: ``drl@P`` for a predictor P
 LEARNED = "drl"
 TRAIN_KEYS = ("recipe", "steps", "seeds")
-#: DqnConfig keys that the [train] table names otherwise
+#: DQN settings that the [train] table names otherwise
 RENAMED = {"total_timesteps": "steps", "seed": "seeds"}
 #: training seeds when [train] gives none
 DEFAULT_SEEDS = (0,)
@@ -56,14 +57,14 @@ class TrainSettings:
     recipe: str = "tuned"
     steps: int | None = None  #: None: the DqnConfig default
     seeds: tuple[int, ...] = DEFAULT_SEEDS
-    settings: dict[str, Any] = field(default_factory=dict)  #: the other DqnConfig keys
+    settings: dict[str, Any] = field(default_factory=dict)  #: the other DQN settings, by their paths
 
     def config(self, seed: int) -> dict[str, Any]:
         """The DqnConfig of the agent trained with ``seed``, as a plain dict."""
         from policies.dqn.config import DqnConfig
 
         extra = {"seed": seed} if self.steps is None else {"seed": seed, "total_timesteps": self.steps}
-        return DqnConfig.from_recipe(self.recipe, **self.settings, **extra).to_dict()
+        return DqnConfig.from_settings(self.recipe, {**self.settings, **extra}).to_dict()
 
     def data(self) -> dict[str, Any]:
         """What the spec's hash covers."""
@@ -72,7 +73,7 @@ class TrainSettings:
 
 def parse_train(value: Any, errors: list[str]) -> TrainSettings:
     """Check a ``[train]`` table (every problem goes to ``errors``, prefixed ``train.``)."""
-    from policies.dqn.config import RECIPES, DqnConfig
+    from policies.dqn.config import RECIPES
 
     if value is None:
         return TrainSettings()
@@ -80,7 +81,6 @@ def parse_train(value: Any, errors: list[str]) -> TrainSettings:
         errors.append(f"train: expected a table of DQN settings ([train] recipe = ..., steps = ..., seeds = [...]), "
                       f"got {show_value(value)}")
         return TrainSettings()
-    known = set(DqnConfig.__dataclass_fields__)
     recipe = value.get("recipe", "tuned")
     ok = True
     if recipe not in RECIPES:
@@ -99,30 +99,22 @@ def parse_train(value: Any, errors: list[str]) -> TrainSettings:
     elif len(set(seeds)) != len(seeds):
         errors.append(f"train.seeds: {seeds!r} repeats a seed; list each once")
         ok = False
+    from policies.dqn.config import flatten
+
     settings = {}
-    for k, v in value.items():
-        if k in TRAIN_KEYS:
-            continue
+    for k, v in flatten({k: v for k, v in value.items() if k not in TRAIN_KEYS}).items():
         if k in RENAMED:
             errors.append(f"train.{k}: set it as train.{RENAMED[k]}")
             ok = False
-        elif k not in known:
-            import difflib
-
-            close = difflib.get_close_matches(k, [*TRAIN_KEYS, *sorted(known - set(RENAMED))], n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            errors.append(f"train.{k}: not a DQN setting{hint}; [train] takes recipe, steps, seeds and the "
-                          "DqnConfig keys of `desim-uav train --set` (policies/dqn/config.py)")
-            ok = False
         else:
-            settings[k] = list(v) if k == "hidden" and isinstance(v, list) else v
+            settings[k] = None if v == "none" else list(v) if isinstance(v, (list, tuple)) else v
     out = TrainSettings(recipe, steps, tuple(seeds), settings)
     if ok:
         from policies.dqn.config import ConfigError
 
         try:
             out.config(seeds[0])
-        except ConfigError as exc:  # DqnConfig's own checks, each "name: problem"
+        except ConfigError as exc:  # DqnConfig's own checks, each "path: problem", unknown names with did-you-mean
             errors.extend(f"train.{line}" for line in exc.errors)
         except DesimError as exc:
             errors.append(f"train: {exc}")

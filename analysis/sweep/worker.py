@@ -35,6 +35,8 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
     (:meth:`analysis.sweep.training.AgentSpec.task`, see :func:`train_segment`)."""
     if task.get("kind") == "train":
         return train_segment(task)
+    if task.get("kind") == "runs":
+        return run_many(task)
     return run(task)
 
 
@@ -103,30 +105,46 @@ def run(task: dict[str, Any]) -> dict[str, Any]:
     :func:`desim_uav.metrics.series`; or ``{"run_id", "error", "message", "wall_s", "host"}`` (``error`` the
     traceback, ``message`` its one-line gist).
     """
+    out = run_many({"kind": "runs", "agent_files": task.get("agent_files"), "tasks": [task]})
+    if "error" in out:
+        return {"run_id": task["run_id"], **{k: v for k, v in out.items() if k != "run_ids"}}
+    return out["results"][0]
+
+
+def run_many(task: dict[str, Any]) -> dict[str, Any]:
+    """Several runs that differ in their seed only (same scenario, policy, slots, warm-up; the scheduler groups a
+    learned policy's runs so), side by side when the policy decides for a batch (:mod:`desim_uav.lockstep`):
+    ``task["tasks"]`` are their :func:`run` tasks, ``task["agent_files"]`` their agent's weights.
+
+    Returns ``{"results": [what run() returns for each], "host", "versions"}`` (each result its share of the
+    wall time), or a failure for all of them, ``{"run_ids", "error", "message", "wall_s", "host"}``.
+    """
     t0 = time.perf_counter()
     host = f"{socket.gethostname()}:{os.getpid()}"
+    tasks = task["tasks"]
     try:
-        from analysis.experiment import run_replications
+        from analysis.experiment import run_seeds
         from analysis.sweep.store import versions
         from desim_uav.scenario import load_scenario
 
-        sc = load_scenario(tomllib.loads(task["scenario_toml"]))
+        first = tasks[0]
+        same = ("scenario_toml", "policy_arg", "slots", "warmup")
+        if any(t[k] != first[k] for t in tasks for k in same):
+            raise ValueError(f"the runs of one task must share {', '.join(same)}")
+        sc = load_scenario(tomllib.loads(first["scenario_toml"]))
         with tempfile.TemporaryDirectory(prefix="desim-uav-policy-") as tmp:
-            policy = task["policy_arg"]
+            policy = first["policy_arg"]
             if task.get("agent_files"):  # a learned policy: its agent's folder, sent as bytes
                 _write_files(Path(tmp) / "agent", task["agent_files"])
                 policy = str(Path(tmp) / "agent")
-            res = run_replications(sc, policy, task["slots"], task["seed"], 1, keep_series="first",
-                                   warmup=task["warmup"])
-        series = res.pop("_series")
-        res["policy"] = task["policy"]
-        return {
-            "run_id": task["run_id"],
-            "summary": res,
-            "series": series,
-            "wall_s": time.perf_counter() - t0,
-            "host": host,
-            "versions": versions(),
-        }
+            outs = run_seeds(sc, policy, first["slots"], [t["seed"] for t in tasks], warmup=first["warmup"])
+        share, v = (time.perf_counter() - t0) / len(tasks), versions()
+        results = []
+        for t, res in zip(tasks, outs, strict=True):
+            series = res.pop("_series")
+            res["policy"] = t["policy"]
+            results.append({"run_id": t["run_id"], "summary": res, "series": series, "wall_s": share, "host": host,
+                            "versions": v})
+        return {"results": results, "host": host, "versions": v}
     except Exception as exc:  # noqa: BLE001 - every failure is recorded, the sweep goes on
-        return _failure("run_id", task["run_id"], exc, t0, host)
+        return _failure("run_ids", [t["run_id"] for t in tasks], exc, t0, host)

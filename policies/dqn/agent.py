@@ -45,7 +45,7 @@ class DqnPolicy(StatePolicy):
     def load(cls, run_dir: str | Path, weights: str = "auto") -> DqnPolicy:
         """The network of ``run_dir``: its ``policy.pt`` (weights only), else the full checkpoint.
 
-        A run trained with held-out evaluations (``eval_every > 0``, policies/dqn/selection.py)
+        A run trained with held-out evaluations (the ``eval`` group, policies/dqn/selection.py)
         acts with its best-scoring weights, ``best.pt``; ``weights="last"`` takes the last
         weights of any run, ``weights="best"`` insists on ``best.pt``.
         """
@@ -54,8 +54,8 @@ class DqnPolicy(StatePolicy):
             raise DesimError(f"weights: expected 'auto', 'best' or 'last', got {weights!r}")
         best = run_dir / checkpoint.BEST_FILENAME
         if weights == "best" and not best.exists():
-            raise DesimError(f"{run_dir}: no {checkpoint.BEST_FILENAME}; train with --set eval_every=N to keep the best weights")
-        if weights == "best" or (weights == "auto" and best.exists()):  # best.pt: only eval_every > 0 writes it
+            raise DesimError(f"{run_dir}: no {checkpoint.BEST_FILENAME}; train with held-out selection (--set eval.every=N) to keep the best weights")
+        if weights == "best" or (weights == "auto" and best.exists()):  # best.pt: only held-out selection writes it
             name = checkpoint.BEST_FILENAME
         elif (run_dir / checkpoint.POLICY_FILENAME).exists():
             name = checkpoint.POLICY_FILENAME

@@ -9,8 +9,8 @@ CleanRL's single-file loop):
 option (``DqnConfig``)      callback                       hooks
 ==========================  =============================  ==================================
 ``demo``                    ``demo.Demonstrations``        :meth:`Callback.propose`
-``shaping``                 ``shaping.Shaping``            :meth:`Callback.learner_reward`
-``eval_every``              ``selection.BestSelector``     ``on_episode_end``, ``on_finish``, state
+``update.shaping``          ``shaping.Shaping``            :meth:`Callback.learner_reward`
+``eval``                    ``selection.BestSelector``     ``on_episode_end``, ``on_finish``, state
 ``train --tensorboard``     :class:`TensorBoard`           ``on_log``, ``on_finish``
 ==========================  =============================  ==================================
 

@@ -21,7 +21,7 @@ VERSION = 2
 FILENAME = "checkpoint.pt"
 #: the trained weights alone (no replay memory, no optimiser): what a policy loads
 POLICY_FILENAME = "policy.pt"
-#: the held-out best weights of a run trained with ``eval_every > 0`` (policies/dqn/selection.py)
+#: the held-out best weights of a run trained with held-out selection (``eval``, policies/dqn/selection.py)
 BEST_FILENAME = "best.pt"
 #: the held-out evaluations' log beside them
 EVAL_LOG = "eval.csv"

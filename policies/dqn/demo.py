@@ -1,27 +1,27 @@
-"""Learning from demonstrations (``DqnConfig.demo``; not in the paper, default 'none': off).
+"""Learning from demonstrations (``DqnConfig.demo``; not in the paper, default None: off).
 
 DQfD (Hester et al., "Deep Q-learning from Demonstrations", AAAI 2018), in the
-form this trainer needs. With ``demo = "greedy"``:
+form this trainer needs. With ``demo.policy = "greedy"``:
 
-1. The first ``demo_steps`` environment steps are acted by the demonstrator,
+1. The first ``demo.steps`` environment steps are acted by the demonstrator,
    the greedy-AoI policy (``policies/greedy.py``) fed by the trainer's own
    predictor (greedy-genie for genie-DRL, greedy@fa for FA-DRL), through
    :class:`Demonstrator` (an away UAV's move is ignored by the model, so its
    demonstrated action hovers; an action the mask forbids is replaced by a
    uniformly random one, without an expert label). Those transitions
    carry the demonstrator's action as their *expert* action and stay in the
-   replay memory for the whole run (``ReplayBuffer(keep=demo_steps)``).
-2. Every gradient step adds to the TD loss ``demo_weight`` x DQfD's
+   replay memory for the whole run (``ReplayBuffer(keep=demo.steps)``).
+2. Every gradient step adds to the TD loss ``demo.weight`` x DQfD's
    large-margin loss on the expert rows of the mini-batch::
 
        J_E = (1/B) sum_{b: expert} [ max_a ( Q(s_b, a) + l(a_E, a) ) - Q(s_b, a_E) ],
-       l(a_E, a) = demo_margin if a != a_E else 0,
+       l(a_E, a) = demo.margin if a != a_E else 0,
 
    which is 0 once the expert's action leads every other by the margin. The
    TD loss is the whole of Algorithm 1's, on all rows, demonstrations included.
 3. After the demonstrations the agent acts as in Algorithm 1 (epsilon-greedy
    on its own Q). The epsilon schedule runs from step 0 all the same (log.csv
-   shows it), so ``start_e`` sets how much the agent explores after them.
+   shows it), so ``exploration.start`` sets how much the agent explores after them.
 
 The TD part learns what the demonstrator's schedule earns (the demonstrations
 are on-policy data for it), the margin keeps the greedy action of Q close to

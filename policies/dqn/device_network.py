@@ -1,4 +1,4 @@
-"""A per-device Q-network (``DqnConfig.network = "device"``; not in the paper).
+"""A per-device Q-network (``network.kind = "device"``; not in the paper).
 
 Table I's MLP maps the whole state to 5 (D + 1) values, so it must learn
 "serve the oldest active device nearby" once for every device index. This
@@ -16,7 +16,7 @@ flag. A separate head for it would be trained only by the 5 of the 5 (D + 1)
 actions that pick nobody, drift, and be picked where it overestimates; through
 the shared head its value is "a device worth nothing" from the start.
 
-With ``move_features`` (``DqnConfig.move_features``) the device rows also get a
+With ``move_features`` (``network.move_features``) the device rows also get a
 term linear in two features of the (device, move) pair, with weights that the
 device's embedding sets (decomposed: on the serve values, the part a service's power enters):
 
@@ -29,7 +29,7 @@ distance from the UAV's post-move cell (Sec. II-C.3: P_d ~ L_du^2 + h^2), so
 this puts the move-dependent part of the immediate cost within one linear
 layer instead of asking the head to learn |dx - m_x| from dx.
 
-With ``decomposed`` (``DqnConfig.decompose``, reward decomposition) the head
+With ``decomposed`` (``network.decompose``, reward decomposition) the head
 gives 15 values per row instead of 5, and Q is a sum of D + 1 parts, one per
 term of r(t): device d's term -(A_d + zeta1 P_d)/D less the weighted share of R(t) that
 its own resource carries when it was scheduled silent, then the idle resources' share of

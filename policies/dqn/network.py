@@ -41,16 +41,14 @@ class QNetwork(nn.Module):
         return numpy_layer(self.net)
 
 
-def build_q_network(network: str, n_inputs: int, n_actions: int, hidden=(64, 128, 128, 64), width: int = 64,
-                    device_cells=None, move_features: bool = False, grid_cells: int = 11,
-                    decomposed: bool = False) -> nn.Module:
-    """The estimate/target network of ``DqnConfig.network``: Table I's MLP, or the per-device
+def build_q_network(network, n_inputs: int, n_actions: int, device_cells=None, grid_cells: int = 11) -> nn.Module:
+    """The estimate/target network of a ``DqnConfig.network`` group: Table I's MLP, or the per-device
     network of :mod:`policies.dqn.device_network` (its D and U follow from the state and action sizes)."""
-    if network == "mlp":
-        return QNetwork(n_inputs, n_actions, tuple(hidden))
+    if network.kind == "mlp":
+        return QNetwork(n_inputs, n_actions, tuple(network.hidden))
     layout = StateLayout.from_sizes(n_inputs, n_actions)
-    return DeviceQNetwork(layout.n_devices, layout.n_uavs, width, device_cells, move_features, grid_cells,
-                          decomposed)
+    return DeviceQNetwork(layout.n_devices, layout.n_uavs, network.width, device_cells, network.move_features,
+                          grid_cells, network.decompose)
 
 
 def network_from_spec(spec: dict[str, Any]) -> nn.Module:

@@ -14,7 +14,7 @@ transitions are never overwritten (the ring wraps to k, not 0: DQfD keeps its
 demonstrations for the whole run), and :meth:`ReplayBuffer.sample` returns the
 expert actions as a seventh tensor.
 
-With ``n_parts = C > 0`` (reward decomposition, ``DqnConfig.decompose``) each
+With ``n_parts = C > 0`` (reward decomposition, ``network.decompose``) each
 transition also stores the C terms its reward is the sum of, and
 :meth:`ReplayBuffer.sample` returns them as its last tensor, (B, C).
 """

@@ -1,16 +1,16 @@
-"""Held-out evaluation during training, and the run's best weights (``DqnConfig.eval_every``; not in the paper).
+"""Held-out evaluation during training, and the run's best weights (``DqnConfig.eval``; not in the paper).
 
 As Stable-Baselines3's ``EvalCallback`` does: at the first episode end after
-every ``eval_every`` steps, and once more at the end of the run, the greedy
-policy of the current weights is simulated for ``eval_episodes`` runs of
-``eval_slots`` slots on held-out seeds ``EVAL_SEED + i``, side by side
+every ``eval.every`` steps, and once more at the end of the run, the greedy
+policy of the current weights is simulated for ``eval.episodes`` runs of
+``eval.slots`` slots on held-out seeds ``EVAL_SEED + i``, side by side
 (:func:`desim_uav.lockstep.simulate_many`: the runs' records are those of one run at a time). Its mean reward r(t)
 of eq. (reward_function), the quantity the DQN maximises, is the score.
 
 * ``eval.csv`` in the run folder lists every evaluation (step, score, ergodic AoI, regret).
 * ``best.pt`` holds the weights with the best score so far (written atomically).
 * A run trained this way acts with its best weights: :meth:`policies.dqn.agent.DqnPolicy.load`
-  picks ``best.pt`` where the run folder has one (only ``eval_every > 0`` writes it), ``policy.pt``
+  picks ``best.pt`` where the run folder has one (only held-out selection writes it), ``policy.pt``
   otherwise (``weights="last"`` asks for the last weights explicitly).
 
 The held-out seeds are fixed, so the selection is reproducible; they are not the

@@ -1,4 +1,4 @@
-"""Potential-based reward shaping (``DqnConfig.shaping``; not in the paper, default 0: off).
+"""Potential-based reward shaping (``update.shaping``; not in the paper, default 0: off).
 
 Ng, Harada & Russell (1999): adding F(s, s') = gamma Phi(s') - Phi(s) to every reward leaves the
 optimal policy of the discounted MDP unchanged, for any potential Phi. The gamma is the transition's

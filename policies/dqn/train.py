@@ -134,40 +134,41 @@ class Run:
 
         torch.set_num_threads(1)
         self.sc, self.predictor, self.cfg, self.run_dir, self.board = sc, predictor, cfg, run_dir, board
-        self.env = env = UavAoIEnv(scenario=sc, predictor=predictor, horizon=cfg.horizon, reward_parts=cfg.decompose)
+        u, net = cfg.update, cfg.network
+        decompose = net.kind == "device" and net.decompose
+        self.env = env = UavAoIEnv(scenario=sc, predictor=predictor, horizon=cfg.horizon, reward_parts=decompose)
         view = env.view
         self.n_in, self.n_act = int(env.observation_space.shape[0]), int(env.action_space.n)
         torch.manual_seed(cfg.seed)
-        cells = _device_cells(sc, view, "network=device", "--set network=mlp") if cfg.network == "device" else None
-        net = (cfg.network, self.n_in, self.n_act, cfg.hidden, cfg.device_width, cells, cfg.move_features,
-               sc.grid.cells, cfg.decompose)
-        self.q = build_q_network(*net)  # estimate network, theta_1
-        self.target = build_q_network(*net)  # target network, theta_2
+        cells = _device_cells(sc, view) if net.kind == "device" else None
+        self.q = build_q_network(net, self.n_in, self.n_act, cells, sc.grid.cells)  # estimate network, theta_1
+        self.target = build_q_network(net, self.n_in, self.n_act, cells, sc.grid.cells)  # target network, theta_2
         self.target.load_state_dict(self.q.state_dict())
-        self.optimizer = FlatAdam(self.q, cfg.learning_rate)  # Adam (Table I), over one flat buffer: optim.py
+        self.optimizer = FlatAdam(self.q, u.learning_rate)  # Adam (Table I), over one flat buffer: optim.py
         self.q_forward = self.q.numpy_forward()  # the acting path, on views of the (now flat) parameters
-        demo_steps = cfg.demo_steps if cfg.demo != "none" else 0
-        self.n_parts = view.n_devices + 1 if cfg.decompose else 0  # r(t)'s terms (reward decomposition)
+        demo_steps = cfg.demo.steps if cfg.demo is not None else 0
+        self.n_parts = view.n_devices + 1 if decompose else 0  # r(t)'s terms (reward decomposition)
         self.no_parts = np.zeros(self.n_parts)  # a mid-slot step's terms (read only: memory.add copies it)
-        self.memory = ReplayBuffer(min(cfg.buffer_size, cfg.total_timesteps), self.n_in, self.n_act, keep=demo_steps,
+        self.memory = ReplayBuffer(min(u.buffer_size, cfg.total_timesteps), self.n_in, self.n_act, keep=demo_steps,
                                    n_parts=self.n_parts)
         self.rng = np.random.default_rng(cfg.seed)
-        self.loss_fn = td_loss_decomposed if cfg.decompose else td_loss  # per part of r(t) when decomposed
-        self.demo_loss = (cfg.demo_margin, cfg.demo_weight) if demo_steps else None
+        self.loss_fn = td_loss_decomposed if decompose else td_loss  # per part of r(t) when decomposed
+        self.demo_loss = (cfg.demo.margin, cfg.demo.weight) if demo_steps else None
         self.scenario_toml = dump_toml(sc, with_docs=False)
         self.callbacks: list[Callback] = []  # the options (callbacks.py), each only where it is on
         if demo_steps:  # the first demo_steps steps acted by greedy (demo.py)
-            self.callbacks.append(Demonstrations(cfg.demo, view, demo_steps))
-        if cfg.shaping:  # potential-based shaping of the learner's rewards (shaping.py)
-            self.callbacks.append(Shaping(cfg.shaping, view.layout, sc.aoi.a_max))
-        if cfg.eval_every:  # held-out evaluations and best.pt (selection.py)
-            self.callbacks.append(BestSelector(sc, predictor, cfg.eval_every, cfg.eval_episodes, cfg.eval_slots,
-                                               run_dir, self.n_in))
+            self.callbacks.append(Demonstrations(cfg.demo.policy, view, demo_steps))
+        if u.shaping:  # potential-based shaping of the learner's rewards (shaping.py)
+            self.callbacks.append(Shaping(u.shaping, view.layout, sc.aoi.a_max))
+        if cfg.eval is not None:  # held-out evaluations and best.pt (selection.py)
+            ev = cfg.eval
+            self.callbacks.append(BestSelector(sc, predictor, ev.every, ev.episodes, ev.slots, run_dir, self.n_in))
         if board is not None:
             self.callbacks.append(board)
-        self.linear_e = cfg.exploration_fraction * cfg.total_timesteps if cfg.epsilon_schedule == "linear" else 0.0
+        x = cfg.exploration
+        self.linear_e = x.fraction * cfg.total_timesteps if x.schedule == "linear" else 0.0
         self.every = max(1, cfg.total_timesteps // cfg.checkpoints)
-        self.step, self.episode, self.epsilon, self.log_rows, self.resumed_from = 0, 0, cfg.start_e, 0, 0
+        self.step, self.episode, self.epsilon, self.log_rows, self.resumed_from = 0, 0, x.start, 0, 0
         self.loss, self.episode_reward, self.episode_aoi, self.n_slots = float("nan"), 0.0, 0.0, 0
         self.obs = self.info = None
 
@@ -224,9 +225,9 @@ class Run:
     def act(self, obs: np.ndarray, info: dict) -> tuple[int, int]:
         """Line 12: a random valid action with probability epsilon, else the greedy one; an option may act
         instead (demonstrations). Returns (action, expert label or -1)."""
-        cfg = self.cfg
+        x = self.cfg.exploration
         if self.linear_e:
-            self.epsilon = max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * self.step / self.linear_e)
+            self.epsilon = max(x.end, x.start - (x.start - x.end) * self.step / self.linear_e)
         mask = info["action_mask"]
         for cb in self.callbacks:
             proposal = cb.propose(self.step, info, self.uniform)
@@ -241,18 +242,18 @@ class Run:
     def store(self, obs: np.ndarray, info: dict, action: int, expert: int) -> tuple[np.ndarray, bool, dict]:
         """Line 13: step the environment and save <s, a, r, s'> with the discount of its TD target: gamma on
         the step that completes the slot, 1 between the UAVs of a slot (0 after a termination)."""
-        cfg = self.cfg
+        u = self.cfg.update
         next_obs, reward, terminated, truncated, next_info = self.env.step(action)
         if not math.isfinite(reward):
             raise TrainingDiverged(f"step {self.step}: the reward is {reward}; check the scenario's reward weights")
         ends_slot = "mean_aoi" in next_info
-        discount = 0.0 if terminated else cfg.gamma if ends_slot else 1.0
+        discount = 0.0 if terminated else u.gamma if ends_slot else 1.0
         learn_r = reward
         parts = next_info.get("reward_parts", self.no_parts) if self.n_parts else None  # r(t)'s terms, 0 mid-slot
         for cb in self.callbacks:  # what the learner sees (shaping)
             learn_r, parts = cb.learner_reward(learn_r, parts, obs, next_obs, discount)
-        self.memory.add(obs, action, learn_r * cfg.reward_scale, next_obs, discount, next_info["action_mask"], expert,
-                        None if parts is None else parts * cfg.reward_scale)
+        self.memory.add(obs, action, learn_r * u.reward_scale, next_obs, discount, next_info["action_mask"], expert,
+                        None if parts is None else parts * u.reward_scale)
         self.episode_reward += reward
         if ends_slot:
             self.episode_aoi += next_info["mean_aoi"]
@@ -262,11 +263,11 @@ class Run:
     def learn(self) -> None:
         """Lines 14-15: every train_frequency steps a gradient step on a mini-batch's TD error
         (y = r + discount max_a' Q(s', a' | theta_2), update.py); theta_2 <- theta_1 every O steps."""
-        cfg, step = self.cfg, self.step
-        if step >= cfg.learning_starts and step % cfg.train_frequency == 0:
-            batch = self.memory.sample(cfg.batch_size, self.rng)
-            if cfg.lr_schedule == "linear":
-                self.optimizer.lr = cfg.learning_rate * (1.0 - step / cfg.total_timesteps)
+        u, step = self.cfg.update, self.step
+        if step >= u.learning_starts and step % u.train_frequency == 0:
+            batch = self.memory.sample(u.batch_size, self.rng)
+            if u.lr_schedule == "linear":
+                self.optimizer.lr = u.learning_rate * (1.0 - step / self.cfg.total_timesteps)
             self.optimizer.zero_grad()
             with torch.enable_grad():
                 value = self.loss_fn(self.q, self.target, batch, self.demo_loss)
@@ -275,7 +276,7 @@ class Run:
             self.loss = float(value.detach())
             if not np.isfinite(self.loss):
                 raise TrainingDiverged(f"step {step}: the loss is {self.loss}; lower the learning rate or the reward scale")
-        if step % cfg.target_network_frequency == 0:
+        if step % u.target_network_frequency == 0:
             self.target.load_state_dict(self.q.state_dict())
 
     # -- episode ends, checkpoints, the end --------------------------------------------------
@@ -284,7 +285,7 @@ class Run:
         cfg = self.cfg
         self.episode += 1
         if not self.linear_e:
-            self.epsilon = max(cfg.end_e, self.epsilon * cfg.e_decay)
+            self.epsilon = max(cfg.exploration.end, self.epsilon * cfg.exploration.decay)
         rate = (self.step - self.s_start) / max(time.perf_counter() - self.t_start, 1e-9)
         row = [self.step, self.episode, self.episode_reward, self.episode_aoi / max(self.n_slots, 1), self.epsilon,
                self.loss, round(rate, 1)]
@@ -352,14 +353,14 @@ class _Log:
         self.fh.close()
 
 
-def _device_cells(sc, view, setting: str, fix: str) -> np.ndarray:
-    """The devices' grid cells as the state scales them: constants of the per-device network, so
-    ``setting`` needs a fixed layout (``fix``: how to do without it)."""
+def _device_cells(sc, view) -> np.ndarray:
+    """The devices' grid cells as the state scales them: constants of the per-device network, so it
+    needs a fixed layout."""
     from desim_uav.envs.features import cell_fraction
 
     if not sc.sim.fixed_world:
-        raise DesimError(f"{setting} needs sim.fixed_world = true: the device positions are part of it; "
-                         f"set it in the scenario or use {fix}")
+        raise DesimError("network.kind = 'device' needs sim.fixed_world = true: the device positions are part of it; "
+                         "set it in the scenario or use --set network.kind=mlp")
     return cell_fraction(view.device_cell, sc.grid.cells)
 def _check_same_run(ck: dict, cfg: DqnConfig, scenario_toml: str, predictor: str, run_dir: Path) -> None:
     if ck.get("config_digest") != cfg.digest():

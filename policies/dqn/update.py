@@ -58,7 +58,7 @@ def td_loss(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor, ...],
 
 def td_loss_decomposed(q: nn.Module, target: nn.Module, batch: tuple[torch.Tensor, ...],
                        demo: tuple[float, float] | None = None):
-    """The TD loss of a reward-decomposed network (``DqnConfig.decompose``, policies/dqn/device_network.py).
+    """The TD loss of a reward-decomposed network (``network.decompose``, policies/dqn/device_network.py).
 
     Every part c has its own target, y_c = r_c + discount Q_c(s', a* | theta_2), all at one a* =
     argmax over the valid a' of the whole Q(s', a' | theta_2), so the parts sum to the plain target;
