@@ -17,7 +17,6 @@ from desim_uav.recorder import RunRecord
 from desim_uav.simulation import Simulation, simulate
 from desim_uav.world import build_world
 
-
 #: replications stepped together at most: a larger batch's matrix products make OpenBLAS start its threads,
 #: which on shared cores costs more than it gains (measured: docs/PERFORMANCE.md, "Evaluation cost")
 MAX_BATCH = 10

@@ -144,16 +144,18 @@ def test_sweep_spec_refuses_in_one_line(tmp_path, capsys, slots, key, values, wo
 @pytest.mark.parametrize(
     "setting, words",
     [
-        ("learning_rate=NaN", "learning_rate: expected a value in (0, 1), got nan"),
-        ("gamma=Infinity", "gamma: expected a value in [0, 1], got inf"),
-        ("reward_scale=1e999", "reward_scale: expected a finite value > 0 and <= 1e+12, got inf"),
-        ("shaping=-Infinity", "shaping: expected a finite value >= 0"),
-        ("learning_rate=abc", "learning_rate: expected a number, got 'abc'"),
-        ("gamma=99999999999999999999", "gamma: expected a value in [0, 1], got 99999999999999999999"),
-        ("buffer_size=99999999999999999999", "buffer_size: expected a whole number <= 10,000,000"),
-        ("batch_size=true", "batch_size: expected a whole number >= 1, got True"),
-        ("hidden=64,99999999999999999999", "hidden: expected layer sizes >= 1 and <= 4096"),
-        ("device_width=1e999", "device_width: expected a whole number >= 1, got inf"),
+        ("update.learning_rate=NaN", "update.learning_rate: expected a value in (0, 1), got nan"),
+        ("update.gamma=Infinity", "update.gamma: expected a value in [0, 1], got inf"),
+        ("update.reward_scale=1e999", "update.reward_scale: expected a finite value > 0 and <= 1e+12, got inf"),
+        ("update.shaping=-Infinity", "update.shaping: expected a finite value >= 0"),
+        ("update.learning_rate=abc", "update.learning_rate: expected a number, got 'abc'"),
+        ("update.gamma=99999999999999999999", "update.gamma: expected a value in [0, 1], got 99999999999999999999"),
+        ("update.buffer_size=99999999999999999999", "update.buffer_size: expected a whole number <= 10,000,000"),
+        ("update.batch_size=true", "update.batch_size: expected a whole number >= 1, got True"),
+        # the default recipe's network is the per-device one: the MLP's layer sizes come with its kind
+        (("network.kind=mlp", "network.hidden=64,99999999999999999999"),
+         "network.hidden: expected layer sizes >= 1 and <= 4096"),
+        ("network.width=1e999", "network.width: expected a whole number >= 1, got inf"),
         ("seed=99999999999999999999", "seed: expected a whole number <= 9,223,372,036,854,775,807"),
         ("horizon=" + "9" * 5000, "horizon: expected a whole number >= 1, got '9999"),
     ],
@@ -161,7 +163,8 @@ def test_sweep_spec_refuses_in_one_line(tmp_path, capsys, slots, key, values, wo
 def test_train_set_refuses_in_one_line(tmp_path, capsys, setting, words):
     pytest.importorskip("torch")
     run = tmp_path / "run"
-    argv = ["train", "-s", "paper", "--steps", "10", "--no-progress", "--set", setting, "--out", str(run)]
+    sets = [a for s in ((setting,) if isinstance(setting, str) else setting) for a in ("--set", s)]
+    argv = ["train", "-s", "paper", "--steps", "10", "--no-progress", *sets, "--out", str(run)]
     assert main(argv) == 2
     lines = _stderr_lines(capsys)
     assert len(lines) == 1 and lines[0].startswith("desim-uav: error: ") and words in lines[0], lines

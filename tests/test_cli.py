@@ -54,9 +54,13 @@ BAD = [
     (lambda t: ["evaluate", str(t)], "not a trained run folder"),
     (lambda t: ["train", "-s", "paper", "--steps", "0", "--out", str(t / "r")], "--steps: expected a whole number >= 1"),
     (lambda t: ["train", "-s", "paper", "--predictor", "oracle", "--out", str(t / "r")], "invalid choice: 'oracle'"),
-    (lambda t: ["train", "-s", "paper", "--set", "lr=0.1", "--out", str(t / "r")], "unknown DQN settings ['lr']; known:"),
-    (lambda t: ["train", "-s", "paper", "--set", "e_decay=2", "--out", str(t / "r")], "e_decay: expected a value in (0, 1]"),
-    (lambda t: ["train", "-s", "paper", "--set", "gamma", "--out", str(t / "r")], "--set 'gamma': expected KEY=VALUE"),
+    (lambda t: ["train", "-s", "paper", "--set", "lr=0.1", "--out", str(t / "r")], "lr: not a DQN setting"),
+    (lambda t: ["train", "-s", "paper", "--set", "learning_rate=0.1", "--out", str(t / "r")],
+     "learning_rate: now update.learning_rate; write --set update.learning_rate=VALUE"),
+    (lambda t: ["train", "-s", "paper", "--set", "exploration.schedule=episode", "--set", "exploration.decay=2",
+                "--out", str(t / "r")], "exploration.decay: expected a value in (0, 1]"),
+    (lambda t: ["train", "-s", "paper", "--set", "update.gamma", "--out", str(t / "r")],
+     "--set 'update.gamma': expected PATH=VALUE"),
     (lambda t: ["tune", "-s", "paper", "--grid", "1,2", "--out", str(t / "r")], "--grid: expected"),
     (lambda t: ["tune", "-s", "paper", "--grid=-1x0", "--out", str(t / "r")], "--grid: weights must be finite and >= 0"),
     (lambda t: ["simulate", "-s", "paper", "-p", "greedy", "--predictor", "nope"], "invalid choice: 'nope'"),
@@ -198,10 +202,10 @@ def test_train_evaluate_tune_end_to_end(tmp_path):
     assert r.returncode == 0, r.stderr
     last = tmp_path / "last"
     r = cli("train", "-s", tiny, "--predictor", "genie", "--steps", "300", "--horizon", "30", "--out", str(last),
-            "--no-progress", "--set", "eval_every=0")
+            "--no-progress", "--set", "eval=none")
     assert r.returncode == 0, r.stderr
-    r = cli("evaluate", str(last), "--replications", "1", "--weights", "best")  # trained without eval_every
-    assert r.returncode == 2 and "eval_every" in r.stderr and "Traceback" not in r.stderr
+    r = cli("evaluate", str(last), "--replications", "1", "--weights", "best")  # trained without held-out selection
+    assert r.returncode == 2 and "--set eval.every=N" in r.stderr and "Traceback" not in r.stderr
     r = cli("tune", "-s", tiny, "--predictor", "genie", "--grid", "0x0,500", "--steps", "300", "-e", "3",
             "--eval-slots", "60", "--out", str(tmp_path / "tune"), "--json", "--no-progress")
     assert r.returncode == 0, r.stderr

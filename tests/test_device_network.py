@@ -1,4 +1,4 @@
-"""The per-device Q-network option (DqnConfig.network = "device"): forward passes, symmetry, runs."""
+"""The per-device Q-network option (DqnConfig.network.kind = "device"): forward passes, symmetry, runs."""
 
 from __future__ import annotations
 
@@ -150,12 +150,19 @@ def test_relabelling_devices_permutes_their_q_rows():
     assert not torch.allclose(qx[1], qx[2])  # the rows differ, so the check has teeth
 
 
-TINY = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=3, network="device", device_width=16)
+#: a small run of the per-device network on table1, its settings by path (as `train --set` names them)
+TINY = {"total_timesteps": 1200, "horizon": 40, "update.learning_starts": 200, "update.buffer_size": 2000, "seed": 3,
+        "network.kind": "device", "network.width": 16}
+
+
+def tiny_cfg(changes=None) -> DqnConfig:
+    """TINY on table1, with ``changes`` (by path) on top."""
+    return DqnConfig.from_settings("table1", {**TINY, **(changes or {})})
 
 
 @pytest.mark.parametrize("move_features, decompose", [(False, False), (True, False), (False, True)])
 def test_device_run_saves_loads_and_resumes_bit_identically(tmp_path, move_features, decompose):
-    cfg = DqnConfig(**TINY, move_features=move_features, decompose=decompose)
+    cfg = tiny_cfg({"network.move_features": move_features, "network.decompose": decompose})
     train("scenarios/tiny.toml", "genie", cfg, tmp_path / "a")
     train("scenarios/tiny.toml", "genie", cfg, tmp_path / "b", stop_after=470)
     assert checkpoint.load(tmp_path / "b")["step"] == 360  # the last episode end past a tenth of the run
@@ -177,11 +184,11 @@ def test_device_run_saves_loads_and_resumes_bit_identically(tmp_path, move_featu
 def test_device_network_needs_a_fixed_layout(tmp_path):
     sc = load_scenario("scenarios/tiny.toml").override({"sim.fixed_world": False})
     with pytest.raises(DesimError, match="fixed_world"):
-        train(sc, "genie", DqnConfig(**TINY), tmp_path / "c")
-    with pytest.raises(DesimError, match="network"):
-        DqnConfig(network="cnn")
-    with pytest.raises(DesimError, match="move_features"):
-        DqnConfig(move_features=True)  # the MLP has no device rows
+        train(sc, "genie", tiny_cfg(), tmp_path / "c")
+    with pytest.raises(DesimError, match="network.kind: expected 'mlp' or 'device', got 'cnn'"):
+        DqnConfig.from_settings("table1", {"network.kind": "cnn"})
+    with pytest.raises(DesimError, match="network.move_features: not a setting of network kind 'mlp'"):
+        DqnConfig.from_settings("table1", {"network.move_features": True})  # the MLP has no device rows
 
 
 def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):
@@ -191,29 +198,32 @@ def test_train_recipe_sets_the_tuned_settings_and_flags_override_them(tmp_path):
 
     out = tmp_path / "r"
     assert main(["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "--steps", "300", "--recipe", "tuned",
-                 "--horizon", "50", "--set", "learning_starts=100", "--no-progress", "--out", str(out)]) == 0
+                 "--horizon", "50", "--set", "update.learning_starts=100", "--no-progress", "--out", str(out)]) == 0
     cfg = json.loads((out / "config.json").read_text())
-    assert (cfg["network"], cfg["epsilon_schedule"], cfg["decompose"], cfg["move_features"]) == ("device", "linear", True, True)
-    assert (cfg["lr_schedule"], cfg["learning_rate"]) == ("linear", 2.4e-3)
-    assert (cfg["reward_scale"], cfg["gamma"], cfg["train_frequency"], cfg["batch_size"]) == (0.01, 0.9, 8, 128)
-    assert (cfg["exploration_fraction"], cfg["horizon"], cfg["learning_starts"], cfg["eval_every"]) == (0.3, 50, 100, 5000)
+    net, x, u = cfg["network"], cfg["exploration"], cfg["update"]
+    assert (net["kind"], x["schedule"], net["decompose"], net["move_features"]) == ("device", "linear", True, True)
+    assert (u["lr_schedule"], u["learning_rate"]) == ("linear", 2.4e-3)
+    assert (u["reward_scale"], u["gamma"], u["train_frequency"], u["batch_size"]) == (0.01, 0.9, 8, 128)
+    assert (x["fraction"], cfg["horizon"], u["learning_starts"], cfg["eval"]["every"]) == (0.3, 50, 100, 5000)
     plain = tmp_path / "p"  # no --recipe: tuned
     assert main(["train", "-s", "scenarios/tiny.toml", "--steps", "200", "--no-progress", "--out", str(plain),
-                 "--set", "learning_starts=100", "--reward-scale", "0.1"]) == 0
+                 "--set", "update.learning_starts=100", "--reward-scale", "0.1"]) == 0
     cfg = json.loads((plain / "config.json").read_text())
-    assert (cfg["network"], cfg["gamma"], cfg["horizon"], cfg["reward_scale"]) == ("device", 0.9, 200, 0.1)
+    assert (cfg["network"]["kind"], cfg["update"]["gamma"], cfg["horizon"], cfg["update"]["reward_scale"]) == (
+        "device", 0.9, 200, 0.1)
     paper = tmp_path / "t"  # --recipe table1: the paper's Table I, the DqnConfig defaults
     assert main(["train", "-s", "scenarios/tiny.toml", "--steps", "200", "--recipe", "table1", "--no-progress",
-                 "--out", str(paper), "--set", "learning_starts=100"]) == 0
+                 "--out", str(paper), "--set", "update.learning_starts=100"]) == 0
     cfg = json.loads((paper / "config.json").read_text())
-    assert {k: v for k, v in cfg.items() if k != "predictor"} == DqnConfig(total_timesteps=200, learning_starts=100).to_dict()
+    want = DqnConfig.from_settings("table1", {"total_timesteps": 200, "update.learning_starts": 100}).to_dict()
+    assert {k: v for k, v in cfg.items() if k != "predictor"} == want
     assert main(["train", "-s", "scenarios/tiny.toml", "--recipe", "fast", "--out", str(tmp_path / "x")]) == 2
     with pytest.raises(DesimError, match="recipe"):
         DqnConfig.from_recipe("fast")
 
 
 def test_device_policy_refuses_another_layout(tmp_path):
-    train("scenarios/tiny.toml", "genie", DqnConfig(**TINY), tmp_path / "a")
+    train("scenarios/tiny.toml", "genie", tiny_cfg(), tmp_path / "a")
     moved = load_scenario("scenarios/tiny.toml").override({"devices.positions": [[-200.0, -200.0], [200.0, 0.0], [0.0, -200.0]]})
     with pytest.raises(DesimError, match="other device positions"):
         simulate(moved, DqnPolicy.load(tmp_path / "a"), slots=10, seed=1, predictor="genie")
@@ -238,19 +248,22 @@ def test_dqfd_recipe_is_tuned_plus_demonstrations_and_short_runs_are_told_why(tm
     from desim_cli.main import main
 
     short = ["train", "-s", "scenarios/tiny.toml", "--predictor", "genie", "--steps", "1000", "--recipe", "dqfd",
-             "--no-progress", "--horizon", "50", "--set", "learning_starts=100", "--set", "eval_slots=100"]
+             "--no-progress", "--horizon", "50", "--set", "update.learning_starts=100", "--set", "eval.slots=100"]
     assert main(short + ["--out", str(tmp_path / "x")]) == 2  # 20k demonstration steps do not fit in 1 000
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "demo_steps" in err[0]
+    assert len(err) == 1 and "demo.steps" in err[0]
     out = tmp_path / "d"
-    assert main(short + ["--set", "demo_steps=300", "--out", str(out)]) == 0
+    assert main(short + ["--set", "demo.steps=300", "--out", str(out)]) == 0
     cfg = json.loads((out / "config.json").read_text())
-    assert (cfg["network"], cfg["gamma"], cfg["demo"], cfg["demo_steps"], cfg["demo_margin"]) == ("device", 0.9, "greedy", 300, 0.1)
-    assert cfg["move_features"] and cfg["shaping"] == 10.0 and cfg["eval_every"] == 5_000 and cfg["start_e"] == 0.05
-    assert (out / "best.pt").exists()  # the final held-out evaluation of a run shorter than eval_every
+    demo = cfg["demo"]
+    assert (cfg["network"]["kind"], cfg["update"]["gamma"], demo["policy"], demo["steps"], demo["margin"]) == (
+        "device", 0.9, "greedy", 300, 0.1)
+    assert cfg["network"]["move_features"] and cfg["update"]["shaping"] == 10.0
+    assert cfg["eval"]["every"] == 5_000 and cfg["exploration"]["start"] == 0.05
+    assert (out / "best.pt").exists()  # the final held-out evaluation of a run shorter than eval.every
 
 
-# -- reward decomposition (DqnConfig.decompose) ------------------------------------------------------
+# -- reward decomposition (DqnConfig.network.decompose) ------------------------------------------------------
 
 def test_decomposed_parts_sum_to_q_and_follow_the_served_device():
     net, rng = _net(decomposed=True), np.random.default_rng(2)
@@ -351,10 +364,10 @@ def test_decomposed_targets_sum_to_the_plain_target(same_world):
 
 
 def test_decompose_settings_are_checked():
-    with pytest.raises(DesimError, match="decompose: needs network = 'device'"):
-        DqnConfig(decompose=True)
-    with pytest.raises(DesimError, match="decompose: expected true or false"):
-        DqnConfig(network="device", decompose="yes")
+    with pytest.raises(DesimError, match="network.decompose: not a setting of network kind 'mlp'"):
+        DqnConfig.from_settings("table1", {"network.decompose": True})
+    with pytest.raises(DesimError, match="network.decompose: expected true or false"):
+        DqnConfig.from_settings("table1", {"network.kind": "device", "network.decompose": "yes"})
 
 
 def test_plain_td_loss_of_the_device_network_equals_the_formula():

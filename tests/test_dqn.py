@@ -20,7 +20,7 @@ from desim_uav.world import build_world  # noqa: E402
 from policies import make_policy  # noqa: E402
 from policies.dqn import checkpoint  # noqa: E402
 from policies.dqn.agent import DqnPolicy  # noqa: E402
-from policies.dqn.config import DqnConfig  # noqa: E402
+from policies.dqn.config import DqnConfig, Update  # noqa: E402
 from policies.dqn.train import TrainingDiverged, train  # noqa: E402
 
 
@@ -28,7 +28,13 @@ class Evil:
     """Unpickling an instance needs code; torch.load(weights_only=True) must refuse it."""
 
 
-TINY = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=3)
+#: a small table1 run, its settings by path (as `train --set` names them)
+TINY = {"total_timesteps": 1200, "horizon": 40, "update.learning_starts": 200, "update.buffer_size": 2000, "seed": 3}
+
+
+def tiny_cfg(changes=None) -> DqnConfig:
+    """TINY on table1 (the DqnConfig defaults), with ``changes`` (by path) on top."""
+    return DqnConfig.from_settings("table1", {**TINY, **(changes or {})})
 
 
 def weights(run_dir):
@@ -36,7 +42,7 @@ def weights(run_dir):
 
 
 def test_save_load_gives_identical_actions(tmp_path):
-    train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+    train("paper", "fa", tiny_cfg(), tmp_path / "run")
     p1, p2 = DqnPolicy.load(tmp_path / "run"), make_policy(str(tmp_path / "run"))
     for a, b in zip(p1.q.state_dict().values(), p2.q.state_dict().values(), strict=True):
         assert torch.equal(a, b)
@@ -49,7 +55,7 @@ def test_save_load_gives_identical_actions(tmp_path):
 
 @pytest.mark.parametrize("lr_schedule", ["constant", "linear"])
 def test_resume_in_process_is_bit_identical(tmp_path, lr_schedule):
-    cfg = DqnConfig(**TINY, lr_schedule=lr_schedule)
+    cfg = tiny_cfg({"update.lr_schedule": lr_schedule})
     train("paper", "fa", cfg, tmp_path / "a")
     # stop mid-run after the 400-step checkpoint (steps 400..479 are lost), then resume
     train("paper", "fa", cfg, tmp_path / "b", stop_after=470)
@@ -86,11 +92,11 @@ def test_sigkill_and_rerun_gives_the_uninterrupted_policy(tmp_path):
 
 def test_damaged_and_foreign_checkpoints_are_refused(tmp_path):
     run = tmp_path / "run"
-    train("paper", "fa", DqnConfig(**TINY), run)
+    train("paper", "fa", tiny_cfg(), run)
     good = (run / "checkpoint.pt").read_bytes()
     (run / "checkpoint.pt").write_bytes(good[: len(good) // 2])
     with pytest.raises(DesimError, match="not a readable desim-uav checkpoint"):
-        train("paper", "fa", DqnConfig(**TINY), run)
+        train("paper", "fa", tiny_cfg(), run)
     assert len((run / "checkpoint.pt").read_bytes()) == len(good) // 2  # never overwritten
     # the policy file (weights only, what `--policy RUN_DIR` reads) is held to the same rules
     pol = (run / "policy.pt").read_bytes()
@@ -101,15 +107,15 @@ def test_damaged_and_foreign_checkpoints_are_refused(tmp_path):
     for name in ("policy.pt", "checkpoint.pt"):
         torch.save({"format": "something-else"}, run / name)
         with pytest.raises(DesimError, match="not a desim-uav DQN checkpoint"):
-            (DqnPolicy.load if name == "policy.pt" else lambda r: train("paper", "fa", DqnConfig(**TINY), r))(run)
+            (DqnPolicy.load if name == "policy.pt" else lambda r: train("paper", "fa", tiny_cfg(), r))(run)
         torch.save({"format": checkpoint.FORMAT, "x": Evil()}, run / name)
         with pytest.raises(DesimError, match="not a readable"):
-            (DqnPolicy.load if name == "policy.pt" else lambda r: train("paper", "fa", DqnConfig(**TINY), r))(run)
+            (DqnPolicy.load if name == "policy.pt" else lambda r: train("paper", "fa", tiny_cfg(), r))(run)
 
 
 def test_policy_file_holds_the_final_weights_without_the_replay_memory(tmp_path):
     run = tmp_path / "run"
-    train("paper", "fa", DqnConfig(**TINY), run)
+    train("paper", "fa", tiny_cfg(), run)
     full, small = checkpoint.load(run), checkpoint.load(run, checkpoint.POLICY_FILENAME)
     assert "replay" not in small and "optimizer" not in small and small["finished"] and small["step"] == full["step"]
     for k, v in full["q"].items():
@@ -118,11 +124,11 @@ def test_policy_file_holds_the_final_weights_without_the_replay_memory(tmp_path)
 
 
 def test_other_settings_are_not_mixed(tmp_path):
-    train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+    train("paper", "fa", tiny_cfg(), tmp_path / "run")
     with pytest.raises(DesimError, match="other settings"):
-        train("paper", "fa", DqnConfig(**{**TINY, "seed": 4}), tmp_path / "run")
+        train("paper", "fa", tiny_cfg({"seed": 4}), tmp_path / "run")
     with pytest.raises(DesimError, match="another scenario or predictor"):
-        train("paper", "bayes", DqnConfig(**TINY), tmp_path / "run")
+        train("paper", "bayes", tiny_cfg(), tmp_path / "run")
 
 
 def test_nan_reward_stops_training_and_names_the_step(tmp_path, monkeypatch):
@@ -140,11 +146,11 @@ def test_nan_reward_stops_training_and_names_the_step(tmp_path, monkeypatch):
 
     monkeypatch.setattr(UavAoIEnv, "step", poisoned)
     with pytest.raises(TrainingDiverged, match="step 76: the reward is nan"):
-        train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+        train("paper", "fa", tiny_cfg(), tmp_path / "run")
 
 
 def test_policy_refuses_another_problem_size(tmp_path):
-    train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+    train("paper", "fa", tiny_cfg(), tmp_path / "run")
     p = DqnPolicy.load(tmp_path / "run")
     world = build_world("dense")
     with pytest.raises(DesimError, match="trained for a state of 40 inputs"):
@@ -204,7 +210,7 @@ def test_tune_grid_and_reward_function_2(tmp_path):
 
 
 def test_numpy_inference_matches_torch(tmp_path):
-    train("paper", "fa", DqnConfig(**TINY), tmp_path / "run")
+    train("paper", "fa", tiny_cfg(), tmp_path / "run")
     fast, ref = DqnPolicy.load(tmp_path / "run"), DqnPolicy.load(tmp_path / "run")
     ref.use_torch = True
     x = np.random.default_rng(0).random((50, fast.n_inputs)).astype(np.float32)
@@ -234,41 +240,43 @@ def test_numpy_inference_matches_torch(tmp_path):
 def test_linear_epsilon_schedule_is_part_of_the_run(tmp_path):
     import csv
 
-    cfg = DqnConfig(**{**TINY, "epsilon_schedule": "linear", "exploration_fraction": 0.5})
+    cfg = tiny_cfg({"exploration.schedule": "linear", "exploration.fraction": 0.5})
     train("paper", "fa", cfg, tmp_path / "lin")
     rows = list(csv.DictReader((tmp_path / "lin" / "log.csv").open()))
     eps = [float(r["epsilon"]) for r in rows]
     steps = [int(r["step"]) for r in rows]
-    half = cfg.exploration_fraction * cfg.total_timesteps
+    x = cfg.exploration
+    half = x.fraction * cfg.total_timesteps
     for s, e in zip(steps, eps, strict=True):  # logged at episode ends: the value of the episode's last step
-        assert e == pytest.approx(max(cfg.end_e, cfg.start_e - (cfg.start_e - cfg.end_e) * (s - 1) / half), abs=1e-9)
-    assert eps[-1] == cfg.end_e and eps[0] < 1.0
+        assert e == pytest.approx(max(x.end, x.start - (x.start - x.end) * (s - 1) / half), abs=1e-9)
+    assert eps[-1] == x.end and eps[0] < 1.0
     # other settings: refused on the same folder
     with pytest.raises(DesimError, match="other settings"):
-        train("paper", "fa", DqnConfig(**{**TINY, "epsilon_schedule": "linear", "end_e": 0.1}), tmp_path / "lin")
-    assert DqnConfig(**TINY).digest() != DqnConfig(**{**TINY, "end_e": 0.1}).digest()
+        train("paper", "fa", tiny_cfg({"exploration.schedule": "linear", "exploration.end": 0.1}), tmp_path / "lin")
+    assert tiny_cfg().digest() != tiny_cfg({"exploration.end": 0.1}).digest()
 
 
 def test_linear_learning_rate_falls_to_zero_at_the_last_step(tmp_path):
-    cfg = DqnConfig(**{**TINY, "lr_schedule": "linear", "train_frequency": 4})
+    cfg = tiny_cfg({"update.lr_schedule": "linear", "update.train_frequency": 4})
     train("paper", "fa", cfg, tmp_path / "lin")
-    last = max(s for s in range(cfg.learning_starts, cfg.total_timesteps) if s % cfg.train_frequency == 0)
+    u = cfg.update
+    last = max(s for s in range(u.learning_starts, cfg.total_timesteps) if s % u.train_frequency == 0)
     lr = checkpoint.load(tmp_path / "lin")["optimizer"]["lr"]
-    assert lr == pytest.approx(cfg.learning_rate * (1 - last / cfg.total_timesteps), rel=1e-12)
-    assert 0 < lr < cfg.learning_rate / 100
-    train("paper", "fa", DqnConfig(**{**TINY, "train_frequency": 4}), tmp_path / "const")
+    assert lr == pytest.approx(u.learning_rate * (1 - last / cfg.total_timesteps), rel=1e-12)
+    assert 0 < lr < u.learning_rate / 100
+    train("paper", "fa", tiny_cfg({"update.train_frequency": 4}), tmp_path / "const")
     assert not all(torch.equal(a, b) for a, b in zip(weights(tmp_path / "lin").values(),
                                                       weights(tmp_path / "const").values(), strict=True))
-    with pytest.raises(DesimError, match="lr_schedule"):
-        DqnConfig(lr_schedule="cosine")
+    with pytest.raises(DesimError, match="update.lr_schedule: expected 'constant' or 'linear', got 'cosine'"):
+        DqnConfig.from_settings("table1", {"update.lr_schedule": "cosine"})
 
 
 def test_a_run_of_another_scenario_is_refused(tmp_path):
     run = tmp_path / "run"
-    train("paper", "fa", DqnConfig(**TINY), run)
-    assert train("paper", "fa", DqnConfig(**TINY), run).steps == TINY["total_timesteps"]  # finished: returned
+    train("paper", "fa", tiny_cfg(), run)
+    assert train("paper", "fa", tiny_cfg(), run).steps == TINY["total_timesteps"]  # finished: returned
     with pytest.raises(DesimError, match="another scenario"):
-        train(load_paper_with({"observation.lstm_train_slots": 500}), "fa", DqnConfig(**TINY), run)
+        train(load_paper_with({"observation.lstm_train_slots": 500}), "fa", tiny_cfg(), run)
 
 
 def load_paper_with(changes):
@@ -285,8 +293,8 @@ def test_discount_is_one_inside_a_slot_and_gamma_at_its_end(tmp_path):
     from policies.dqn.network import QNetwork
     from policies.dqn.update import td_loss
 
-    cfg = DqnConfig(total_timesteps=80, horizon=40, learning_starts=80, buffer_size=200, seed=2, checkpoints=1,
-                    gamma=0.8, reward_scale=0.5)
+    cfg = DqnConfig(total_timesteps=80, horizon=40, seed=2, checkpoints=1,
+                    update=Update(learning_starts=80, buffer_size=200, gamma=0.8, reward_scale=0.5))
     train("paper", "fa", cfg, tmp_path / "run")
     rp = checkpoint.load(tmp_path / "run")["replay"]
     d, u = 10, 2

@@ -1,4 +1,4 @@
-"""Learner options: potential-based shaping (DqnConfig.shaping), held-out selection (DqnConfig.eval_every)
+"""Learner options: potential-based shaping (DqnConfig.update.shaping), held-out selection (DqnConfig.eval)
 and demonstrations (DqnConfig.demo)."""
 
 from __future__ import annotations
@@ -9,8 +9,13 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from desim_uav.errors import DesimError  # noqa: E402
-from policies.dqn.config import DqnConfig  # noqa: E402
+from policies.dqn.config import DqnConfig, HeldOut  # noqa: E402
 from policies.dqn.replay import ReplayBuffer  # noqa: E402
+
+
+def table1(settings: dict) -> DqnConfig:
+    """Table I with ``settings`` by path, as `train --set` and a sweep's [train] table give them."""
+    return DqnConfig.from_settings("table1", settings)
 
 
 def test_potential_shaping_by_hand():
@@ -27,8 +32,8 @@ def test_potential_shaping_by_hand():
     np.testing.assert_allclose(sh.device_terms(s, s2, 0.9), [-250 * (0.9 * 11 / 50 - 10 / 50),
                                                              -250 * (0.9 * 1 / 50 - 30 / 50)], rtol=1e-5)
     assert sh.device_terms(s, s2, 0.9).sum() == pytest.approx(146.0, rel=1e-5)
-    with pytest.raises(DesimError, match="shaping"):
-        DqnConfig(shaping=-1.0)
+    with pytest.raises(DesimError, match="update.shaping: expected a finite value >= 0"):
+        table1({"update.shaping": -1.0})
 
 
 def test_shaping_changes_the_learner_rewards_only(tmp_path):
@@ -38,9 +43,10 @@ def test_shaping_changes_the_learner_rewards_only(tmp_path):
     from policies.dqn.shaping import Shaping
     from policies.dqn.train import train
 
-    base = dict(total_timesteps=80, horizon=40, learning_starts=80, buffer_size=200, seed=2, checkpoints=1)
-    train("paper", "fa", DqnConfig(**base), tmp_path / "plain")
-    train("paper", "fa", DqnConfig(**base, shaping=5.0), tmp_path / "shaped")
+    base = {"total_timesteps": 80, "horizon": 40, "update.learning_starts": 80, "update.buffer_size": 200, "seed": 2,
+            "checkpoints": 1}
+    train("paper", "fa", table1(base), tmp_path / "plain")
+    train("paper", "fa", table1({**base, "update.shaping": 5.0}), tmp_path / "shaped")
     row = lambda run: (tmp_path / run / "log.csv").read_text().splitlines()[1].split(",")[:4]  # noqa: E731
     assert row("plain") == row("shaped")
     a, b = checkpoint.load(tmp_path / "plain")["replay"], checkpoint.load(tmp_path / "shaped")["replay"]
@@ -99,16 +105,23 @@ def test_demonstrator_returns_none_for_a_masked_action():
 def test_removed_options_are_unknown_and_shaping_settings_are_checked():
     for gone in ("credit", "n_step", "guide", "guide_fraction", "shaping_position", "shaping_target", "double_q",
                  "loss"):
-        with pytest.raises(DesimError, match="unknown DQN settings"):
+        with pytest.raises(DesimError, match=f"^{gone}: not a DQN setting"):
             DqnConfig.from_dict({gone: 1})
-    with pytest.raises(DesimError, match="shaping: expected a number"):
-        DqnConfig(shaping="abc")  # as `--set shaping=abc` gives it
+        with pytest.raises(DesimError, match=f"^update.{gone}: not a setting of update"):
+            DqnConfig.from_dict({"update": {gone: 1}})
+    with pytest.raises(DesimError, match="update.shaping: expected a number"):
+        table1({"update.shaping": "abc"})  # as `--set update.shaping=abc` gives it
+    # the flat names of the one-level settings are not unknown: each names its new place
+    with pytest.raises(DesimError, match=r"^learning_rate: now update\.learning_rate; write --set update\.learning_rate=VALUE"):
+        table1({"learning_rate": 1e-3})
+    with pytest.raises(DesimError, match=r"^eval_every: now eval\.every; write --set eval\.every=VALUE"):
+        DqnConfig.from_dict({"eval_every": 300})
 
 
-# -- held-out evaluation and best weights (DqnConfig.eval_every, policies/dqn/selection.py) -----------
+# -- held-out evaluation and best weights (DqnConfig.eval, policies/dqn/selection.py) -----------------
 
-EVAL = dict(total_timesteps=1200, horizon=40, learning_starts=200, buffer_size=2000, seed=5, eval_every=300,
-            eval_episodes=1, eval_slots=100)
+EVAL = {"total_timesteps": 1200, "horizon": 40, "update.learning_starts": 200, "update.buffer_size": 2000, "seed": 5,
+        "eval.every": 300, "eval.episodes": 1, "eval.slots": 100}
 
 
 def test_eval_runs_keep_the_best_weights_and_act_with_them(tmp_path):
@@ -121,7 +134,7 @@ def test_eval_runs_keep_the_best_weights_and_act_with_them(tmp_path):
     from policies.dqn.selection import EVAL_SEED
     from policies.dqn.train import train
 
-    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "a")
+    train("scenarios/tiny.toml", "genie", table1(EVAL), tmp_path / "a")
     rows = list(csv.DictReader((tmp_path / "a" / "eval.csv").open()))
     steps = [int(r["step"]) for r in rows]
     assert steps == [320, 600, 920, 1200]  # the first episode end (40 steps each) past each 300, and the end
@@ -144,9 +157,9 @@ def test_evaluations_leave_training_untouched(tmp_path):
     from policies.dqn import checkpoint
     from policies.dqn.train import train
 
-    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "e")
-    plain = {k: v for k, v in EVAL.items() if not k.startswith("eval_")}
-    train("scenarios/tiny.toml", "genie", DqnConfig(**plain), tmp_path / "p")
+    train("scenarios/tiny.toml", "genie", table1(EVAL), tmp_path / "e")
+    plain = {k: v for k, v in EVAL.items() if not k.startswith("eval.")}
+    train("scenarios/tiny.toml", "genie", table1(plain), tmp_path / "p")
     we, wp = checkpoint.load(tmp_path / "e"), checkpoint.load(tmp_path / "p")
     for k in we["q"]:
         assert torch.equal(we["q"][k], wp["q"][k]), k
@@ -159,16 +172,16 @@ def test_eval_runs_resume_bit_identically(tmp_path):
     from policies.dqn import checkpoint
     from policies.dqn.train import train
 
-    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "a")
+    train("scenarios/tiny.toml", "genie", table1(EVAL), tmp_path / "a")
     # killed after an evaluation (920) that came after its last checkpoint (840)
-    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "b", stop_after=950)
+    train("scenarios/tiny.toml", "genie", table1(EVAL), tmp_path / "b", stop_after=950)
     assert checkpoint.load(tmp_path / "b")["step"] == 840
-    train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "b", stop_after=1)  # resume, one step
+    train("scenarios/tiny.toml", "genie", table1(EVAL), tmp_path / "b", stop_after=1)  # resume, one step
     rows = list(csv.DictReader((tmp_path / "b" / "eval.csv").open()))
     assert max(int(r["step"]) for r in rows) <= 840  # back to what the checkpoint knew...
     best_row = [int(r["step"]) for r in rows if r["best"] == "1"]
     assert best_row == [checkpoint.load(tmp_path / "b", "best.pt")["best_step"]]  # ...and best.pt agrees
-    assert train("scenarios/tiny.toml", "genie", DqnConfig(**EVAL), tmp_path / "b").resumed_from > 0
+    assert train("scenarios/tiny.toml", "genie", table1(EVAL), tmp_path / "b").resumed_from > 0
     for name in ("checkpoint.pt", "best.pt"):
         wa, wb = checkpoint.load(tmp_path / "a", name)["q"], checkpoint.load(tmp_path / "b", name)["q"]
         for k in wa:
@@ -180,22 +193,24 @@ def test_best_weights_are_asked_for_clearly(tmp_path):
     from policies.dqn.agent import DqnPolicy
     from policies.dqn.train import train
 
-    plain = {k: v for k, v in EVAL.items() if not k.startswith("eval_")}
-    train("scenarios/tiny.toml", "genie", DqnConfig(**{**plain, "total_timesteps": 300}), tmp_path / "p")
+    plain = {k: v for k, v in EVAL.items() if not k.startswith("eval.")}
+    train("scenarios/tiny.toml", "genie", table1({**plain, "total_timesteps": 300}), tmp_path / "p")
     assert not (tmp_path / "p" / "best.pt").exists()
     DqnPolicy.load(tmp_path / "p")  # no held-out evaluations: the last weights
-    with pytest.raises(DesimError, match="eval_every"):
+    with pytest.raises(DesimError, match=r"held-out selection \(--set eval\.every=N\)"):
         DqnPolicy.load(tmp_path / "p", weights="best")
     with pytest.raises(DesimError, match="weights"):
         DqnPolicy.load(tmp_path / "p", weights="newest")
-    with pytest.raises(DesimError, match="eval_every"):
-        DqnConfig(eval_every=-1)
-    with pytest.raises(DesimError, match="eval_slots"):
-        DqnConfig(eval_slots=500)  # unused without eval_every
+    with pytest.raises(DesimError, match="eval.every: expected a whole number >= 1"):
+        table1({"eval.every": -1})
+    # a field of the switched-off group beside its switch is a contradiction; alone it switches the group on
+    with pytest.raises(DesimError, match=r"^eval: switched off \(none\) and given eval\.slots; keep one$"):
+        table1({"eval": None, "eval.slots": 500})
+    assert table1({}).eval is None and table1({"eval.slots": 500}).eval == HeldOut(slots=500)
     # a fresh run in a folder an abandoned run left a best.pt in: the stale weights are removed
     (tmp_path / "q").mkdir()
     (tmp_path / "q" / "best.pt").write_bytes(b"stale")
-    train("scenarios/tiny.toml", "genie", DqnConfig(**{**plain, "total_timesteps": 300}), tmp_path / "q")
+    train("scenarios/tiny.toml", "genie", table1({**plain, "total_timesteps": 300}), tmp_path / "q")
     assert not (tmp_path / "q" / "best.pt").exists()
     DqnPolicy.load(tmp_path / "q")
 
@@ -234,11 +249,12 @@ def test_replay_keeps_its_first_transitions_and_their_experts():
         ReplayBuffer(5, 1, 2, keep=5)
 
 
-DEMO = dict(total_timesteps=1500, horizon=40, learning_starts=200, buffer_size=1000, seed=3, demo="greedy", demo_steps=400)
+DEMO = {"total_timesteps": 1500, "horizon": 40, "update.learning_starts": 200, "update.buffer_size": 1000, "seed": 3,
+        "demo.policy": "greedy", "demo.steps": 400}
 
 
 def test_demonstrations_are_greedys_actions_and_stay_in_memory(tmp_path):
-    """The first demo_steps transitions are the demonstrator's (replayed through the adapter they give greedy's
+    """The first demo.steps transitions are the demonstrator's (replayed through the adapter they give greedy's
     own actions), they survive the ring's wrap-around, and nothing after them carries an expert action."""
     pytest.importorskip("gymnasium")
     from desim_uav.envs import UavAoIEnv
@@ -246,7 +262,7 @@ def test_demonstrations_are_greedys_actions_and_stay_in_memory(tmp_path):
     from policies.dqn.demo import Demonstrator
     from policies.dqn.train import train
 
-    train("scenarios/tiny.toml", "genie", DqnConfig(**DEMO), tmp_path / "d")
+    train("scenarios/tiny.toml", "genie", table1(DEMO), tmp_path / "d")
     replay = checkpoint.load(tmp_path / "d")["replay"]
     experts, actions = replay["experts"].numpy(), replay["actions"].numpy()
     assert replay["size"] == 1000  # 1500 steps into 1000 places: the ring wrapped
@@ -271,9 +287,9 @@ def test_demonstration_runs_resume_bit_identically(tmp_path):
     from policies.dqn import checkpoint
     from policies.dqn.train import train
 
-    train("scenarios/tiny.toml", "genie", DqnConfig(**DEMO), tmp_path / "a")
-    train("scenarios/tiny.toml", "genie", DqnConfig(**DEMO), tmp_path / "b", stop_after=300)  # inside the demonstrations
-    assert train("scenarios/tiny.toml", "genie", DqnConfig(**DEMO), tmp_path / "b").resumed_from > 0
+    train("scenarios/tiny.toml", "genie", table1(DEMO), tmp_path / "a")
+    train("scenarios/tiny.toml", "genie", table1(DEMO), tmp_path / "b", stop_after=300)  # inside the demonstrations
+    assert train("scenarios/tiny.toml", "genie", table1(DEMO), tmp_path / "b").resumed_from > 0
     wa, wb = checkpoint.load(tmp_path / "a"), checkpoint.load(tmp_path / "b")
     for k in wa["q"]:
         assert torch.equal(wa["q"][k], wb["q"][k]), k
@@ -282,7 +298,7 @@ def test_demonstration_runs_resume_bit_identically(tmp_path):
 
 def test_the_margin_loss_makes_q_imitate_the_demonstrations(tmp_path):
     """Trained mostly on demonstrations, Q's greedy action is the demonstrator's on most demonstrated states;
-    with demo_weight = 0 (TD alone on the same data) it is not. (Rewards scaled by 0.01 so the margin, in Q's
+    with demo.weight = 0 (TD alone on the same data) it is not. (Rewards scaled by 0.01 so the margin, in Q's
     units, is not drowned by TD errors of tens: with reward_scale = 1 the agreement was 25 %.)"""
     from policies.dqn import checkpoint
     from policies.dqn.agent import DqnPolicy
@@ -290,39 +306,39 @@ def test_the_margin_loss_makes_q_imitate_the_demonstrations(tmp_path):
 
     agree = {}
     for w in (0.0, 5.0):
-        kw = {**DEMO, "total_timesteps": 2500, "demo_steps": 2000, "buffer_size": 2500, "train_frequency": 1,
-              "demo_weight": w, "learning_rate": 1e-3, "reward_scale": 0.01}
-        train("scenarios/tiny.toml", "genie", DqnConfig(**kw), tmp_path / str(w))
+        kw = {**DEMO, "total_timesteps": 2500, "demo.steps": 2000, "update.buffer_size": 2500,
+              "update.train_frequency": 1, "demo.weight": w, "update.learning_rate": 1e-3, "update.reward_scale": 0.01}
+        train("scenarios/tiny.toml", "genie", table1(kw), tmp_path / str(w))
         replay = checkpoint.load(tmp_path / str(w))["replay"]
         has = replay["experts"][:2000] >= 0
         policy = DqnPolicy.load(tmp_path / str(w))
         with torch.no_grad():
             q = policy.q(replay["obs"][:2000][has])
         agree[w] = float((q.argmax(1) == replay["experts"][:2000][has]).float().mean())
-    # bounds: 4 sd from the agreements' means over training seeds 3-8 (demo_weight 5: 0.990, sd 0.008;
+    # bounds: 4 sd from the agreements' means over training seeds 3-8 (demo.weight 5: 0.990, sd 0.008;
     # 0: 0.13, sd 0.065)
     assert agree[5.0] > 0.95 and agree[0.0] < 0.4, agree
 
 
 def test_demo_settings_are_checked():
-    with pytest.raises(DesimError, match="demo: expected"):
-        DqnConfig(demo="tdma")
-    with pytest.raises(DesimError, match="demo_steps, demo_margin: only used with demo"):
-        DqnConfig(demo_steps=10, demo_margin=0.1)
-    with pytest.raises(DesimError, match="demo_steps"):
-        DqnConfig(demo="greedy", total_timesteps=1000, demo_steps=1000)
-    with pytest.raises(DesimError, match="demo_margin: expected a number"):
-        DqnConfig(demo="greedy", demo_margin="wide")
-    with pytest.raises(DesimError, match="demo_margin: expected a finite value > 0"):
-        DqnConfig(demo="greedy", demo_margin=0.0)
-    with pytest.raises(DesimError, match="demo_steps: expected a whole number"):
-        DqnConfig(demo="greedy", demo_steps=True)
-    with pytest.raises(DesimError, match="buffer_size"):  # a one-line error, not a TypeError from the bound
-        DqnConfig(demo="greedy", buffer_size="big")
+    with pytest.raises(DesimError, match="demo.policy: expected 'greedy', got 'tdma'"):
+        table1({"demo.policy": "tdma"})
+    with pytest.raises(DesimError, match=r"^demo: switched off \(none\) and given demo\.steps, demo\.margin; keep one$"):
+        table1({"demo": None, "demo.steps": 10, "demo.margin": 0.1})
+    with pytest.raises(DesimError, match="demo.steps"):
+        table1({"demo.policy": "greedy", "total_timesteps": 1000, "demo.steps": 1000})
+    with pytest.raises(DesimError, match="demo.margin: expected a number"):
+        table1({"demo.policy": "greedy", "demo.margin": "wide"})
+    with pytest.raises(DesimError, match="demo.margin: expected a finite value > 0"):
+        table1({"demo.policy": "greedy", "demo.margin": 0.0})
+    with pytest.raises(DesimError, match="demo.steps: expected a whole number"):
+        table1({"demo.policy": "greedy", "demo.steps": True})
+    with pytest.raises(DesimError, match="update.buffer_size"):  # a one-line error, not a TypeError from the bound
+        table1({"demo.policy": "greedy", "update.buffer_size": "big"})
     with pytest.raises(DesimError, match=r"raise the steps \(--steps\)"):
-        DqnConfig(demo="greedy", total_timesteps=4000)
+        table1({"demo.policy": "greedy", "total_timesteps": 4000})
     # every setting enters the digest, at its default or not
-    assert DqnConfig().digest() != DqnConfig(learning_rate=4.0001e-4).digest()
+    assert DqnConfig().digest() != table1({"update.learning_rate": 4.0001e-4}).digest()
     assert DqnConfig().digest() == DqnConfig.from_recipe("table1").digest() != DqnConfig.from_recipe("tuned").digest()
 
 
@@ -352,7 +368,8 @@ def test_tensorboard_callback_logs_the_csv_rows_and_purges_on_resume(tmp_path, m
     fake = types.ModuleType("torch.utils.tensorboard")
     fake.SummaryWriter = Writer
     monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", fake)
-    cfg = DqnConfig(total_timesteps=600, horizon=40, learning_starts=100, buffer_size=1000, seed=2)
+    cfg = table1({"total_timesteps": 600, "horizon": 40, "update.learning_starts": 100, "update.buffer_size": 1000,
+                  "seed": 2})
     train("scenarios/tiny.toml", "genie", cfg, tmp_path / "r", tensorboard=tmp_path / "tb", stop_after=350)
     assert calls[0] == ("open", str(tmp_path / "tb"), None)
     from policies.dqn import checkpoint

@@ -25,8 +25,8 @@ SMALL = {"grid.cells": 7, "devices.count": 5}
 def agent(tmp_path_factory):
     """A per-device DQN with weights far from uniform (1 500 steps of `tuned`, about 2 s)."""
     run = tmp_path_factory.mktemp("lockstep") / "run"
-    train(preset("paper").override(SMALL), "fa", DqnConfig.from_recipe("tuned", total_timesteps=1500,
-                                                                       learning_starts=200, eval_every=0), run)
+    cfg = DqnConfig.from_recipe("tuned", total_timesteps=1500, update={"learning_starts": 200}, eval=None)
+    train(preset("paper").override(SMALL), "fa", cfg, run)
     return DqnPolicy.load(run)
 
 

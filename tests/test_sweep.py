@@ -222,16 +222,16 @@ def test_changed_spec_is_refused_unless_forced(tmp_path, monkeypatch, capsys):
 
 
 def test_failing_run_is_recorded_retried_a_bounded_number_of_times_and_resumed(tmp_path, monkeypatch, capsys):
-    real = analysis.experiment.run_replications
+    real = analysis.experiment.run_seeds  # what a worker runs a task's seeds with (one seed: a baseline's run)
     attempts = []
 
-    def flaky(sc, policy, slots, seed, *a, **kw):
-        if seed == 1 and policy == "tdma":
-            attempts.append(seed)
+    def flaky(sc, policy, slots, seeds, *a, **kw):
+        if 1 in seeds and policy == "tdma":
+            attempts.append(1)
             raise RuntimeError("boom for tdma seed 1\nsecond line")
-        return real(sc, policy, slots, seed, *a, **kw)
+        return real(sc, policy, slots, seeds, *a, **kw)
 
-    monkeypatch.setattr(analysis.experiment, "run_replications", flaky)
+    monkeypatch.setattr(analysis.experiment, "run_seeds", flaky)
     spec = write_spec(tmp_path, policies=("tdma", "random"), seeds=(0, 1), vary={})
     capsys.readouterr()
     assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--retries", "2", "--no-progress"]) == 1
@@ -250,7 +250,7 @@ def test_failing_run_is_recorded_retried_a_bounded_number_of_times_and_resumed(t
     assert main(["sweep", "status", str(tmp_path / "o"), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["failed"][0]["attempts"] == 4
     # the cause fixed, a rerun completes it and clears the error record
-    monkeypatch.setattr(analysis.experiment, "run_replications", real)
+    monkeypatch.setattr(analysis.experiment, "run_seeds", real)
     assert main(["sweep", spec, "--out", str(tmp_path / "o"), "--no-progress"]) == 0
     assert not list((tmp_path / "o" / "runs").glob("*.error.json"))
     assert len(SweepStore(tmp_path / "o").status().done) == 4

@@ -24,7 +24,8 @@ from desim_uav.errors import ScenarioError
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "scenarios" / "sweep_learned.toml"
 #: a small learned study: 2 UAV counts x 2 training seeds = 4 agents of 600 steps, checkpoints every 150
-TRAIN = "[train]\nsteps = 600\nseeds = [0, 1]\nlearning_starts = 100\neval_every = 300\neval_slots = 100\ncheckpoints = 4\n"
+TRAIN = ("[train]\nsteps = 600\nseeds = [0, 1]\nupdate.learning_starts = 100\neval.every = 300\neval.slots = 100\n"
+         "checkpoints = 4\n")
 
 
 def spec_text(policies=("random", "drl@fa"), seeds=(0, 1), slots=200, vary='"uav.count" = [1, 2]', train=TRAIN) -> str:
@@ -53,6 +54,8 @@ def test_the_plan_has_one_agent_per_point_and_training_seed(tmp_path):
     assert len(agents) == 4 and len(plan) == 2 * 2 + 2 * 2 * 2  # random: 2 points x 2 seeds; drl: x 2 training seeds
     assert {(dict(a.vary)["uav.count"], a.train_seed) for a in agents.values()} == {(1, 0), (1, 1), (2, 0), (2, 1)}
     assert all(a.config["total_timesteps"] == 600 and a.config["seed"] == a.train_seed for a in agents.values())
+    held_out = {"every": 300, "episodes": 2, "slots": 100}  # [train]'s dotted keys land in their groups
+    assert all(a.config["update"]["learning_starts"] == 100 and a.config["eval"] == held_out for a in agents.values())
     for r in plan:
         if r.policy == "random":
             assert r.agent is None and r.train_seed is None
@@ -68,9 +71,17 @@ def test_the_plan_has_one_agent_per_point_and_training_seed(tmp_path):
 
 
 @pytest.mark.parametrize("train, policies, words", [
-    ("[train]\nlearnig_rate = 0.1\n", ("drl@fa",), "train.learnig_rate: not a DQN setting (did you mean 'learning_rate'?)"),
-    ('[train]\nlearning_rate = "abc"\n', ("drl@fa",), "train.learning_rate: expected a number, got 'abc'"),
-    ("[train]\nlearning_rate = 2.0\n", ("drl@fa",), "train.learning_rate: expected a value in (0, 1), got 2.0"),
+    ("[train]\nlearnig_rate = 0.1\n", ("drl@fa",),
+     "train.learnig_rate: not a DQN setting (did you mean 'update.learning_rate'?)"),
+    ("[train]\nupdate.learnig_rate = 0.1\n", ("drl@fa",),
+     "train.update.learnig_rate: not a setting of update (its settings: "),
+    ("[train]\nlearning_rate = 0.1\n", ("drl@fa",),
+     "train.learning_rate: now update.learning_rate; write --set update.learning_rate=VALUE "
+     "(in a sweep's [train]: update.learning_rate = VALUE)"),
+    ('[train]\nupdate.learning_rate = "abc"\n', ("drl@fa",), "train.update.learning_rate: expected a number, got 'abc'"),
+    ("[train]\nupdate.learning_rate = 2.0\n", ("drl@fa",),
+     "train.update.learning_rate: expected a value in (0, 1), got 2.0"),
+    ('[train]\neval = "off"\n', ("drl@fa",), "train.eval: expected none (off), or its fields as eval.FIELD=VALUE"),
     ("[train]\nsteps = 0\n", ("drl@fa",), "train.steps: expected a whole number >= 1"),
     ("[train]\nsteps = -5\n", ("drl@fa",), "train.steps: expected a whole number >= 1"),
     ("[train]\nseeds = []\n", ("drl@fa",), "train.seeds: expected a non-empty list of whole numbers >= 0"),
@@ -90,6 +101,16 @@ def test_bad_train_settings_are_one_line_errors(tmp_path, capsys, train, policie
     assert not (tmp_path / "o").exists()
 
 
+def test_a_train_table_switches_a_group_off_with_none(tmp_path):
+    """``eval = "none"`` in [train] turns off the recipe's held-out selection, as `train --set eval=none` does."""
+    train = '[train]\nsteps = 600\neval = "none"\nupdate.learning_starts = 100\n'
+    agents = agents_of(expand(load_spec(write(tmp_path, policies=("drl@fa",), train=train))))
+    assert agents and all(a.config["eval"] is None and a.config["update"]["learning_starts"] == 100
+                          for a in agents.values())
+    tuned = agents_of(expand(load_spec(write(tmp_path, "t.toml", policies=("drl@fa",), train="[train]\nsteps = 600\n"))))
+    assert all(a.config["eval"] == {"every": 5_000, "episodes": 2, "slots": 2000} for a in tuned.values())
+
+
 def test_a_run_folder_on_a_point_of_another_shape_is_refused_naming_the_point(tmp_path):
     from desim_uav.scenario import dump_toml, load_scenario
 
@@ -105,7 +126,7 @@ def test_a_run_folder_on_a_point_of_another_shape_is_refused_naming_the_point(tm
 
 
 def test_the_per_device_network_needs_a_fixed_layout_at_every_point(tmp_path):
-    with pytest.raises(ScenarioError, match=r"vary point \{sim.fixed_world = false\}.*train.network = 'mlp'"):
+    with pytest.raises(ScenarioError, match=r"vary point \{sim.fixed_world = false\}.*train\.network\.kind = 'mlp'"):
         parse_spec({"scenario": "paper", "policies": ["drl@fa"], "seeds": [0], "slots": 10,
                     "vary": {"sim.fixed_world": [True, False]}}, tmp_path)
 
@@ -311,7 +332,7 @@ def test_an_lstm_drl_agent_does_not_depend_on_what_its_process_trained_before(tm
     sc = load_scenario("paper").override({"observation.lstm_train_slots": 1024})
     from analysis.sweep.training import TrainSettings, make_agent
 
-    train = TrainSettings("tuned", 400, (0, 1), {"learning_starts": 100, "horizon": 100})
+    train = TrainSettings("tuned", 400, (0, 1), {"update.learning_starts": 100, "horizon": 100})
     first, second = (make_agent("drl@lstm", dump_toml(sc, with_docs=False), (), train, s) for s in (0, 1))
     lstm._CACHE.clear()
     alone = execute(second.task({}))  # a fresh process: the LSTM is trained for this agent

@@ -373,7 +373,7 @@ def _check_trained_shapes(base, vary, policies, policy_args, train, errors: list
             except DesimError:
                 continue  # the run itself reports an unreadable folder
             folders.append((i, p, trained.devices.count, trained.uav.count))
-    device_net = train is not None and train.config(train.seeds[0])["network"] == "device"
+    device_net = train is not None and train.config(train.seeds[0])["network"]["kind"] == "device"
     for combo in _combinations(vary):
         sc = base.override(dict(combo)) if combo else base
         where = f"vary point {_label(combo)}" if combo else "the scenario"
@@ -385,7 +385,7 @@ def _check_trained_shapes(base, vary, policies, policy_args, train, errors: list
                 folders = [f for f in folders if f[0] != i]
         if device_net and not sc.sim.fixed_world:
             errors.append(f"train: the per-device network needs sim.fixed_world = true, and {where} has it false; "
-                          "set it, or train.network = 'mlp'")
+                          "set it, or train.network.kind = 'mlp'")
             device_net = False
 
 

@@ -30,8 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from desim_uav.atomic import atomic_write_text
-from desim_uav.metrics import summarize
 from desim_uav.lockstep import simulate_many
+from desim_uav.metrics import summarize
 from policies.dqn import checkpoint
 from policies.dqn.agent import DqnPolicy
 from policies.dqn.callbacks import Callback

@@ -309,8 +309,8 @@ class Run:
     def meta(self, finished: bool) -> dict:
         """What every checkpoint file says about the run (the network's spec rebuilds it)."""
         cfg = self.cfg
-        return {
-            "config": cfg.to_dict(), "config_digest": cfg.digest(), "scenario_toml": self.scenario_toml,
+        return {  # the config through JSON: the same pickled bytes whether it came from a file or was built here
+            "config": json.loads(json.dumps(cfg.to_dict())), "config_digest": cfg.digest(), "scenario_toml": self.scenario_toml,
             "predictor": self.predictor, "n_inputs": self.n_in, "n_actions": self.n_act, "network": self.q.spec(),
             "step": self.step, "episode": self.episode, "epsilon": self.epsilon, "log_rows": self.log_rows,
             "finished": finished,
