@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", default=",".join(DEFAULT_CASES), help=f"any of {', '.join(CASES)}")
     ap.add_argument("--seeds", default="0,1,2", help="training seeds")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a DQN setting over tuned")
+    ap.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="a DQN setting over tuned, by its path (update.batch_size=64)")
     ap.add_argument("--jobs", type=int, default=2, help="trainings at once")
     ap.add_argument("--out", default="runs/ladder")
     ap.add_argument("--plots", default=None, metavar="DIR",
