@@ -98,13 +98,18 @@ class _Ops:
     clamp_max: Any
     relu: Any
     matmul: Any
-    broadcast_to: Any
+    mm: Any  #: the product of two 2-D arrays (numpy: np.dot, without matmul's ufunc dispatch)
 
 
-TORCH = _Ops(torch.cat, torch.stack, torch.minimum, lambda x, c: x.clamp(max=c), torch.relu, torch.matmul,
-             torch.broadcast_to)
-NUMPY = _Ops(np.concatenate, np.stack, np.minimum, np.minimum, lambda x: np.maximum(x, 0.0), np.matmul,
-             np.broadcast_to)
+TORCH = _Ops(torch.cat, torch.stack, torch.minimum, lambda x, c: x.clamp(max=c), torch.relu, torch.matmul, torch.mm)
+def _np_stack(arrays: list, axis: int) -> np.ndarray:
+    """``np.stack`` for the two axes used here, without its per-call checks (a few µs at this size)."""
+    if axis == -1:
+        return np.concatenate([a[..., None] for a in arrays], -1)
+    return np.concatenate([a[:, None] for a in arrays], 1)  # axis 1
+
+
+NUMPY = _Ops(np.concatenate, _np_stack, np.minimum, np.minimum, lambda x: np.maximum(x, 0.0), np.matmul, np.dot)
 
 
 @dataclass(frozen=True)
@@ -113,11 +118,14 @@ class _Kit:
 
     ops: _Ops
     ctx: Any
-    enc: Any  # () -> (W_var (8, h), W_delta_away (2, h), W_cells (2, h), bias (h,))
+    enc: Any
     head: Any
     move_coef: Any
     device_cells: Any  # (D, 2)
     move_steps: Any  # (5, 2), or None
+    zeros8: Any  # b -> zeros (b, 1, 8): 'nobody's first 8 features
+    zeros2: Any  # n -> zeros (1, n, 2), to broadcast (B, 1, 2) over n rows
+    cells0: Any  # b -> (b, D + 1, 2): every row's own cell, 'nobody's 0
 
 
 class DeviceQNetwork(nn.Module):
@@ -141,8 +149,6 @@ class DeviceQNetwork(nn.Module):
                                   nn.Linear(h, 15 if self.decomposed else 5))
         if self.move_features:
             self.move_coef = nn.Linear(h, 2)
-        self._torch_kit = _Kit(TORCH, self.ctx, self._torch_enc, self.head, getattr(self, "move_coef", None),
-                               None, None)
 
     def spec(self) -> dict[str, Any]:
         """What rebuilds this network (its constants come back with its state dict):
@@ -151,72 +157,66 @@ class DeviceQNetwork(nn.Module):
                 "move_features": self.move_features, "grid_cells": self.grid_cells, "decomposed": self.decomposed}
 
     # -- the forward pass, written once for both array libraries (k: a _Kit) -------------------------
-    def _torch_enc(self) -> tuple:
-        w = self.enc.weight.T
-        return w[:8], w[8:10], w[10:12], self.enc.bias
-
     def _kit(self) -> _Kit:
-        k = self._torch_kit  # the buffers are read at each call: load_state_dict may have replaced them
-        return _Kit(k.ops, k.ctx, k.enc, k.head, k.move_coef, self.device_cells,
-                    self.move_steps if self.move_features else None)
+        """The torch kit; the buffers are read at each call (load_state_dict may have replaced them)."""
+        cells = self.device_cells
+        return _Kit(TORCH, self.ctx, self.enc, self.head, getattr(self, "move_coef", None), cells,
+                    self.move_steps if self.move_features else None,
+                    lambda b: cells.new_zeros(b, 1, 8), lambda n: cells.new_zeros(1, n, 2),
+                    lambda b: torch.cat([cells.new_zeros(1, 2), cells])[None].expand(b, -1, -1))
 
-    def _per_uav(self, s, k: _Kit) -> tuple:
-        """The deciding-UAV one-hot (B, U); every UAV's x, y, Delta, away (B, U, 4); the deciding UAV's
-        four (B, 4), picked by one product with the one-hot (exact: one term, or none in the global view)."""
-        lay, b, u = self.layout, s.shape[0], self.n_uavs
-        turn = s[:, lay.turn]
-        per = k.ops.cat([s[:, lay.pos].reshape(b, u, 2), s[:, lay.delta, None], s[:, lay.away, None]], 2)
-        return turn, per, k.ops.matmul(turn[:, None, :], per)[:, 0]
-
-    def _features(self, s, k: _Kit, per_uav: tuple):
-        """The first 8 columns of phi_d(s) in the module docstring, (B, D, 8): those that differ between
-        devices and states. The other 4 (the deciding UAV's Delta and away flag, the device's own cell)
-        enter the encoder as one term per state and one per device (:meth:`_rows`), not as columns.
+    def _geometry(self, s, k: _Kit) -> tuple:
+        """What depends on the UAVs' cells and the turn only: the device offsets from the deciding UAV rx, ry
+        and their Manhattan lengths (B, D), the capped distance to the nearest other UAV (B, D), and with
+        ``move_features`` the post-move distances (B, 2, D, 5), L1_dm then L2_dm of the module docstring.
 
         Written per coordinate, as sums of two terms rather than reductions over a last axis of 2:
-        the same float32 operations, without torch's slow kernels for tiny trailing axes.
+        the same float32 operations, without torch's slow kernels for tiny trailing axes. The deciding UAV's
+        cell is picked by one product with the turn's one-hot (exact: one term, or none in the global view).
         """
-        u, lay, ops = self.n_uavs, self.layout, k.ops
-        turn, per, me = per_uav
-        aoi, prob = s[:, lay.aoi], s[:, lay.prob]
+        lay, ops, b, u = self.layout, k.ops, s.shape[0], self.n_uavs
+        turn, pos = s[:, lay.turn], s[:, lay.pos].reshape(b, u, 2)
+        me = ops.matmul(turn[:, None, :], pos)[:, 0]  # (B, 2)
         dx, dy = k.device_cells[:, 0], k.device_cells[:, 1]
         rx, ry = dx[None] - me[:, 0:1], dy[None] - me[:, 1:2]
-        far = abs(dx - per[..., 0:1]) + abs(dy - per[..., 1:2]) + turn[:, :, None] * _OTHER_FAR  # (B, U, D)
+        far = abs(dx - pos[..., 0:1]) + abs(dy - pos[..., 1:2]) + turn[:, :, None] * _OTHER_FAR  # (B, U, D)
         other = far[:, 0]
         for v in range(1, u):
             other = ops.minimum(other, far[:, v])
-        cols = [aoi, prob, s[:, lay.taken], aoi * prob, rx, ry, abs(rx) + abs(ry), ops.clamp_max(other, _OTHER_CAP)]
-        return ops.stack(cols, -1)
+        moves = None
+        if self.move_features:
+            after = me[:, None, :] + k.move_steps[None]  # (B, 5, 2)
+            ox = k.device_cells[None, :, 0, None] - after[:, None, :, 0]  # (B, D, 5)
+            oy = k.device_cells[None, :, 1, None] - after[:, None, :, 1]
+            moves = ops.stack([abs(ox) + abs(oy), ox * ox + oy * oy], 1)
+        return rx, ry, abs(rx) + abs(ry), ops.clamp_max(other, _OTHER_CAP), moves
 
-    def _move_distances(self, k: _Kit, per_uav: tuple):
-        """(B, 2, D, 5): L1_dm, then L2_dm, of the module docstring (``move_features`` only)."""
-        me = per_uav[2]
-        after = me[:, None, 0:2] + k.move_steps[None]  # (B, 5, 2)
-        ox = k.device_cells[None, :, 0, None] - after[:, None, :, 0]  # (B, D, 5)
-        oy = k.device_cells[None, :, 1, None] - after[:, None, :, 1]
-        return k.ops.stack([abs(ox) + abs(oy), ox * ox + oy * oy], 1)
-
-    def _inputs(self, s, k: _Kit) -> tuple:
-        """(phi's 8 varying columns, the deciding UAV's (Delta, away) (B, 2), the post-move distances or None)."""
-        per_uav = self._per_uav(s, k)
-        moves = self._move_distances(k, per_uav) if self.move_features else None
-        return self._features(s, k, per_uav), per_uav[2][:, 2:4], moves
+    def _inputs(self, s, k: _Kit, geometry: tuple | None = None) -> tuple:
+        """(the first 8 columns of phi_d(s), (B, D, 8); the deciding UAV's (Delta, away), (B, 2); the post-move
+        distances or None). The other 4 columns of phi_d (Delta, away, the device's own cell) enter the encoder
+        as one term per state and one per device (:meth:`_rows`), not as columns. ``geometry``:
+        :meth:`_geometry` of ``s``, if known."""
+        lay, ops = self.layout, k.ops
+        turn = s[:, lay.turn]
+        delta_away = ops.matmul(turn[:, None, :], ops.stack([s[:, lay.delta], s[:, lay.away]], -1))[:, 0]
+        rx, ry, l1, other, moves = self._geometry(s, k) if geometry is None else geometry
+        aoi, prob = s[:, lay.aoi], s[:, lay.prob]
+        phi = ops.stack([aoi, prob, s[:, lay.taken], aoi * prob, rx, ry, l1, other], -1)
+        return phi, delta_away, moves
 
     def _rows(self, s, k: _Kit, inputs: tuple | None = None):
         ops, (b, d) = k.ops, (s.shape[0], self.n_devices)
         phi, delta_away, moves = self._inputs(s, k) if inputs is None else inputs
-        w_var, w_delta_away, w_cells, bias = k.enc()  # enc's weight by its columns: 8, 2, 2
-        # enc(phi_d) + ctx(s) = phi_var W_var + cell_d W_cells + (the state's part: Delta, away, bias, ctx)
-        state = k.ctx(s) + ops.matmul(delta_away, w_delta_away) + bias  # (B, h): also 'nobody's row, phi_0 = 0
-        h = state.shape[1]
-        dev = ops.matmul(phi.reshape(b * d, 8), w_var).reshape(b, d, h) + ops.matmul(k.device_cells, w_cells)
-        e = ops.relu(ops.cat([state[:, None, :], dev + state[:, None, :]], 1))  # (B, D + 1, h), row 0 'nobody'
+        n = d + 1
+        # phi_d of every row, 'nobody' (row 0) first: its features all 0 but the deciding UAV's Delta and away flag
+        x = ops.cat([ops.cat([k.zeros8(b), phi], 1), delta_away[:, None, :] + k.zeros2(n), k.cells0(b)], 2)
+        e = ops.relu(k.enc(x.reshape(b * n, N_FEATURES)).reshape(b, n, -1) + k.ctx(s)[:, None, :])  # (B, D + 1, h)
+        h = e.shape[2]
         n = d + 1
         q = k.head(e.reshape(b * n, h)).reshape(b, n, -1)
         if self.move_features:  # on the device rows' serve values only: 'nobody' serves no one
             kk = k.move_coef(e[:, 1:].reshape(b * d, h)).reshape(b, d, 2)
-            move = kk[..., 0:1] * moves[:, 0] + kk[..., 1:2] * moves[:, 1]  # (B, D, 5)
-            q = ops.cat([q[:, :1], ops.cat([q[:, 1:, :5] + move, q[:, 1:, 5:]], 2)], 1)
+            q[:, 1:, :5] += kk[..., 0:1] * moves[:, 0] + kk[..., 1:2] * moves[:, 1]  # (B, D, 5), in place
         return q
 
     def _values(self, q, k: _Kit):
@@ -224,25 +224,24 @@ class DeviceQNetwork(nn.Module):
         plus serve_d'(m) - skip_d'(m) when d' is a device."""
         b = q.shape[0]
         if self.decomposed:
-            serve, skip, glob = q[..., :5], q[..., 5:10], q[..., 10:]
-            total = glob + skip[:, 1:].sum(1)[:, None]
-            q = k.ops.cat([total[:, :1], total[:, 1:] + serve[:, 1:] - skip[:, 1:]], 1)
+            skip = q[:, 1:, 5:10]
+            total = q[..., 10:] + skip.sum(1)[:, None]
+            total[:, 1:] += q[:, 1:, :5] - skip  # in place on a fresh array: one operation fewer than a join
+            q = total
         return q.reshape(b, 5 * (self.n_devices + 1))
 
     # -- the torch module -----------------------------------------------------------------------------
     def features(self, s: torch.Tensor) -> torch.Tensor:
         """phi_d(s) of the module docstring, all 12 columns, (B, D, N_FEATURES) (the forward pass feeds the
         last 4 to the encoder without materialising them: :meth:`_rows`)."""
-        k = self._kit()
-        per_uav = self._per_uav(s, k)
+        phi, delta_away, _ = self._inputs(s, self._kit())
         b, d = s.shape[0], self.n_devices
-        rest = torch.cat([per_uav[2][:, None, 2:4].expand(b, d, 2), self.device_cells[None].expand(b, d, 2)], 2)
-        return torch.cat([self._features(s, k, per_uav), rest], 2)
+        rest = torch.cat([delta_away[:, None].expand(b, d, 2), self.device_cells[None].expand(b, d, 2)], 2)
+        return torch.cat([phi, rest], 2)
 
     def move_distances(self, s: torch.Tensor) -> torch.Tensor:
         """(B, 2, D, 5): L1_dm, then L2_dm, of the module docstring (``move_features`` only)."""
-        k = self._kit()
-        return self._move_distances(k, self._per_uav(s, k))
+        return self._geometry(s, self._kit())[4]
 
     def inputs(self, s: torch.Tensor) -> tuple:
         """What :meth:`rows` derives from ``s`` without parameters (:meth:`_inputs`): the device features,
@@ -267,11 +266,11 @@ class DeviceQNetwork(nn.Module):
 
     def values(self, q: torch.Tensor) -> torch.Tensor:
         """Q(s, .) (B, 5 (D + 1)) from :meth:`rows`."""
-        return self._values(q, self._torch_kit)
+        return self._values(q, self._kit())
 
     def total(self, q: torch.Tensor) -> torch.Tensor:
         """Q(s, .) (B, 5 (D + 1)) from the rows of a decomposed network (:meth:`_values`)."""
-        return self._values(q, self._torch_kit)
+        return self._values(q, self._kit())
 
     def parts(self, s: torch.Tensor, a: torch.Tensor, q: torch.Tensor | None = None) -> torch.Tensor:
         """(B, D + 1): the parts Q_d(s, a), then Q_R(s, a), of actions ``a`` (``decomposed`` only);
@@ -291,16 +290,46 @@ class DeviceQNetwork(nn.Module):
         """A function X -> Q(X, .) for float32 states, (B, n_in) -> (B, 5 (D + 1)) (one state (n_in,) ->
         (5 (D + 1),)): the forward pass above on numpy views of this module's layers and buffers, so it
         follows the optimiser's in-place updates (build it after ``load_state_dict``, as training and
-        ``DqnPolicy`` do)."""
-        w = self.enc.weight.detach().numpy().T
-        pieces = (w[:8], w[8:10], w[10:12], self.enc.bias.detach().numpy())
-        k = _Kit(NUMPY, numpy_layer(self.ctx), lambda: pieces, numpy_layer(self.head),
-                 numpy_layer(self.move_coef) if self.move_features else None, self.device_cells.numpy(),
-                 self.move_steps.numpy() if self.move_features else None)
+        ``DqnPolicy`` do). For one state at a time it keeps the parameter-free geometry of each UAV placement
+        (:meth:`_geometry`: the device cells are constants), the same values it would compute."""
+        cells = self.device_cells.numpy()
+        cells0 = np.concatenate([np.zeros((1, 2), np.float32), cells])[None]  # (1, D + 1, 2)
+        zeros2 = np.zeros((1, self.n_devices + 1, 2), np.float32)
+        by_b: dict[int, tuple] = {}  # the constants at batch size b (a handful of sizes per run)
+
+        def consts(b: int) -> tuple:
+            if b not in by_b:
+                by_b[b] = (np.zeros((b, 1, 8), np.float32), np.ascontiguousarray(np.broadcast_to(cells0, (b, *cells0.shape[1:]))))
+            return by_b[b]
+
+        k = _Kit(NUMPY, numpy_layer(self.ctx), numpy_layer(self.enc), numpy_layer(self.head),
+                 numpy_layer(self.move_coef) if self.move_features else None, cells,
+                 self.move_steps.numpy() if self.move_features else None,
+                 lambda b: consts(b)[0], lambda n: zeros2, lambda b: consts(b)[1])
+
+        lay = self.layout
+        keys = np.r_[np.arange(lay.pos.start, lay.pos.stop), np.arange(lay.turn.start, lay.turn.stop)]
+        at: dict[bytes, tuple] = {}  # one state's geometry by its UAV cells and turn (few: U cells of the grid)
+
+        def geometry_of(row: np.ndarray) -> tuple:
+            key = row[keys].tobytes()
+            hit = at.get(key)
+            if hit is None:
+                if len(at) > 50_000:
+                    at.clear()
+                hit = at[key] = self._geometry(row[None], k)
+            return hit
 
         def forward(x: np.ndarray) -> np.ndarray:
             if x.ndim == 1:
                 return forward(x[None])[0]
-            return self._values(self._rows(x, k), k)
+            if x.shape[0] == 1:  # acting one state at a time: its geometry repeats, keep it
+                geometry = geometry_of(x[0])
+            elif x.shape[0] <= 4:  # a few states (held-out runs side by side): their rows' kept geometry
+                rows = [geometry_of(r) for r in x]
+                geometry = tuple(None if g[0] is None else np.concatenate(g) for g in zip(*rows, strict=True))
+            else:
+                geometry = None
+            return self._values(self._rows(x, k, self._inputs(x, k, geometry)), k)
 
         return forward
