@@ -23,8 +23,9 @@ class DqnPolicy(StatePolicy):
     ``predictor`` is the traffic predictor the network was trained with; the
     experiment runner feeds the simulation that predictor unless told otherwise.
     It is written by training (:func:`policies.dqn.train.train`) and read with
-    :meth:`load`. Inference runs the same weights as plain numpy matrix products (float32),
-    which is several times faster than torch's module dispatch for one state;
+    :meth:`load`. Inference runs the same weights as plain numpy matrix products (in float64, so a
+    state's decision does not depend on the batch it is scored in: :mod:`desim_uav.lockstep`), which is
+    several times faster than torch's module dispatch for one state;
     ``use_torch=True`` runs the torch network instead (they agree, tested).
     """
 
@@ -35,7 +36,7 @@ class DqnPolicy(StatePolicy):
         self.predictor = predictor
         self.name = str(run_dir)
         self.use_torch = use_torch
-        self._forward = self.q.numpy_forward()
+        self._forward = self.q.numpy_forward(fixed=True)  # float64: the same decisions in any batch
 
     def q_values(self, x: np.ndarray) -> np.ndarray:
         """Q(s, .) for one float32 state (or a batch of them), in numpy."""

@@ -286,25 +286,30 @@ class DeviceQNetwork(nn.Module):
         return torch.cat([torch.where(served, serve, skip), glob[:, None]], 1)
 
     # -- the acting path --------------------------------------------------------------------------------
-    def numpy_forward(self):
+    def numpy_forward(self, fixed: bool = False):
         """A function X -> Q(X, .) for float32 states, (B, n_in) -> (B, 5 (D + 1)) (one state (n_in,) ->
-        (5 (D + 1),)): the forward pass above on numpy views of this module's layers and buffers, so it
-        follows the optimiser's in-place updates (build it after ``load_state_dict``, as training and
-        ``DqnPolicy`` do). For one state at a time it keeps the parameter-free geometry of each UAV placement
+        (5 (D + 1),)): the forward pass above in numpy. By default on float32 *views* of this module's layers
+        and buffers, so it follows the optimiser's in-place updates (training's acting path; build it after
+        ``load_state_dict``). ``fixed=True`` (a policy whose weights no longer change, ``DqnPolicy``): on
+        float64 copies of them, so a state's Q-values are the same to 1e-15 whatever the batch it comes in,
+        and a replication decides as one run or side by side with others (:mod:`desim_uav.lockstep`); in
+        float32 the matrix products' rounding depends on the batch's size and a near-tied argmax can flip.
+        For one to four states at a time it keeps the parameter-free geometry of each UAV placement
         (:meth:`_geometry`: the device cells are constants), the same values it would compute."""
-        cells = self.device_cells.numpy()
-        cells0 = np.concatenate([np.zeros((1, 2), np.float32), cells])[None]  # (1, D + 1, 2)
-        zeros2 = np.zeros((1, self.n_devices + 1, 2), np.float32)
+        dtype = np.float64 if fixed else np.float32
+        cells = self.device_cells.numpy().astype(dtype) if fixed else self.device_cells.numpy()
+        cells0 = np.concatenate([np.zeros((1, 2), dtype), cells])[None]  # (1, D + 1, 2)
+        zeros2 = np.zeros((1, self.n_devices + 1, 2), dtype)
         by_b: dict[int, tuple] = {}  # the constants at batch size b (a handful of sizes per run)
 
         def consts(b: int) -> tuple:
             if b not in by_b:
-                by_b[b] = (np.zeros((b, 1, 8), np.float32), np.ascontiguousarray(np.broadcast_to(cells0, (b, *cells0.shape[1:]))))
+                by_b[b] = (np.zeros((b, 1, 8), dtype), np.ascontiguousarray(np.broadcast_to(cells0, (b, *cells0.shape[1:]))))
             return by_b[b]
 
-        k = _Kit(NUMPY, numpy_layer(self.ctx), numpy_layer(self.enc), numpy_layer(self.head),
-                 numpy_layer(self.move_coef) if self.move_features else None, cells,
-                 self.move_steps.numpy() if self.move_features else None,
+        steps = self.move_steps.numpy().astype(dtype) if self.move_features else None
+        k = _Kit(NUMPY, numpy_layer(self.ctx, dtype), numpy_layer(self.enc, dtype), numpy_layer(self.head, dtype),
+                 numpy_layer(self.move_coef, dtype) if self.move_features else None, cells, steps,
                  lambda b: consts(b)[0], lambda n: zeros2, lambda b: consts(b)[1])
 
         lay = self.layout
@@ -323,6 +328,7 @@ class DeviceQNetwork(nn.Module):
         def forward(x: np.ndarray) -> np.ndarray:
             if x.ndim == 1:
                 return forward(x[None])[0]
+            x = x.astype(dtype, copy=False)
             if x.shape[0] == 1:  # acting one state at a time: its geometry repeats, keep it
                 geometry = geometry_of(x[0])
             elif x.shape[0] <= 4:  # a few states (held-out runs side by side): their rows' kept geometry

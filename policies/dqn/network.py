@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -34,10 +35,14 @@ class QNetwork(nn.Module):
     def spec(self) -> dict[str, Any]:
         return {"kind": "mlp", "n_inputs": self.n_inputs, "n_actions": self.n_actions, "hidden": list(self.hidden)}
 
-    def numpy_forward(self):
+    def numpy_forward(self, fixed: bool = False):
         """X -> Q(X, .) for float32 states in numpy, (B, n_in) -> (B, n_actions) or one state (n_in,) ->
-        (n_actions,), on views of the current parameters: the forward pass without torch's per-call dispatch."""
-        return numpy_layer(self.net)
+        (n_actions,): the forward pass without torch's per-call dispatch, on views of the current parameters,
+        or with ``fixed`` on float64 copies (see :meth:`policies.dqn.device_network.DeviceQNetwork.numpy_forward`)."""
+        if not fixed:
+            return numpy_layer(self.net)
+        f = numpy_layer(self.net, np.float64)
+        return lambda x: f(x.astype(np.float64))
 
 
 def build_q_network(network, n_inputs: int, n_actions: int, device_cells=None, grid_cells: int = 11) -> nn.Module:
