@@ -412,7 +412,7 @@ def _group(name: str, tag: str | None, variants: dict[str, type], values: dict[s
     return group
 
 
-#: where the flat settings of one-level configs live now
+#: one-level setting names and the paths that hold them: such a name is refused with its path
 MOVED = {
     **{k: f"update.{k}" for k in ("learning_rate", "lr_schedule", "gamma", "buffer_size", "batch_size",
                                   "learning_starts", "train_frequency", "target_network_frequency", "reward_scale",
