@@ -1,7 +1,7 @@
 """Does the default DQN recipe learn? Paired comparisons on cases with known answers, as a Markdown table.
 
     python benchmarks/learning_ladder.py [--cases small,zeta0,paper-genie,paper-fa] [--seeds 0,1,2]
-                                         [--set network.decompose=false] [--jobs 2] [--out runs/ladder]
+                                         [--set network.decompose=false] [--budget 0.5] [--jobs 2] [--out runs/ladder]
 
 Each case trains one agent per training seed with ``tuned`` (``desim-uav train``'s default;
 ``--set`` overrides settings as in ``train --set``) and evaluates it, random walk (RW) and greedy
@@ -21,6 +21,7 @@ Cases (D devices, U UAVs, grid, zeta, predictor, steps):
 * ``paper-lstm``, ``paper-lstm-prob`` (not run by default): LSTM-DRL as ``paper-fa``, its state the predicted
   activity vector (the paper's) or the LSTM's probabilities (``observation.lstm_output``)
 
+``--budget`` multiplies every case's steps (a recipe that learns faster is judged at its own budget).
 Training runs are folders under ``--out`` (reused when rerun: training resumes or returns at once).
 steps/s is the training's own rate from its log.csv, with ``--jobs`` trainings sharing the cores.
 """
@@ -60,9 +61,9 @@ def _train(job: tuple) -> tuple[str, int, Path, float]:
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
-    case, seed, settings, out = job
+    case, seed, settings, budget, out = job
     over, predictor, steps = CASES[case]
-    cfg = DqnConfig.from_settings("tuned", {"total_timesteps": steps, "seed": seed, **settings})  # --set wins
+    cfg = DqnConfig.from_settings("tuned", {"total_timesteps": round(steps * budget), "seed": seed, **settings})
     run = Path(out) / f"{case}_s{seed}"
     train(preset("paper").override(over), predictor, cfg, run)
     with open(run / "log.csv") as fh:  # the training's own rate (its last row), also for a run trained before
@@ -82,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cases", default=",".join(DEFAULT_CASES), help=f"any of {', '.join(CASES)}")
     ap.add_argument("--seeds", default="0,1,2", help="training seeds")
     ap.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="a DQN setting over tuned, by its path (update.batch_size=64)")
+    ap.add_argument("--budget", type=float, default=1.0, help="multiplies every case's training steps (default 1)")
     ap.add_argument("--jobs", type=int, default=2, help="trainings at once")
     ap.add_argument("--out", default="runs/ladder")
     ap.add_argument("--plots", default=None, metavar="DIR",
@@ -94,7 +96,9 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--cases: unknown {unknown}; known: {', '.join(CASES)}")
     settings = parse_settings(args.set)  # as `desim-uav train --set` reads them
     seeds = [int(s) for s in args.seeds.split(",")]
-    jobs = [(c, s, settings, args.out) for c in cases for s in seeds]
+    if not 0 < args.budget <= 100:
+        ap.error(f"--budget: expected a factor in (0, 100], got {args.budget}")
+    jobs = [(c, s, settings, args.budget, args.out) for c in cases for s in seeds]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         trained = list(pool.map(_train, jobs))
     print("| case | seed | steps/s | AoI | AoI / greedy | AoI / RW | regret / RW | power / RW | reward "
