@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 from desim_cli.args import nonneg_int, positive_int
+from desim_cli.paths import out_file
 from desim_cli.progress import slot_progress
 from desim_uav.errors import DesimError
 from desim_uav.prediction import predictor_names
@@ -36,26 +34,12 @@ def add_parser(sub) -> None:
     p.set_defaults(func=cmd_animate)
 
 
-def _check_out(text: str) -> Path:
-    out = Path(text)
-    if out.suffix.lower() != ".gif":
-        raise DesimError(f"--out {text!r}: expected a path ending in .gif")
-    folder = out.parent
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise DesimError(f"cannot create folder {str(folder)!r} for --out: {exc.strerror}; choose a writable path") from None
-    if not os.access(folder, os.W_OK):
-        raise DesimError(f"cannot write into {str(folder)!r}; choose a writable --out path")
-    return out
-
-
 def cmd_animate(args) -> int:
     from analysis.animation import RunFrames, frame_slots, write_gif
     from analysis.experiment import run_once
     from desim_cli.run_cmds import _resolve
 
-    out = _check_out(args.out)
+    out = out_file(args.out, ".gif")
     sc, slots, seed = _resolve(args)
     n_frames = len(frame_slots(slots, args.every))  # refuse an absurd GIF before simulating
     with slot_progress(slots + n_frames, f"animate {args.policy}", enabled=not args.no_progress) as cb:

@@ -7,6 +7,7 @@ import sys
 import time
 
 from desim_cli.args import positive_int
+from desim_cli.paths import out_folder
 
 
 def _names(text: str) -> list[str]:
@@ -59,7 +60,6 @@ def add_parser(sub) -> None:
 
 
 def cmd_figures(args) -> int:
-    from pathlib import Path
 
     from desim_uav.errors import DesimError
     from paper_figures import check_names, run_all
@@ -78,10 +78,7 @@ def cmd_figures(args) -> int:
 
         load_scenario(args.scenario)  # a bad name or file fails here, in one line
         profile = replace(profile, scenario=args.scenario)
-    try:
-        Path(args.out).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise DesimError(f"--out {args.out}: cannot create it ({exc.strerror}); choose a writable folder") from None
+    out_folder(args.out)
     from analysis.sweep.backends import make_backend
 
     if args.address and args.backend != "ray":

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from desim_cli.args import nonneg_int, positive_int
+from desim_cli.paths import out_folder
 from desim_uav.errors import DesimError
 from desim_uav.prediction import predictor_names
 
@@ -17,7 +18,7 @@ def add_parsers(sub) -> None:
         help="train a DQN (FA-, Bayes-, LSTM- or genie-DRL); resumable",
         description="Train the paper's DQN on a scenario. Writes checkpoint.pt (everything a resume needs), policy.pt (the weights a policy loads), log.csv, scenario.toml and "
         "config.json to --out. Re-running the same command with the same --out resumes from the last "
-        "checkpoint (taken at an episode end after every 10%% of the steps, and at the end).",
+        "checkpoint (taken at an episode end after every 10% of the steps, and at the end).",
     )
     t.add_argument("--scenario", "-s", required=True, help="preset name or .toml file")
     t.add_argument("--predictor", default="fa", choices=predictor_names(),
@@ -70,13 +71,18 @@ def add_parsers(sub) -> None:
         "evaluate",
         help="evaluate a trained run folder: ergodic metrics over replications",
         description="Run the trained policy greedily for R replications (seeds seed..seed+R-1) with the "
-        "predictor it was trained with, and print mean metrics with 95%% CIs.",
+        "predictor it was trained with, and print mean metrics with 95% CIs. The defaults are compare's: "
+        "`evaluate RUN` prints the numbers of `compare --policies RUN` on the same scenario.",
     )
     e.add_argument("run_dir", help="a folder written by `desim-uav train`")
     e.add_argument("--scenario", "-s", default=None, help="scenario (default: the one it was trained on)")
     e.add_argument("--replications", "-r", type=positive_int, default=5, help="replications (default 5)")
-    e.add_argument("--slots", "-n", type=positive_int, default=None, help="slots per replication (default: training horizon)")
-    e.add_argument("--seed", type=nonneg_int, default=1000, help="first evaluation seed (default 1000)")
+    e.add_argument("--slots", "-n", type=positive_int, default=None, help="slots per replication (default: the scenario's sim.slots)")
+    e.add_argument("--seed", type=nonneg_int, default=None, help="first evaluation seed (default: the scenario's seed)")
+    e.add_argument("--warmup", type=nonneg_int, help="slots dropped before metrics (default: sim.warmup)")
+    e.add_argument("--predictor", choices=predictor_names(),
+                   help="traffic predictor feeding the policy (default: the one it was trained with)")
+    e.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
     e.add_argument("--weights", choices=("auto", "best", "last"), default="auto",
                    help="which weights act: 'best' (best.pt, from training with held-out selection, eval.every), 'last', "
                    "or 'auto' (best.pt where the run has one, else the last; the same rule as --policy RUN_DIR)")
@@ -89,6 +95,7 @@ def cmd_train(args) -> int:
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
 
+    out_folder(args.out)
     flags = {"horizon": args.horizon, "update.reward_scale": args.reward_scale}
     cfg = DqnConfig.from_settings(args.recipe, {
         "total_timesteps": args.steps, "seed": args.seed, **{k: v for k, v in flags.items() if v is not None},
@@ -126,14 +133,21 @@ def cmd_evaluate(args) -> int:
 
     from analysis.experiment import run_replications
     from desim_cli.output import print_json, print_summary
-    from policies.dqn.agent import DqnPolicy, is_run_dir, run_config
+    from desim_cli.progress import slot_progress
+    from desim_uav.scenario import load_scenario
+    from policies.dqn.agent import DqnPolicy, is_run_dir
 
     if not is_run_dir(args.run_dir):
         raise DesimError(f"{args.run_dir}: not a trained run folder (no checkpoint.pt); train one with `desim-uav train`")
-    scenario = args.scenario or str(Path(args.run_dir) / "scenario.toml")
-    slots = args.slots or run_config(args.run_dir)["horizon"]
+    sc = load_scenario(args.scenario or str(Path(args.run_dir) / "scenario.toml"))
+    slots = args.slots or sc.sim.slots
+    seed = sc.seed if args.seed is None else args.seed
+    if args.warmup is not None and args.warmup >= slots:
+        raise DesimError(f"--warmup {args.warmup} must be smaller than --slots ({slots})")
     policy = DqnPolicy.load(args.run_dir, weights=args.weights)
-    res = run_replications(scenario, policy, slots, args.seed, args.replications)
+    with slot_progress(slots * args.replications, "evaluate", enabled=not args.no_progress) as cb:
+        res = run_replications(sc, policy, slots, seed, args.replications, progress=cb, warmup=args.warmup,
+                               predictor=args.predictor)
     if args.json:
         print_json(res)
     else:
@@ -147,6 +161,7 @@ def cmd_tune(args) -> int:
     from policies.dqn.tune import parse_grid, tune
 
     grid = parse_grid(args.grid)
+    out_folder(args.out)
     with slot_progress(len(grid) + args.episodes, "tune", enabled=not args.no_progress) as cb:
         res = tune(args.scenario, args.predictor, grid, args.out, inner_steps=args.steps, episodes=args.episodes,
                    eval_slots=args.eval_slots, seed=args.seed, progress=(lambda i, n: cb(i)) if cb else None,

@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from desim_cli.args import nonneg_int, positive_int
+from desim_cli.paths import out_file
 from desim_uav.errors import DesimError
 from desim_uav.resources import peak_rss_mb
 
@@ -39,6 +40,7 @@ def cmd_predict(args) -> int:
     from desim_uav.prediction.kpi import classification, mse, mse_over_time, truths
     from desim_uav.recorder import atomic_savez, load_trace
 
+    out = out_file(args.out, ".npz")
     tr = load_trace(args.trace, keys=("S", "W", "eps_on", "eps_off", "activation"))
     W = tr["W"].astype(np.int8)
     if W.ndim != 2:
@@ -104,7 +106,7 @@ def cmd_predict(args) -> int:
     info["peak_rss_mb"] = peak_rss_mb()
     out_prob = decision.astype(float) if args.binary else prob
     try:
-        path = atomic_savez(args.out, {
+        path = atomic_savez(out, {
             "prob": out_prob, "decision": decision,
             **{f"mse_t_{k}": mse_over_time(v, prob) for k, v in truth.items()}, **extra},
                             compress=False)

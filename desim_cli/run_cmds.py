@@ -5,10 +5,10 @@ from __future__ import annotations
 import csv
 import io
 import json
-from pathlib import Path
 
 from desim_cli.args import nonneg_int, policy_list, positive_int
 from desim_cli.output import print_comparison, print_json, print_summary
+from desim_cli.paths import out_file, out_folder
 from desim_cli.progress import slot_progress
 from desim_uav.atomic import atomic_write_text
 from desim_uav.errors import DesimError
@@ -40,7 +40,7 @@ def add_parsers(sub) -> None:
         "simulate",
         help="run one policy on one scenario and print its metrics",
         description="Run a policy on a scenario. With --replications R > 1 the metrics are means "
-        "over seeds seed..seed+R-1, with per-replication values and 95%% t-intervals.",
+        "over seeds seed..seed+R-1, with per-replication values and 95% t-intervals.",
     )
     _common(p)
     p.add_argument("--replications", "-r", type=positive_int, default=1, help="independent replications (default 1)")
@@ -62,7 +62,7 @@ def add_parsers(sub) -> None:
         "compare",
         help="compare policies on one scenario with confidence intervals, table + plot",
         description="Run each policy with the same seeds (common random numbers) and print a table "
-        "of mean ± 95%% CI half-width; write compare.png, compare.pdf, compare.csv and compare.json to --out.",
+        "of mean ± 95% CI half-width; write compare.png, compare.pdf, compare.csv and compare.json to --out.",
     )
     _common(c, policy=False)
     c.add_argument(
@@ -153,11 +153,12 @@ def cmd_simulate(args) -> int:
 def cmd_trace(args) -> int:
     from analysis.experiment import run_once
 
+    out = out_file(args.out, ".npz")
     sc, slots, seed = _resolve(args)
     with slot_progress(slots, f"{args.policy}", enabled=not args.no_progress) as cb:
         rec, _ = run_once(sc, args.policy, slots, seed, full=True, progress=cb, predictor=args.predictor)
     try:
-        path = rec.write_trace(args.out)
+        path = rec.write_trace(out)
     except OSError as exc:
         raise DesimError(f"cannot write {args.out!r}: {exc.strerror}; choose a writable path") from None
     print(f"wrote {path} ({slots} slots, D={rec.n_devices}, U={rec.n_uavs}, K={rec.n_events})")
@@ -169,11 +170,7 @@ def cmd_compare(args) -> int:
     from desim_cli.output import _clean
 
     sc, slots, seed = _resolve(args)
-    out = Path(args.out or f"out/compare-{sc.name}")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise DesimError(f"cannot create output folder {str(out)!r}: {exc.strerror}") from None
+    out = out_folder(args.out or f"out/compare-{sc.name}")
     results = []
     sizes = [len(p.split(FAMILY)) if FAMILY in p else 1 for p in args.policies]
     total = slots * args.replications * sum(sizes)

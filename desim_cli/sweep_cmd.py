@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from desim_cli.args import Parser, nonneg_int, positive_int
+from desim_cli.paths import out_folder
 
 DESCRIPTION = """\
 Three subcommands:
@@ -115,6 +116,7 @@ def cmd_run(args) -> int:
     from desim_cli.progress import bars
     from desim_cli.signals import exit_code
 
+    out_folder(args.out)
     sweep, notes = open_sweep(
         args.spec, args.out, backend=args.backend, jobs=args.jobs, address=args.address,
         force=args.force, retries=args.retries,
@@ -195,6 +197,8 @@ def cmd_status(args) -> int:
 def cmd_plot(args) -> int:
     from analysis.sweep.plot import DEFAULT_METRICS, plot_sweep
 
+    if args.out:
+        out_folder(args.out)
     paths = plot_sweep(args.dir, args.metric or DEFAULT_METRICS, args.out)
     for p in paths:
         print(f"wrote {p}")

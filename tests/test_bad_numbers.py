@@ -40,6 +40,7 @@ BAD = [
     ("[observation]\npredictor = \"lstm\"\nlstm_train_slots = 100000000\n", "observation.lstm_train_slots",
      "at most 2236962 slots"),
 ]
+PAPER = 'base = "paper"\n'
 IDS = [f"{field}={text.splitlines()[-1][:30]}" for text, field, _ in BAD]
 
 
@@ -52,7 +53,7 @@ def _stderr_lines(capsys) -> list[str]:
 @pytest.mark.parametrize("text, field, words", BAD, ids=IDS)
 def test_simulate_refuses_in_one_line(tmp_path, capsys, text, field, words):
     f = tmp_path / "bad.toml"
-    f.write_text(text)
+    f.write_text(PAPER + text)
     assert main(["simulate", "-s", str(f), "-p", "random", "--slots", "50"]) == 2
     lines = _stderr_lines(capsys)
     assert len(lines) == 1 and lines[0].startswith(f"desim-uav: error: {field}: "), lines
@@ -63,7 +64,7 @@ def test_simulate_refuses_in_one_line(tmp_path, capsys, text, field, words):
 def test_scenario_validate_refuses_in_one_line(tmp_path, capsys, text, field, words):
     """`scenario validate` lists each problem after the file's name, then the count: here one problem."""
     f = tmp_path / "bad.toml"
-    f.write_text(text)
+    f.write_text(PAPER + text)
     assert main(["scenario", "validate", str(f)]) == 2
     lines = _stderr_lines(capsys)
     assert lines[1:] == [f"{f}: 1 error(s)"], lines
@@ -103,7 +104,7 @@ def test_the_bounds_themselves_are_accepted():
 def test_predictor_tables_are_bounded_whoever_names_the_predictor(tmp_path, capsys):
     """K = 24 with the scenario's stationary predictor validates, and `greedy` (fed the fa) refuses in one line."""
     f = tmp_path / "k24.toml"
-    f.write_text("[events]\ncount = 24\neps_on = [" + ", ".join(["0.04"] * 24) + "]\neps_off = ["
+    f.write_text(PAPER + "[events]\ncount = 24\neps_on = [" + ", ".join(["0.04"] * 24) + "]\neps_off = ["
                  + ", ".join(["0.0625"] * 24) + "]\n")
     assert main(["scenario", "validate", str(f)]) == 0
     capsys.readouterr()

@@ -38,16 +38,16 @@ BAD = [
     (lambda t: ["simulate", "-p", "tdma"], "--scenario"),
     (lambda t: ["simulate", "-s", "paper", "-p", "tdma", "-n", "100", "--warmup", "100"], "--warmup 100 must be smaller"),
     (lambda t: ["frobnicate"], "invalid choice: 'frobnicate'"),
-    (lambda t: ["simulate", "-s", write(t, "a.toml", "[uav]\ncolour = 1\n"), "-p", "tdma"], "uav.colour: unknown key"),
-    (lambda t: ["simulate", "-s", write(t, "b.toml", "[uav]\nspeed_mps = nan\n"), "-p", "tdma"], "uav.speed_mps: must be finite"),
-    (lambda t: ["simulate", "-s", write(t, "c.toml", "[events]\neps_on = [0.1, 1.2, 0.3]\n"), "-p", "tdma"], "events.eps_on[1]: is a probability"),
-    (lambda t: ["simulate", "-s", write(t, "d.toml", "[events]\ncount = 1\neps_on = [0.0]\neps_off = [0.0]\n"), "-p", "tdma"], "both 0"),
-    (lambda t: ["simulate", "-s", write(t, "e.toml", "[devices]\ncount = 2\n[events]\nactivation = [[0.5, 0.5, 0.5]]\n"), "-p", "tdma"], "events.activation: has 1 rows but devices.count is 2"),
-    (lambda t: ["simulate", "-s", write(t, "f.toml", "[devices]\ncount = 1\npositions = [[900.0, 0.0]]\n"), "-p", "tdma"], "off the grid"),
-    (lambda t: ["simulate", "-s", write(t, "g.toml", "[uav]\ncount = 0\n"), "-p", "tdma"], "uav.count: must be >= 1"),
-    (lambda t: ["simulate", "-s", write(t, "h.toml", "[uav\ncount = 2\n"), "-p", "tdma"], "not valid TOML"),
+    (lambda t: ["simulate", "-s", write(t, "a.toml", 'base = "paper"\n' "[uav]\ncolour = 1\n"), "-p", "tdma"], "uav.colour: unknown key"),
+    (lambda t: ["simulate", "-s", write(t, "b.toml", 'base = "paper"\n' "[uav]\nspeed_mps = nan\n"), "-p", "tdma"], "uav.speed_mps: must be finite"),
+    (lambda t: ["simulate", "-s", write(t, "c.toml", 'base = "paper"\n' "[events]\neps_on = [0.1, 1.2, 0.3]\n"), "-p", "tdma"], "events.eps_on[1]: is a probability"),
+    (lambda t: ["simulate", "-s", write(t, "d.toml", 'base = "paper"\n' "[events]\ncount = 1\neps_on = [0.0]\neps_off = [0.0]\n"), "-p", "tdma"], "both 0"),
+    (lambda t: ["simulate", "-s", write(t, "e.toml", 'base = "paper"\n' "[devices]\ncount = 2\n[events]\nactivation = [[0.5, 0.5, 0.5]]\n"), "-p", "tdma"], "events.activation: has 1 rows but devices.count is 2"),
+    (lambda t: ["simulate", "-s", write(t, "f.toml", 'base = "paper"\n' "[devices]\ncount = 1\npositions = [[900.0, 0.0]]\n"), "-p", "tdma"], "off the grid"),
+    (lambda t: ["simulate", "-s", write(t, "g.toml", 'base = "paper"\n' "[uav]\ncount = 0\n"), "-p", "tdma"], "uav.count: must be >= 1"),
+    (lambda t: ["simulate", "-s", write(t, "h.toml", 'base = "paper"\n' "[uav\ncount = 2\n"), "-p", "tdma"], "not valid TOML"),
     (lambda t: ["simulate", "-s", write(t, "i.toml", 'base = "nosuch"\n'), "-p", "tdma"], "base: unknown preset"),
-    (lambda t: ["scenario", "validate", write(t, "j.toml", "[grid]\ncells = 0\n")], "grid.cells: must be >= 2"),
+    (lambda t: ["scenario", "validate", write(t, "j.toml", 'base = "paper"\n' "[grid]\ncells = 0\n")], "grid.cells: must be >= 2"),
     (lambda t: ["trace", "-s", "paper", "-p", "tdma", "-n", "10", "--out", "/proc/forbidden/x.npz"], "cannot write"),
     (lambda t: ["scenario", "show", "nosuch"], "unknown scenario"),
     (lambda t: ["simulate", "-s", "paper", "-p", "greedy@nope"], "unknown predictor 'nope'"),
@@ -67,7 +67,23 @@ BAD = [
     (lambda t: ["simulate", "-s", "paper", "-p", "greedy@fa", "--predictor", "bayes"], "names the predictor 'fa' but --predictor is 'bayes'"),
     (lambda t: ["compare", "-s", "paper", "--policies", "random,greedy@fa", "--predictor", "lstm", "--out", str(t / "c")],
      "names the predictor 'fa' but --predictor is 'lstm'"),
+    # folders where files go, files where folders go, and files without a base preset
+    (lambda t: ["simulate", "-s", str(t), "-p", "tdma"], "is a folder; give a .toml file or a preset"),
+    (lambda t: ["scenario", "validate", str(t)], "is a folder; give a .toml file or a preset"),
+    (lambda t: ["scenario", "validate", write(t, "empty.toml", "")], 'add base = "paper"'),
+    (lambda t: ["simulate", "-s", write(t, "nobase.toml", "[uav]\ncount = 3\n"), "-p", "tdma"], 'add base = "paper"'),
+    (lambda t: ["sweep", "run", SPEC, "--out", write(t, "file", "")], "is a file; give a folder"),
+    (lambda t: ["train", "-s", "paper", "--out", write(t, "file", "")], "is a file; give a folder"),
+    (lambda t: ["compare", "-s", "paper", "--policies", "tdma", "--out", write(t, "file", "")], "is a file; give a folder"),
+    (lambda t: ["figures", "--profile", "smoke", "--out", write(t, "file", "")], "is a file; give a folder"),
+    (lambda t: ["trace", "-s", "paper", "-p", "tdma", "-n", "10", "--out", str(t)], "is a folder; give a file path"),
+    (lambda t: ["trace", "-s", "paper", "-p", "tdma", "-n", "10", "--out", str(t / "x")], "expected a path ending in .npz"),
+    (lambda t: ["trace", "-s", "paper", "-p", "tdma", "-n", "10", "--out", str(t / "f" / "x.npz")] if write(t, "f", "")
+     else [], "/f' is a file; choose another path"),
+    (lambda t: ["animate", "-s", "paper", "-p", "tdma", "-n", "3", "--out", str(t)], "is a folder; give a file path"),
+    (lambda t: ["compare", "-s", "paper", "--policies", "random,tdma,random"], "random given twice"),
 ]
+SPEC = str(__import__("pathlib").Path(__file__).resolve().parents[1] / "scenarios" / "sweep_small.toml")
 
 
 @pytest.mark.parametrize("build, words", BAD, ids=[w for _, w in BAD])
@@ -82,6 +98,27 @@ def test_bad_input_exits_2_with_one_line(tmp_path, build, words):
         assert lines[-1] == f"{argv[2]}: 1 error(s)", r.stderr
         lines = lines[:-1]
     assert len(lines) == 1 and words in lines[0], r.stderr
+
+
+def _parsers(parser, prog="desim-uav"):
+    import argparse
+
+    yield prog, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _parsers(sub, f"{prog} {name}")
+
+
+def test_every_help_text_renders():
+    """Each command's --help formats (a description is not %-formatted, a help string is: no literal '%%')."""
+    from desim_cli.main import build_parser
+
+    walked = list(_parsers(build_parser()))
+    assert len(walked) > 15
+    for prog, parser in walked:
+        text = parser.format_help()
+        assert "%%" not in text and "%(" not in text, prog
 
 
 def test_tensorboard_option(tmp_path):
@@ -100,11 +137,11 @@ def test_tensorboard_option(tmp_path):
 
 
 def test_validate_lists_every_error(tmp_path):
-    f = write(tmp_path, "many.toml", "[uav]\ncount = 0\nspeed_mps = -1.0\n[devices]\ncount = 0\n[foo]\nx = 1\n")
+    f = write(tmp_path, "many.toml", 'base = "paper"\n' "[uav]\ncount = 0\nspeed_mps = -1.0\n[devices]\ncount = 0\n[foo]\nx = 1\n")
     r = cli("scenario", "validate", f)
     assert r.returncode == 2
     assert "foo: unknown key" in r.stderr
-    r = cli("scenario", "validate", write(tmp_path, "many2.toml", "[uav]\ncount = 0\nspeed_mps = -1.0\n[devices]\ncount = 0\n"))
+    r = cli("scenario", "validate", write(tmp_path, "many2.toml", 'base = "paper"\n' "[uav]\ncount = 0\nspeed_mps = -1.0\n[devices]\ncount = 0\n"))
     for field in ("uav.count", "uav.speed_mps", "devices.count"):
         assert field in r.stderr
 
@@ -198,6 +235,12 @@ def test_train_evaluate_tune_end_to_end(tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["predictor"] == "genie" and len(out["replications"]) == 2 and "ergodic_age" in out
+    # evaluate's defaults are compare's: the same numbers for the same run folder
+    r = cli("evaluate", str(run), "-n", "80", "--replications", "2", "--json", "--no-progress")
+    c = cli("compare", "-s", str(run / "scenario.toml"), "--policies", str(run), "-n", "80", "--replications", "2",
+            "--json", "--no-progress", "--out", str(tmp_path / "cmp"))
+    assert r.returncode == 0 and c.returncode == 0, r.stderr + c.stderr
+    assert json.loads(r.stdout)["ergodic_age"] == json.loads(c.stdout)[0]["ergodic_age"]
     r = cli("evaluate", str(run), "--replications", "1", "--weights", "best")  # tuned: held-out selection, best.pt
     assert r.returncode == 0, r.stderr
     last = tmp_path / "last"

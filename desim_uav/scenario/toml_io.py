@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +39,9 @@ def load_scenario(source: Any) -> Any:
 def load_toml(path: Path) -> Any:
     if not path.exists():
         raise DesimError(f"scenario file {str(path)!r} does not exist; check the path")
+    if path.is_dir():
+        raise DesimError(f"scenario {str(path)!r} is a folder; give a .toml file or a preset "
+                         f"({', '.join(preset_names())})")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -46,6 +50,7 @@ def load_toml(path: Path) -> Any:
         raise DesimError(f"{path}: not a UTF-8 text file; give a TOML scenario") from None
     except ValueError:  # Python refuses to read a whole number of more than 4300 digits
         raise DesimError(f"{path}: a number has more digits than Python reads (4300); write a smaller one") from None
+    no_base = _no_base(data)
     base_name = data.get("base", "paper")
     if not isinstance(base_name, str):
         raise ScenarioError([f"base: expected a preset name, got {base_name!r}"])
@@ -54,7 +59,26 @@ def load_toml(path: Path) -> Any:
             [f"base: unknown preset {base_name!r}; choose one of {', '.join(preset_names())}"]
         )
     data.setdefault("name", path.stem)
-    return scenario_from_dict(data, preset_dict(base_name), Scenario, base_name)
+    try:
+        sc = scenario_from_dict(data, preset_dict(base_name), Scenario, base_name)
+    except ScenarioError as exc:  # every problem at once, the missing base first
+        raise ScenarioError(no_base + exc.errors) from None
+    if no_base:
+        raise ScenarioError(no_base)
+    return sc
+
+
+def _no_base(data: dict[str, Any]) -> list[str]:
+    """The error of a file without ``base`` that leaves some key unset (a file that sets every key needs none)."""
+    if "base" in data:
+        return []
+    unset = [f"{sec}.{f.name}" for sec, cls in SECTIONS.items() for f in fields(cls)
+             if not isinstance(data.get(sec), dict) or f.name not in data[sec]]
+    if not unset:
+        return []
+    return [f"base: not given, and {len(unset)} keys are unset ({unset[0]}, ...); add base = \"paper\" (or another "
+            f"preset: {', '.join(preset_names())}) at the top, or set every key (`desim-uav scenario show paper` "
+            "prints them all)"]
 
 
 def _toml_value(v: Any) -> str:
