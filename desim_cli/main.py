@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import sys
+import warnings
 
 from desim_cli import (
     animate_cmd,
@@ -121,11 +122,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"desim-uav: error: {' '.join(extra)}: not an option of `{where}` (see {where} --help)", file=sys.stderr)
         return 2
     # called without argv, main() is the process's entry point: the watchdog then also bounds the exit
-    with stopping_on_signals(outlive=argv is None):
+    with stopping_on_signals(outlive=argv is None), warnings.catch_warnings():
+        warnings.showwarning = _warn
         code = _run(args)
     if argv is None and stopped():
         leave(code)  # the clean-up is done; the interpreter's teardown (torch's) can take seconds under load
     return code
+
+
+def _warn(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr, as errors are."""
+    print(f"desim-uav: warning: {message}", file=sys.stderr)
 
 
 def _run(args) -> int:

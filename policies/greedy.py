@@ -221,7 +221,7 @@ class GenieGreedy(GreedyAoI):
     """Greedy-AoI that knows the true activity W(t): it never schedules a silent device."""
 
     name = "genie"
-    predictor = None  # it reads W(t) itself; the predictor feeds nothing it uses
+    predictor = "stationary"  # it reads W(t) itself: no prediction is computed for it
     privileged = True
 
     def _activity(self, obs: Observation) -> np.ndarray:

@@ -17,6 +17,7 @@ class RandomWalk(Policy):
     """
 
     name = "random"
+    predictor = "stationary"  # it reads no prediction: none is computed for it
 
     def _reset(self, context: PolicyContext) -> None:
         self._D = context.n_devices

@@ -54,6 +54,7 @@ class Tdma(Policy):
     """
 
     name = "tdma"
+    predictor = "stationary"  # it reads no prediction: none is computed for it
 
     def _reset(self, context: PolicyContext) -> None:
         shares = split_by_angle(np.asarray(context.device_xy), context.n_uavs)

@@ -121,6 +121,18 @@ def test_every_help_text_renders():
         assert "%%" not in text and "%(" not in text, prog
 
 
+def test_sweep_spec_lists_every_error(tmp_path):
+    """A bad policy, a bad slots, a misspelt vary key and two bad vary values: five lines, none dropped."""
+    spec = write(tmp_path, "s.toml", 'scenario = "paper"\npolicies = ["random", "bogus"]\nseeds = [0]\nslots = 0\n'
+                 '[vary]\n"devices.count" = [10, 0, 100000000000000000000]\n"uav.cont" = [1, 2]\n')
+    r = cli("sweep", "run", spec, "--out", str(tmp_path / "out"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    for words in ("policies[1]: unknown policy 'bogus'", "slots: expected a whole number >= 1",
+                  "did you mean 'uav.count'?", "vary {devices.count = 0}", "vary {devices.count = 100000000000000000000}"):
+        assert words in r.stderr, (words, r.stderr)
+    assert not (tmp_path / "out").exists()
+
+
 def test_tensorboard_option(tmp_path):
     """Without the optional package: one line naming the install, nothing written; with it: event files."""
     import importlib.util

@@ -11,6 +11,7 @@ pytest.importorskip("pettingzoo")
 import desim_uav.envs  # noqa: E402,F401  (registers the id)
 from desim_uav.envs import UavAoIEnv, UavAoIParallelEnv  # noqa: E402
 from desim_uav.envs.features import decode, encode_action, n_actions  # noqa: E402
+from desim_uav.scenario import preset  # noqa: E402
 from desim_uav.simulation import simulate  # noqa: E402
 from policies import make_policy  # noqa: E402
 
@@ -284,7 +285,9 @@ def test_a_stable_baselines3_model_is_a_policy(tmp_path):
     env = UavAoIEnv(scenario="paper", predictor="fa", horizon=60)
     model = sb3.DQN("MlpPolicy", env, learning_starts=50, buffer_size=1000, seed=0, verbose=0)
     model.learn(total_timesteps=300)
-    model.save(tmp_path / "model.zip")
+    from policies.sb3 import SIDECAR, save
+
+    assert save(model, tmp_path / "model", env) == tmp_path / "model.zip"  # with its sidecar
     obs, _ = env.reset(seed=3)
     done = False
     while not done:
@@ -296,6 +299,14 @@ def test_a_stable_baselines3_model_is_a_policy(tmp_path):
         assert np.array_equal(env.core.sim.record.arrays[key], ref.arrays[key]), key
     assert main(["simulate", "-s", "paper", "-p", f"sb3:{tmp_path / 'model.zip'}", "--predictor", "fa",
                  "-n", "50", "--json"]) == 0
+    # the sidecar: its predictor is the default, another scenario is refused, without it a warning
+    assert simulate("paper", f"sb3:{tmp_path / 'model.zip'}", slots=20, seed=1).meta["predictor"] == "fa"
+    with pytest.raises(DesimError, match="was trained on scenario 'paper'.*model.zip.desim.json to run it anyway"):
+        simulate(preset("paper").override({"uav.speed_mps": 20.0}), f"sb3:{tmp_path / 'model.zip'}", slots=20)
+    assert simulate(preset("paper").override({"sim.slots": 77}), policy, slots=20, seed=1)  # the run length is free
+    (tmp_path / f"model.zip{SIDECAR}").unlink()
+    with pytest.warns(UserWarning, match="has no model.zip.desim.json"):
+        make_policy(f"sb3:{tmp_path / 'model.zip'}")
     (tmp_path / "junk.zip").write_text("not a model")
     with pytest.raises(DesimError, match="not a saved Stable-Baselines3 model"):
         make_policy(f"sb3:{tmp_path / 'junk.zip'}")

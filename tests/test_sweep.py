@@ -517,7 +517,9 @@ def test_a_stable_baselines3_model_in_a_sweep(tmp_path):
     from desim_uav.envs import UavAoIEnv
 
     env = UavAoIEnv(scenario="paper", predictor="fa", horizon=40)
-    sb3.DQN("MlpPolicy", env, learning_starts=30, buffer_size=500, seed=0, verbose=0).learn(100).save(tmp_path / "m.zip")
+    from policies.sb3 import save
+
+    save(sb3.DQN("MlpPolicy", env, learning_starts=30, buffer_size=500, seed=0, verbose=0).learn(100), tmp_path / "m.zip", env)
     spec = write_spec(tmp_path, policies=("random", "sb3:m.zip@fa"), seeds=(0,), slots=80, vary={})
     res, sw = sweep(spec, tmp_path / "out")
     assert (res.done, res.failed) == (2, 0)

@@ -221,7 +221,7 @@ def parse_spec(data: dict[str, Any], folder: Path) -> SweepSpec:
         too_long = record_error(slots, max(uavs))
         if too_long:
             errors.append(f"slots: {too_long}")
-    if base is not None and vary and not errors:
+    if base is not None and vary:  # the vary entries that passed their own checks, whatever else failed
         _check_combinations(base, vary, errors)
     if base is not None and not errors:
         _check_trained_shapes(base, vary, policies, policy_args, train, errors)
@@ -257,7 +257,7 @@ def _check_scenario(value: Any, folder: Path, errors: list[str]):
 def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
     from desim_uav.prediction import predictor_names
     from policies import policy_names
-    from policies.registry import SB3_PREFIX, parse_policy_spec
+    from policies.registry import SB3_PREFIX, parse_policy_spec, policy_class
 
     if value is None:
         return (), ()
@@ -278,6 +278,11 @@ def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[
                 arg = SB3_PREFIX + str(model) + (f"@{pred}" if pred else "")
             else:
                 errors.append(f"policies[{i}]: {str(model)!r} does not exist; give the .zip that model.save() wrote")
+        elif name not in policy_names() and ":" in name:  # module:Class, imported here to check it
+            try:
+                policy_class(name)
+            except DesimError as exc:
+                errors.append(f"policies[{i}]: {exc}")
         elif name not in policy_names():
             run_dir = folder / name
             if run_dir.is_dir():

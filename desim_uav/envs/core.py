@@ -39,10 +39,13 @@ class ExternalAgent:
 
 class EnvView:
     """What a learner may read of an environment beside its observations, read-only: the state's
-    layout, the devices' cells (a fixed world's), the current world and its decision-point observation."""
+    layout, the devices' cells (a fixed world's), the scenario and predictor it runs, the current world and
+    its decision-point observation."""
 
     def __init__(self, core: EnvCore) -> None:
         self._core = core
+        self.scenario = core.scenario
+        self.predictor: str = core.predictor
         self.layout: StateLayout = core.layout
         self.n_devices: int = core.n_devices
         self.device_cell: np.ndarray = core.device_cell.copy()

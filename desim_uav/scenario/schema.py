@@ -208,7 +208,7 @@ class ObservationSpec:
         ("all", "served"),
     )
     predictor: str = _f(
-        "stationary",
+        "fa",
         "traffic predictor feeding the observation's prob field",
         "Sec. IV",
         ("stationary", "fa", "bayes", "lstm", "genie"),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import tomllib
 from dataclasses import fields
@@ -131,3 +133,17 @@ def dump_toml(sc: Any, with_docs: bool = True) -> str:
             lines.append(f"{f.name} = {val}{comment}")
         lines.append("")
     return "\n".join(lines)
+
+
+#: what :func:`scenario_digest` leaves out: the name, the run's length and the predictor's name (checked on its own)
+NOT_DIGESTED = ("sim.slots", "sim.warmup", "observation.predictor")
+
+
+def scenario_digest(sc: Any) -> str:
+    """16 hex digits of sha256 over the scenario a model acts on: every key but :data:`NOT_DIGESTED` and the name."""
+    data = load_scenario(sc).to_dict()
+    data.pop("name")
+    for key in NOT_DIGESTED:
+        sec, name = key.split(".")
+        data[sec].pop(name)
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
