@@ -31,6 +31,7 @@ def add_parser(sub) -> None:
     p.add_argument("--dpi", type=positive_int, default=80, help="resolution (default 80)")
     p.add_argument("--trail", type=nonneg_int, default=8, help="slots of trail behind each UAV (default 8)")
     p.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.set_defaults(func=cmd_animate)
 
 
@@ -50,5 +51,10 @@ def cmd_animate(args) -> int:
             path = write_gif(frames, out, fps=args.fps, every=args.every, dpi=args.dpi, trail=args.trail, progress=drawn)
         except OSError as exc:
             raise DesimError(f"cannot write {args.out!r}: {exc.strerror}; choose a writable path") from None
-    print(f"wrote {path} ({n_frames} frames of {slots} slots; ergodic age {summary['ergodic_age']:.2f})")
+    if args.json:
+        from desim_cli.output import print_json
+
+        print_json({"path": str(path), "frames": n_frames, "slots": slots, "ergodic_age": summary["ergodic_age"]})
+    else:
+        print(f"wrote {path} ({n_frames} frames of {slots} slots; ergodic age {summary['ergodic_age']:.2f})")
     return 0

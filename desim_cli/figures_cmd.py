@@ -56,6 +56,7 @@ def add_parser(sub) -> None:
                    help="where the agents train: a local process pool (default) or Ray tasks, as `desim-uav sweep`")
     f.add_argument("--address", help="Ray cluster address (ray.init(address=...)); needs --backend ray")
     f.add_argument("--no-progress", action="store_true", help="never draw progress bars")
+    f.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     f.set_defaults(func=cmd_figures)
 
 
@@ -87,11 +88,17 @@ def cmd_figures(args) -> int:
     backend = make_backend(args.backend, args.jobs, args.address)
     with progress_bars(not args.no_progress) as cb:
         written = run_all(profile, args.out, args.only, progress=cb, backend=backend)
-    for name, files in written.items():
-        for f in files:
-            print(f"{name}\t{f}")
-    print(f"figures: {sum(map(len, written.values()))} files, profile {profile.name}, "
-          f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    seconds = time.perf_counter() - t0
+    if args.json:
+        from desim_cli.output import print_json
+
+        print_json({"profile": profile.name, "out": args.out, "seconds": seconds,
+                    "files": {name: [str(f) for f in files] for name, files in written.items()}})
+    else:
+        for name, files in written.items():
+            for f in files:
+                print(f"{name}\t{f}")
+    print(f"figures: {sum(map(len, written.values()))} files, profile {profile.name}, {seconds:.0f} s", file=sys.stderr)
     return 0
 
 

@@ -44,6 +44,7 @@ def add_parsers(sub) -> None:
     t.add_argument("--tensorboard", metavar="DIR", default=None,
                    help="also write the log's scalars as TensorBoard events to DIR (needs: pip install tensorboard)")
     t.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
+    t.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     t.set_defaults(func=cmd_train)
 
     u = sub.add_parser(
@@ -54,17 +55,19 @@ def add_parsers(sub) -> None:
         "and the inner runs (reused on a rerun) to --out.",
     )
     u.add_argument("--scenario", "-s", required=True, help="preset name or .toml file")
-    u.add_argument("--predictor", default="fa", choices=predictor_names())
+    u.add_argument("--predictor", default="fa", choices=predictor_names(),
+                   help="traffic predictor of the inner DQNs' states (default fa, as train's)")
     u.add_argument("--grid", default="0,25,100x0,500,1000", help="zeta1 values x zeta2 values (default 0,25,100x0,500,1000)")
     u.add_argument("--steps", type=positive_int, default=4000, help="training steps per inner DQN (default 4000)")
     u.add_argument("--episodes", "-e", type=positive_int, default=30, help="outer DQN episodes (arm pulls)")
     u.add_argument("--eval-slots", type=positive_int, default=500, help="slots per evaluation")
-    u.add_argument("--seed", type=nonneg_int, default=0)
+    u.add_argument("--seed", type=nonneg_int, default=0,
+                   help="seed of the inner trainings, the evaluations and the outer DQN (default 0)")
     u.add_argument("--recipe", choices=tuple(RECIPES), default="tuned",
                    help="settings of the inner DQNs, as in `train --recipe` (default tuned)")
     u.add_argument("--out", "-o", required=True, help="output folder")
     u.add_argument("--json", action="store_true", help="print tune.json")
-    u.add_argument("--no-progress", action="store_true")
+    u.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
     u.set_defaults(func=cmd_tune)
 
     e = sub.add_parser(
@@ -106,6 +109,11 @@ def cmd_train(args) -> int:
                     tensorboard=args.tensorboard)
     how = f"resumed at step {res.resumed_from}" if res.resumed_from else "from scratch"
     print(f"trained {res.steps} steps, {res.episodes} episodes ({how}) into {res.run_dir}", file=sys.stderr)
+    if args.json:
+        from desim_cli.output import print_json
+
+        print_json({"run_dir": str(res.run_dir), "steps": res.steps, "episodes": res.episodes,
+                    "resumed_from": res.resumed_from, "predictor": args.predictor, "config": cfg.to_dict()})
     return 0
 
 

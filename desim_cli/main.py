@@ -60,6 +60,7 @@ def build_parser() -> Parser:
     animate_cmd.add_parser(sub)
     figures_cmd.add_parser(sub)
     pol = sub.add_parser("policies", help="list the policies and the predictor each is fed")
+    pol.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     pol.set_defaults(func=cmd_policies)
     b = sub.add_parser(
         "bench",
@@ -81,12 +82,19 @@ def cmd_policies(args) -> int:
     from policies import policy_names
     from policies.registry import policy_class
 
-    print(f"{'policy':13s} {'fed by':11s} what it does")
+    rows = []
     for name in policy_names():
         cls = policy_class(name)
         fed = "true W(t)" if cls.privileged else (cls.predictor or "scenario's")
-        doc = (cls.__doc__ or "").strip().splitlines()[0]
-        print(f"{name:13s} {fed:11s} {doc}")
+        rows.append({"policy": name, "fed_by": fed, "doc": ((cls.__doc__ or "").strip().splitlines() or [""])[0]})
+    if args.json:
+        from desim_cli.output import print_json
+
+        print_json(rows)
+        return 0
+    print(f"{'policy':13s} {'fed by':11s} what it does")
+    for r in rows:
+        print(f"{r['policy']:13s} {r['fed_by']:11s} {r['doc']}")
     print("\nName another predictor with POLICY@PREDICTOR (greedy@bayes) or --predictor; a trained run folder "
           "is fed the predictor it was trained with.")
     return 0

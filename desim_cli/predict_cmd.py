@@ -9,13 +9,14 @@ import numpy as np
 from desim_cli.args import nonneg_int, positive_int
 from desim_cli.paths import out_file
 from desim_uav.errors import DesimError
+from desim_uav.prediction import predictor_names
 from desim_uav.resources import peak_rss_mb
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "predict",
-        help="predict traffic on a trace with fa, bayes or lstm; write prob (T x D) and KPIs",
+        help="predict traffic on a trace with any predictor (fa, bayes, lstm, ...); write prob (T x D) and KPIs",
         description="Row t of `prob` is P(w_d(t) = 1 | W(0..t-1)); row 0 comes from the stationary "
         "law. KPIs are scored on the rows from --train-slots on (the LSTM, and --fit, learn from "
         "the rows before). The MSE is given under both readings of the paper's 'true activation "
@@ -25,13 +26,16 @@ def add_parser(sub) -> None:
         "foresee). The output .npz holds both per-slot curves.",
     )
     p.add_argument("--trace", "-t", required=True, help="a trace .npz written by `desim-uav trace`")
-    p.add_argument("--predictor", required=True, choices=("fa", "bayes", "lstm"), help="the predictor")
+    p.add_argument("--predictor", required=True, choices=predictor_names(),
+                   help="the predictor: fa, bayes (the exact filter), lstm, stationary (the stationary law "
+                   "P(w_d = 1) every slot: the blind yardstick) or genie (the truth W(t): the ceiling)")
     p.add_argument("--fit", action="store_true", help="estimate eps and p_dk by Baum-Welch instead of using the trace's")
     p.add_argument("--train-slots", type=positive_int, help="rows used for training/fitting (default: half the trace)")
     p.add_argument("--seed", type=nonneg_int, default=0, help="seed (>= 0) of the LSTM's weights and batches, and of EM's starts")
     p.add_argument("--binary", action="store_true", help="store 0/1 decisions in prob (the paper's LSTM output)")
     p.add_argument("--out", "-o", required=True, help="output .npz with prob and decision")
     p.add_argument("--json", action="store_true", help="print the KPIs as JSON")
+    p.add_argument("--no-progress", action="store_true", help="never draw a progress bar (the LSTM's epochs)")
     p.set_defaults(func=cmd_predict)
 
 
@@ -53,8 +57,8 @@ def cmd_predict(args) -> int:
             f"{args.trace}: shapes disagree: W is {W.shape}, S is {tr['S'].shape}, activation is "
             f"{act.shape}, eps_on has {eps_on.size} values; expected S (T, K), activation (D, K)"
         )
-    if args.fit and args.predictor == "lstm":
-        raise DesimError("--fit estimates the FA's eps and p_dk; the lstm learns from the trace itself: drop --fit "
+    if args.fit and args.predictor not in ("fa", "bayes"):
+        raise DesimError(f"--fit estimates the FA's eps and p_dk, which {args.predictor} does not use: drop --fit "
                          "or use --predictor fa or bayes")
     n_train = args.train_slots if args.train_slots is not None else T // 2
     if not 0 < n_train < T:
@@ -85,11 +89,20 @@ def cmd_predict(args) -> int:
             extra.update(fit_eps_on=fitted.eps_on, fit_eps_off=fitted.eps_off, fit_activation=fitted.activation)
         info["train_seconds"] = time.perf_counter() - t0 if args.fit else 0.0
         prob = predict(chain, W, args.predictor)
+    elif args.predictor == "stationary":  # P(w_d = 1) = 1 - prod_k (1 - pi_k p_dk), pi_k = eps_on / (eps_on + eps_off)
+        info["train_seconds"] = 0.0
+        pi = eps_on / (eps_on + eps_off)
+        prob = np.broadcast_to(1.0 - np.prod(1.0 - pi[None, :] * act, axis=1), (T, D)).copy()
+    elif args.predictor == "genie":
+        info["train_seconds"] = 0.0
+        prob = W.astype(float)
     else:
+        from desim_cli.progress import slot_progress
         from desim_uav.prediction.lstm import LstmConfig, LstmModel
 
         model = LstmModel(D, LstmConfig(seed=args.seed))
-        rep = model.fit(W[:n_train])
+        with slot_progress(model.config.max_epochs, "lstm epochs", enabled=not args.no_progress) as cb:
+            rep = model.fit(W[:n_train], progress=(lambda e, n: cb(e)) if cb else None)
         info["train_seconds"] = rep.seconds
         info["epochs"] = len(rep.train_loss)
         info["best_epoch"] = rep.best_epoch

@@ -56,6 +56,7 @@ def add_parsers(sub) -> None:
     )
     _common(t)
     t.add_argument("--out", "-o", required=True, help="output .npz path")
+    t.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     t.set_defaults(func=cmd_trace)
 
     c = sub.add_parser(
@@ -161,7 +162,11 @@ def cmd_trace(args) -> int:
         path = rec.write_trace(out)
     except OSError as exc:
         raise DesimError(f"cannot write {args.out!r}: {exc.strerror}; choose a writable path") from None
-    print(f"wrote {path} ({slots} slots, D={rec.n_devices}, U={rec.n_uavs}, K={rec.n_events})")
+    if args.json:
+        print_json({"path": str(path), "slots": slots, "seed": seed, "devices": rec.n_devices, "uavs": rec.n_uavs,
+                    "events": rec.n_events, "policy": rec.meta["policy"], "predictor": rec.meta["predictor"]})
+    else:
+        print(f"wrote {path} ({slots} slots, D={rec.n_devices}, U={rec.n_uavs}, K={rec.n_events})")
     return 0
 
 

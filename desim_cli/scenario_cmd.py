@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from desim_cli.output import print_json
 from desim_uav.errors import DesimError, ScenarioError
 from desim_uav.scenario import dump_toml, load_scenario, preset_names
 
@@ -22,8 +23,10 @@ def add_parser(sub) -> None:
     show.set_defaults(func=cmd_show)
     val = ss.add_parser("validate", help="check a scenario file, listing every error")
     val.add_argument("file", help="path to a .toml scenario")
+    val.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     val.set_defaults(func=cmd_validate)
     ls = ss.add_parser("list", help="list the presets")
+    ls.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     ls.set_defaults(func=cmd_list)
 
 
@@ -40,17 +43,29 @@ def cmd_validate(args) -> int:
     try:
         sc = load_scenario(path)
     except ScenarioError as exc:
+        if args.json:
+            print_json({"file": args.file, "ok": False, "errors": exc.errors})
         for line in exc.errors:
             print(f"{args.file}: {line}", file=sys.stderr)
         print(f"{args.file}: {len(exc.errors)} error(s)", file=sys.stderr)
         return 2
-    print(f"{args.file}: ok (scenario {sc.name!r}: D={sc.devices.count}, U={sc.uav.count}, K={sc.events.count})")
+    if args.json:
+        print_json({"file": args.file, "ok": True, "errors": [], **_sizes(sc)})
+    else:
+        print(f"{args.file}: ok (scenario {sc.name!r}: D={sc.devices.count}, U={sc.uav.count}, K={sc.events.count})")
     return 0
+
+
+def _sizes(sc) -> dict:
+    return {"scenario": sc.name, "devices": sc.devices.count, "uavs": sc.uav.count, "events": sc.events.count}
 
 
 def cmd_list(args) -> int:
     from desim_uav.scenario.presets import preset
 
+    if args.json:
+        print_json([_sizes(preset(name)) for name in preset_names()])
+        return 0
     for name in preset_names():
         sc = preset(name)
         print(f"{name:12s} D={sc.devices.count:<4d} U={sc.uav.count:<2d} K={sc.events.count}")

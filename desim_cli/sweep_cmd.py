@@ -91,6 +91,7 @@ def add_parser(sub) -> None:
     r.add_argument("--force", action="store_true", help="accept a changed spec: keep shared runs, set the rest aside")
     r.add_argument("--retries", type=nonneg_int, default=1, help="extra attempts for a run that raises, per invocation (default 1)")
     r.add_argument("--no-progress", action="store_true", help="never draw a progress bar")
+    r.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     r.set_defaults(func=cmd_run)
     st = modes.add_parser("status", help="done, failed and pending runs of a sweep folder")
     st.add_argument("dir", metavar="DIR", help="the sweep folder")
@@ -101,6 +102,7 @@ def add_parser(sub) -> None:
     pl.add_argument("--metric", type=metric_list,
                     help="comma-separated metrics (default ergodic_age,ergodic_power_w,accumulative_regret)")
     pl.add_argument("--out", "-o", metavar="PLOTS", help="where the figures go (default DIR/plots)")
+    pl.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     pl.set_defaults(func=cmd_plot)
 
 
@@ -136,10 +138,17 @@ def cmd_run(args) -> int:
     csv_path = sweep.store.csv_path
     agents = (f", {res.agents} agents ({res.trained} trained now, {res.train_steps} training steps)"
               if res.agents else "")
-    print(
-        f"sweep: {res.total} runs ({res.skipped} already done){agents}: {res.done} done, {res.failed} failed "
-        f"in {res.wall_s:.1f} s; results in {csv_path}"
-    )
+    line = (f"sweep: {res.total} runs ({res.skipped} already done){agents}: {res.done} done, {res.failed} failed "
+            f"in {res.wall_s:.1f} s; results in {csv_path}")
+    if args.json:
+        from desim_cli.output import print_json
+
+        print(line, file=sys.stderr)
+        print_json({"total": res.total, "skipped": res.skipped, "done": res.done, "failed": res.failed,
+                    "agents": res.agents, "trained": res.trained, "train_steps": res.train_steps,
+                    "wall_s": res.wall_s, "results": str(csv_path)})
+    else:
+        print(line)
     if res.failed:
         print(f"desim-uav: {res.failed} runs failed; see `desim-uav sweep status {args.out}`", file=sys.stderr)
         return 1
@@ -200,6 +209,11 @@ def cmd_plot(args) -> int:
     if args.out:
         out_folder(args.out)
     paths = plot_sweep(args.dir, args.metric or DEFAULT_METRICS, args.out)
+    if args.json:
+        from desim_cli.output import print_json
+
+        print_json({"files": [str(p) for p in paths]})
+        return 0
     for p in paths:
         print(f"wrote {p}")
     return 0

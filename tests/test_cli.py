@@ -133,6 +133,52 @@ def test_sweep_spec_lists_every_error(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+#: the flag conventions: every command prints JSON on request but `scenario show` (its output is TOML); every
+#: command that can run for more than a moment draws a progress bar that --no-progress turns off (bench draws
+#: none: a bar would be inside its timings); every command that feeds a policy or predicts takes --predictor
+#: with the same choices
+NO_JSON = {"desim-uav scenario show"}
+QUICK = {"desim-uav scenario show", "desim-uav scenario validate", "desim-uav scenario list", "desim-uav policies",
+         "desim-uav sweep status", "desim-uav sweep plot", "desim-uav bench"}
+PREDICTING = {"simulate", "trace", "compare", "evaluate", "animate", "train", "tune", "predict"}
+
+
+def test_every_command_follows_the_flag_conventions():
+    import argparse
+
+    from desim_cli.main import build_parser
+    from desim_uav.prediction import predictor_names
+
+    leaves = [(prog, p) for prog, p in _parsers(build_parser())
+              if not any(isinstance(a, argparse._SubParsersAction) for a in p._actions)]
+    assert len(leaves) >= 17
+    for prog, parser in leaves:
+        opts = {o: a for a in parser._actions for o in a.option_strings}
+        assert ("--json" in opts) == (prog not in NO_JSON), prog
+        assert ("--no-progress" in opts) == (prog not in QUICK), prog
+        name = prog.split()[-1]
+        assert ("--predictor" in opts) == (name in PREDICTING), prog
+        if "--predictor" in opts:
+            assert sorted(opts["--predictor"].choices) == sorted(predictor_names()), prog
+        for option, action in opts.items():
+            assert option in ("-h", "--help") or action.help, (prog, option)
+
+
+def test_json_where_it_was_missing(tmp_path):
+    for argv, key in ((["policies", "--json"], None), (["scenario", "list", "--json"], None),
+                      (["scenario", "validate", str(__import__("pathlib").Path(SPEC).parent / "tiny.toml"), "--json"],
+                       "ok"),
+                      (["trace", "-s", "paper", "-p", "tdma", "-n", "20", "--out", str(tmp_path / "t.npz"), "--json",
+                        "--no-progress"], "path")):
+        r = cli(*argv)
+        assert r.returncode == 0, r.stderr
+        doc = json.loads(r.stdout)
+        assert doc[key] if key else len(doc) >= 5, argv
+    r = cli("scenario", "validate", write(tmp_path, "bad.toml", 'base = "paper"\n[uav]\ncount = 0\n'), "--json")
+    assert r.returncode == 2 and json.loads(r.stdout) == {"file": str(tmp_path / "bad.toml"), "ok": False,
+                                                          "errors": ["uav.count: must be >= 1, got 0"]}
+
+
 def test_tensorboard_option(tmp_path):
     """Without the optional package: one line naming the install, nothing written; with it: event files."""
     import importlib.util
