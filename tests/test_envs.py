@@ -31,7 +31,7 @@ def test_rgb_array_draws_the_slot_and_records_video(tmp_path):
     writes a video of an episode."""
     from gymnasium.utils.env_checker import check_env
 
-    from desim_uav.envs.render import _ACTIVE, _SILENT, _UAVS, CELL_PX
+    from desim_uav.envs.render import _ACTIVE, _BS, _SILENT, _UAVS, BAND_PX, CELL_PX, text_band
 
     env = gymnasium.make("desim_uav/UavAoI-v0", scenario="paper", horizon=30, render_mode="rgb_array")
     check_env(env.unwrapped)
@@ -41,7 +41,11 @@ def test_rgb_array_draws_the_slot_and_records_video(tmp_path):
         _, _, _, _, info = env.step(int(np.flatnonzero(info["action_mask"])[-1]))
     frame = env.render()
     cells = core.scenario.grid.cells
-    assert frame.shape == (cells * CELL_PX, cells * CELL_PX, 3) and frame.dtype == np.uint8
+    assert frame.shape == (cells * CELL_PX + BAND_PX, cells * CELL_PX, 3) and frame.dtype == np.uint8
+    # under the grid: the slot and the mean AoI, as text
+    band = text_band(f"t {core.obs.t}  AoI {core.obs.aoi.mean():.2f}", cells * CELL_PX)
+    assert np.array_equal(frame[-BAND_PX:], band) and (band == _BS).all(-1).sum() > 50
+    assert not np.array_equal(band, text_band(f"t {core.obs.t + 1}  AoI {core.obs.aoi.mean():.2f}", band.shape[1]))
 
     def pixel(cell):  # the centre of a cell (x right, y up)
         return tuple(frame[(cells - 1 - int(cell[1])) * CELL_PX + CELL_PX // 2, int(cell[0]) * CELL_PX + CELL_PX // 2])
@@ -58,7 +62,7 @@ def test_rgb_array_draws_the_slot_and_records_video(tmp_path):
         if not core.obs.away[u]:
             assert pixel(cell) in {_UAVS[k] for k in range(core.n_uavs)}
     with pytest.raises(ValueError, match="render_mode"):
-        UavAoIEnv(scenario="paper", render_mode="human")
+        UavAoIEnv(scenario="paper", render_mode="ansi")
     assert UavAoIEnv(scenario="paper", horizon=5).render() is None  # no render mode: nothing drawn
 
     pytest.importorskip("moviepy")
@@ -85,6 +89,27 @@ def test_pettingzoo_checkers_pass():
     parallel_seed_test(lambda: UavAoIParallelEnv(scenario="paper", horizon=50), num_cycles=120)
     env.reset(seed=0)
     assert env.state().shape == env.state_space.shape
+
+
+def test_pettingzoo_aec_factories_and_render_modes():
+    """env() / raw_env() give the AEC form: PettingZoo's api_test and render_test (both modes, "human" on a
+    backend without a display) pass; a slot of the AEC form is a slot of the parallel env."""
+    from pettingzoo.test import api_test, render_test
+
+    from desim_uav.envs import pz_env
+
+    api_test(pz_env.env(scenario="paper", horizon=30), num_cycles=60)
+    render_test(lambda render_mode=None: pz_env.env(scenario="paper", horizon=20, render_mode=render_mode))
+    aec, par = pz_env.env(scenario="paper", horizon=10), pz_env.parallel_env(scenario="paper", horizon=10)
+    aec.reset(seed=3)
+    par.reset(seed=3)
+    for _ in range(4):
+        joint = {a: encode_action(i, 0) for i, a in enumerate(par.agents)}
+        _, rewards, *_ = par.step(joint)
+        for agent in list(joint):
+            aec.step(joint[agent])
+        assert aec.rewards["uav_0"] == rewards["uav_0"]
+    assert np.array_equal(aec.unwrapped.core.obs.aoi, par.core.obs.aoi)
 
 
 def test_action_encoding_roundtrip():

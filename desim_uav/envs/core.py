@@ -146,14 +146,16 @@ class EnvCore:
 
     def frame(self) -> np.ndarray:
         """The current slot as an RGB array (:func:`desim_uav.envs.render.render_grid`): the UAVs where
-        the slot finds them, the devices active in it, lines to the devices the last slot scheduled."""
-        from desim_uav.envs.render import render_grid
+        the slot finds them, the devices active in it, lines to the devices the last slot scheduled, and
+        under the grid the slot and the mean AoI."""
+        from desim_uav.envs.render import render_grid, with_caption
 
         if self.sim is None:
             raise RuntimeError("call reset() before render()")
         w = self._world
         active = None if self.done else self.sim.controller.w
-        return render_grid(w.cells, w.device_cell, w.depots, self.obs.uav_cell, self.obs.away, active, self._served)
+        img = render_grid(w.cells, w.device_cell, w.depots, self.obs.uav_cell, self.obs.away, active, self._served)
+        return with_caption(img, int(self.obs.t), float(np.mean(self.obs.aoi)))
 
     def mask(self, turn: int, taken) -> np.ndarray:
         return action_mask(self.obs, min(turn, self.n_uavs - 1), taken, self.n_devices)

@@ -10,7 +10,7 @@ from pettingzoo import ParallelEnv
 
 from desim_uav.envs.core import EnvCore
 from desim_uav.envs.features import StateLayout, decode, n_actions
-from desim_uav.envs.render import RENDER_MODES, check_render_mode
+from desim_uav.envs.render import RENDER_MODES, Window, check_render_mode
 
 
 class UavAoIParallelEnv(ParallelEnv):
@@ -31,6 +31,7 @@ class UavAoIParallelEnv(ParallelEnv):
     def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None,
                  render_mode: str | None = None):
         self.render_mode = check_render_mode(render_mode)
+        self._window = Window(self.metadata["render_fps"]) if self.render_mode == "human" else None
         self.core = EnvCore(scenario, predictor, horizon)
         d, u = self.core.n_devices, self.core.n_uavs
         self.possible_agents = [f"uav_{i}" for i in range(u)]
@@ -44,8 +45,13 @@ class UavAoIParallelEnv(ParallelEnv):
         self._rng = np.random.default_rng()
 
     def render(self):
-        """The current slot as an RGB array with ``render_mode="rgb_array"`` (as the Gymnasium env)."""
+        """The current slot as an RGB array with ``render_mode="rgb_array"``; None otherwise (``"human"``
+        draws at reset and at every slot), as the Gymnasium env."""
         return self.core.frame() if self.render_mode == "rgb_array" else None
+
+    def close(self):
+        if self._window is not None:
+            self._window.close()
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self.observation_spaces[agent]
@@ -58,12 +64,16 @@ class UavAoIParallelEnv(ParallelEnv):
             self._rng = np.random.default_rng(seed)
         self.core.reset(int(self._rng.integers(0, 2**31 - 1)))
         self.agents = self.possible_agents[:]
+        if self._window is not None:
+            self._window.show(self.core.frame())
         return self._observations(), self._infos()
 
     def step(self, actions: dict[str, int]):
         joint = [list(decode(actions[a])) if a in actions else [-1, 0] for a in self.possible_agents]
         reward, parts = self.core.act(joint)
         done = self.core.done
+        if self._window is not None:
+            self._window.show(self.core.frame())
         obs = self._observations()
         rewards = {a: float(reward) for a in self.agents}
         terminations = {a: False for a in self.agents}
@@ -87,3 +97,23 @@ class UavAoIParallelEnv(ParallelEnv):
             for i, a in enumerate(self.possible_agents)
             if a in self.agents
         }
+
+
+def parallel_env(**kwargs: Any) -> UavAoIParallelEnv:
+    """PettingZoo's factory of the parallel API (the keywords of :class:`UavAoIParallelEnv`)."""
+    return UavAoIParallelEnv(**kwargs)
+
+
+def raw_env(**kwargs: Any):
+    """The AEC form (PettingZoo's ``raw_env``): the UAVs act in turn, ``uav_0`` first, and the slot advances
+    once all have acted; each agent still sees the slot's start, as in the parallel env."""
+    from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+
+    return parallel_to_aec_wrapper(UavAoIParallelEnv(**kwargs))
+
+
+def env(**kwargs: Any):
+    """The AEC form with PettingZoo's order checks (``env()``, as PettingZoo's own environments give it)."""
+    from pettingzoo.utils.wrappers import OrderEnforcingWrapper
+
+    return OrderEnforcingWrapper(raw_env(**kwargs))
