@@ -73,6 +73,7 @@ def save(model: Any, path: str | Path, env: Any) -> Path:
     ``desim_uav/UavAoI-v0`` env it was trained on, wrappers allowed). Returns the zip's path."""
     view = env.unwrapped.view
     zip_path = Path(path) if str(path).endswith(".zip") else Path(f"{path}.zip")  # SB3 adds .zip the same way
+    zip_path.parent.mkdir(parents=True, exist_ok=True)
     model.save(str(zip_path))
     doc = {"scenario": view.scenario.name, "scenario_digest": scenario_digest(view.scenario),
            "predictor": view.predictor, "n_devices": view.n_devices}

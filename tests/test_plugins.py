@@ -93,3 +93,25 @@ def test_an_installed_package_offers_policies_by_entry_point(tmp_path):
     res = json.loads(r.stdout)
     assert [x["policy"] for x in res] == ["random", "stalest"]
     assert not np.isclose(res[0]["ergodic_age"], res[1]["ergodic_age"])
+
+
+def test_the_readme_sb3_example_runs_as_written(tmp_path, monkeypatch):
+    """The README's Stable-Baselines3 block, run in a fresh folder: the model and its sidecar, then compare."""
+    import pytest
+
+    pytest.importorskip("stable_baselines3")
+    text = (ROOT / "README.md").read_text()
+    block = next(b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "policies.sb3 import save" in b)
+    monkeypatch.chdir(tmp_path)
+    import torch
+
+    threads = torch.get_num_threads()
+    try:
+        exec(compile(block, "README.md", "exec"), {})
+    finally:
+        torch.set_num_threads(threads)
+    assert (tmp_path / "out" / "model.zip").is_file() and (tmp_path / "out" / "model.zip.desim.json").is_file()
+    r = _cli(tmp_path, "compare", "-s", "paper", "--policies", "random,greedy,sb3:out/model.zip", "-n", "100",
+             "-r", "2", "--json", "--no-progress", "--out", "cmp")
+    assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
+    assert [x["predictor"] for x in json.loads(r.stdout)] == ["stationary", "fa", "fa"]

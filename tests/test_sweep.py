@@ -508,8 +508,31 @@ def test_load_results_is_results_csv_and_its_per_slot_long_form(tmp_path):
     store = SweepStore(tmp_path / "out")
     np.testing.assert_array_equal(one["avg_age"].to_numpy(), store.series(df["run_id"][0])["avg_age"])
     assert one["avg_age"].mean() == pytest.approx(df["ergodic_age"][0])  # the summary is the series' mean
-    with pytest.raises(DesimError, match="not a sweep folder"):
+    with pytest.raises(DesimError, match="not a sweep or compare folder"):
         load_results(tmp_path)
+    plain = load_results(tmp_path / "out", plain_names=True)
+    assert len(plain.query("uav_count == 2")) == 4 and "uav.count" not in plain.columns
+
+
+def test_load_results_reads_a_compare_folder(tmp_path):
+    """One row per policy and replication, the replications' own numbers (compare.json), seeds paired."""
+    pytest.importorskip("pandas")
+    import json
+
+    from analysis import load_results
+    from desim_cli.main import main
+
+    out = tmp_path / "cmp"
+    assert main(["compare", "-s", "paper", "--policies", "random,greedy", "-n", "100", "-r", "3", "--no-progress",
+                 "--json", "--out", str(out)]) == 0
+    df = load_results(out)
+    doc = json.loads((out / "compare.json").read_text())
+    assert len(df) == 6 and df["policy"].tolist() == ["random"] * 3 + ["greedy"] * 3
+    assert df["seed"].tolist() == [0, 1, 2, 0, 1, 2] and df["predictor"].tolist()[3] == "fa"
+    greedy = df[df["policy"] == "greedy"]
+    assert greedy["ergodic_age"].mean() == pytest.approx(doc[1]["ergodic_age"])
+    with pytest.raises(DesimError, match="keeps no per-slot series"):
+        load_results(out, per_slot=True)
 
 
 def test_a_stable_baselines3_model_in_a_sweep(tmp_path):
