@@ -20,7 +20,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+from matplotlib.animation import FuncAnimation  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from desim_uav.atomic import atomic_path  # noqa: E402
@@ -117,7 +117,8 @@ LABEL_LIMIT = 30
 
 
 def animation_figure(frames: RunFrames, trail: int = 8):
-    """The figure and ``draw(t)``, which updates it to slot ``t`` and returns the changed artists."""
+    """The figure and ``draw(t)``, which updates it to slot ``t`` and returns the changed artists (marked
+    animated: a figure's full render leaves them out, :func:`write_gif` draws them over a kept background)."""
     f = frames
     half = (f.cells - 1) / 2.0 * f.spacing_m
     fig, ax = plt.subplots(figsize=(6.4, 6.4))
@@ -182,6 +183,8 @@ def animation_figure(frames: RunFrames, trail: int = 8):
         title.set_text(f"{head}slot {t}   mean AoI {f.aoi[t].mean():.2f}   active {int(act.sum())}/{act.size}")
         return [devices, title, *ages, *trails, *links, *uav_marks.values()]
 
+    for artist in draw(0):
+        artist.set_animated(True)
     return fig, draw
 
 
@@ -203,24 +206,34 @@ def write_gif(
 ) -> Path:
     """Draw every ``every``-th slot of ``frames`` into the GIF ``path``; return the path.
 
-    Written with matplotlib's ``PillowWriter`` to a temporary file in the
-    same folder, then renamed. The frames are grabbed in a plain loop rather
-    than through ``FuncAnimation.save``, which on the Agg backend renders
-    every frame twice. ``progress`` receives (frames drawn, frames in all).
+    The figure's static part (grid, BS, depots, colour bar, legend) is rendered
+    once; each frame restores it and draws only the artists that change (blitting),
+    then Pillow writes the frames to a temporary file in the same folder, which is
+    renamed. ``progress`` receives (frames drawn, frames in all).
     """
+    from PIL import Image
+
     if fps < 1:
         raise DesimError(f"fps must be >= 1, got {fps}")
     slots = frame_slots(frames.slots, every)
     path = Path(path)
     fig, draw = animation_figure(frames, trail)
-    writer = PillowWriter(fps=fps)
+    images = []
     try:
-        with atomic_path(path, suffix=".tmp.gif", hold_signals=False) as tmp, writer.saving(fig, str(tmp), dpi):
-            for i, t in enumerate(slots):
-                draw(t)
-                writer.grab_frame()
-                if progress is not None:
-                    progress(i + 1, len(slots))
+        fig.set_dpi(dpi)
+        canvas = fig.canvas
+        canvas.draw()  # everything but the animated artists
+        background = canvas.copy_from_bbox(fig.bbox)
+        for i, t in enumerate(slots):
+            canvas.restore_region(background)
+            for artist in draw(t):
+                fig.draw_artist(artist)
+            rgb = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba()).convert("RGB")
+            images.append(rgb.quantize(256, method=Image.Quantize.FASTOCTREE))  # median cut: 10x the time
+            if progress is not None:
+                progress(i + 1, len(slots))
     finally:
         plt.close(fig)
+    with atomic_path(path, suffix=".tmp.gif", hold_signals=False) as tmp:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
     return path
