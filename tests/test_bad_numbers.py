@@ -102,10 +102,15 @@ def test_the_bounds_themselves_are_accepted():
 
 
 def test_predictor_tables_are_bounded_whoever_names_the_predictor(tmp_path, capsys):
-    """K = 24 with the scenario's stationary predictor validates, and `greedy` (fed the fa) refuses in one line."""
+    """K = 24 with the scenario's default predictor (the fa) refuses; with the stationary one it validates, and
+    `greedy` (fed the fa) refuses in one line."""
     f = tmp_path / "k24.toml"
-    f.write_text(PAPER + "[events]\ncount = 24\neps_on = [" + ", ".join(["0.04"] * 24) + "]\neps_off = ["
-                 + ", ".join(["0.0625"] * 24) + "]\n")
+    events = ("[events]\ncount = 24\neps_on = [" + ", ".join(["0.04"] * 24) + "]\neps_off = ["
+              + ", ".join(["0.0625"] * 24) + "]\n")
+    f.write_text(PAPER + events)
+    assert main(["scenario", "validate", str(f)]) == 2
+    assert "events.count: 24 events have 2^24 joint states" in capsys.readouterr().err
+    f.write_text(PAPER + events + '[observation]\npredictor = "stationary"\n')
     assert main(["scenario", "validate", str(f)]) == 0
     capsys.readouterr()
     assert main(["simulate", "-s", str(f), "-p", "greedy", "--slots", "50"]) == 2
