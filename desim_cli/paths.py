@@ -31,7 +31,8 @@ def out_folder(text: str, flag: str = "--out") -> Path:
 
 
 def _writable(folder: Path, flag: str) -> None:
-    """``folder``, or the nearest of its parents that exists, is a writable folder."""
+    """``folder`` exists as a writable folder or can be created: the missing folders are made and removed
+    again (a probe: pseudo file systems such as /proc refuse what permission bits allow)."""
     near = folder
     while not near.exists() and near != near.parent:
         near = near.parent
@@ -39,3 +40,14 @@ def _writable(folder: Path, flag: str) -> None:
         raise DesimError(f"{flag}: cannot create folder {str(folder)!r}: {str(near)!r} is a file; choose another path")
     if not os.access(near, os.W_OK | os.X_OK):
         raise DesimError(f"{flag}: cannot write into {str(near)!r}; choose a writable path")
+    missing = [folder, *folder.parents][: len(folder.parents) - len(near.parents)][::-1]
+    made = []
+    try:
+        for part in missing:
+            part.mkdir()
+            made.append(part)
+    except OSError as exc:
+        raise DesimError(f"{flag} {folder}: cannot create it ({exc.strerror}); choose a writable path") from None
+    finally:
+        for part in reversed(made):
+            part.rmdir()

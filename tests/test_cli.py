@@ -48,7 +48,7 @@ BAD = [
     (lambda t: ["simulate", "-s", write(t, "h.toml", 'base = "paper"\n' "[uav\ncount = 2\n"), "-p", "tdma"], "not valid TOML"),
     (lambda t: ["simulate", "-s", write(t, "i.toml", 'base = "nosuch"\n'), "-p", "tdma"], "base: unknown preset"),
     (lambda t: ["scenario", "validate", write(t, "j.toml", 'base = "paper"\n' "[grid]\ncells = 0\n")], "grid.cells: must be >= 2"),
-    (lambda t: ["trace", "-s", "paper", "-p", "tdma", "-n", "10", "--out", "/proc/forbidden/x.npz"], "cannot write"),
+    (lambda t: ["trace", "-s", "paper", "-p", "tdma", "-n", "10", "--out", "/proc/forbidden/x.npz"], "cannot create it"),
     (lambda t: ["scenario", "show", "nosuch"], "unknown scenario"),
     (lambda t: ["simulate", "-s", "paper", "-p", "greedy@nope"], "unknown predictor 'nope'"),
     (lambda t: ["evaluate", str(t)], "not a trained run folder"),

@@ -473,7 +473,7 @@ def test_forced_spec_with_a_new_key_at_its_old_value_keeps_and_relabels_runs(tmp
 @pytest.mark.parametrize("argv, words", [
     (["status", "DIR", "--jobs", "3", "--force", "--backend", "ray"],
      "--jobs 3 --force --backend ray: not an option of `desim-uav sweep status`"),
-    (["SPEC", "--out", "OUT", "--json"], "--json: not an option of `desim-uav sweep run`"),
+    (["SPEC", "--out", "OUT", "--metric", "ergodic_age"], "--metric ergodic_age: not an option of `desim-uav sweep run`"),
     (["run", "SPEC", "--out", "OUT", "--metric", "ergodic_age"], "--metric ergodic_age: not an option of `desim-uav sweep run`"),
     (["plot", "DIR", "--retries", "0"], "--retries 0: not an option of `desim-uav sweep plot`"),
 ])
