@@ -176,7 +176,7 @@ def animation_figure(frames: RunFrames, trail: int = 8):
             if dev < 0:
                 links[u].set_data([], [])
                 continue
-            # a UAV away recharging leaves its device to send straight to the BS (docs/MODEL.md, 5b)
+            # a UAV away recharging leaves its device to send straight to the BS (docs/MODEL.md#direct-to-bs)
             end = xy[u] if f.mode[t, u] == 0 else (0.0, 0.0)
             links[u].set_data([end[0], f.device_xy[dev, 0]], [end[1], f.device_xy[dev, 1]])
         head = f"{f.label}\n" if f.label else ""

@@ -91,12 +91,12 @@ def bench(
 
     def main() -> float:  # fed as the naive model feeds it: the stationary law, whatever the policy's default
         policy, inside = _timed_policy(policy_name)
-        summarize(simulate(sc, policy, slots=slots, seed=seed, predictor="stationary"))
+        summarize(simulate(world, policy, slots=slots, predictor="stationary"))
         return inside[0]
 
     def naive() -> float:
         policy, inside = _timed_policy(policy_name)
-        summarize(simulate_naive(sc, policy, n_naive, seed=seed))
+        summarize(simulate_naive(world, policy, n_naive))
         return inside[0]
 
     main_t: list[tuple[float, float]] = []

@@ -12,12 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from analysis import resolve
 from analysis.confidence import aggregate
 from desim_uav.lockstep import MAX_BATCH, batches, simulate_many
 from desim_uav.metrics import series, summarize
-from desim_uav.scenario import load_scenario
-from desim_uav.simulation import simulate
-from policies.registry import resolve_policy
 
 
 def run_once(
@@ -33,12 +31,11 @@ def run_once(
 ):
     """One replication; returns ``(record, summary)``.
 
-    ``policy`` is a spec (see :func:`policies.registry.resolve_policy`) or a policy object;
+    ``scenario`` and ``policy`` are anything :func:`analysis.resolve.simulate` takes;
     ``predictor`` (a name, see :func:`desim_uav.prediction.make_predictor`)
     overrides the scenario's ``observation.predictor``.
     """
-    pol, pred = resolve_policy(policy, predictor)
-    rec = simulate(load_scenario(scenario), pol, slots, seed=seed, full=full, progress=progress, predictor=pred)
+    rec = resolve.simulate(scenario, policy, slots, seed=seed, full=full, progress=progress, predictor=predictor)
     return rec, summarize(rec, warmup)
 
 
@@ -55,9 +52,9 @@ def run_seeds(
     warmup=warmup, predictor=predictor)`` gives for that seed; a policy that decides for a batch runs the seeds
     side by side (:func:`desim_uav.lockstep.simulate_many`, the same records). All records are held at once:
     pass at most :data:`~desim_uav.lockstep.MAX_BATCH` seeds of a batching policy at a time to bound memory."""
-    sc = load_scenario(scenario)
+    sc = resolve.scenario(scenario)
     n = sc.sim.slots if slots is None else slots
-    pol, pred = resolve_policy(policy, predictor)
+    pol, pred = resolve.policy(policy, predictor)
     name = policy if isinstance(policy, str) else getattr(policy, "name", type(policy).__name__)
     out = []
     for seed, rec in zip(seeds, simulate_many(sc, pol, n, list(seeds), predictor=pred), strict=True):
@@ -90,9 +87,9 @@ def run_replications(
     """
     if keep_series not in (None, "first", "all"):
         raise ValueError(f"keep_series: None, 'first' or 'all', got {keep_series!r}")
-    sc = load_scenario(scenario)
+    sc = resolve.scenario(scenario)
     n = sc.sim.slots if slots is None else slots
-    pol, pred = resolve_policy(policy, predictor)  # once: a run folder is read from disk once
+    pol, pred = resolve.policy(policy, predictor)  # once: a run folder is read from disk once
     summaries = []
     kept: dict[str, list] = {}
     used_predictor = None

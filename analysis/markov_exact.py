@@ -37,7 +37,7 @@ Assumptions (each also met by the simulator, see docs/MODEL.md):
   ``policies/random_walk.py``: each slot a uniformly drawn set of min(U, D)
   distinct devices, independent of everything else.
 * Recharging trips change nothing: while a UAV is away its scheduled device
-  sends straight to the BS (docs/MODEL.md, row 5b), and neither policy's
+  sends straight to the BS (docs/MODEL.md#direct-to-bs), and neither policy's
   schedule depends on the UAV's position or battery. So this is exact with
   recharging, not just for batteries that never trigger a recall.
 * The event chains start stationary (the simulator's choice), A_d = 1 before

@@ -129,7 +129,7 @@ def solve(scenario: Any, gamma: float = 0.99, tol: float = 1e-8, max_sweeps: int
                 if deliver:
                     a_next[:, dev] = 1
                 p = float(power_w[dev, nx, ny]) if deliver else 0.0
-                # the one UAV is the one resource (docs/MODEL.md row 10)
+                # the one UAV is the one resource (docs/MODEL.md#idle-regret)
                 regret_t = regret(np.arange(d) == dev, w, 1 if r.idle_regret else None)
                 p_unit = power_in_reward_unit(p / d, r.power_unit, world.power_ref_w)
                 reward[:, ci, wi, ai] = -(a_next.mean(axis=1) + r.zeta1 * p_unit) - regret_w * regret_t

@@ -34,8 +34,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--train-steps", type=int, default=3000)
     args = ap.parse_args(argv)
 
+    from analysis import simulate
     from desim_uav.lockstep import simulate_many
-    from desim_uav.simulation import simulate
+    from desim_uav.scenario import load_scenario
     from policies.dqn.agent import DqnPolicy
     from policies.dqn.config import DqnConfig
     from policies.dqn.train import train
@@ -50,10 +51,11 @@ def main(argv: list[str] | None = None) -> int:
     def one_by_one(policy):
         return [simulate(args.scenario, policy, args.slots, seed=s, predictor="fa") for s in seeds]
 
-    alone, together = one_by_one(drl), simulate_many(args.scenario, drl, args.slots, seeds, predictor="fa")
+    sc = load_scenario(args.scenario)
+    alone, together = one_by_one(drl), simulate_many(sc, drl, args.slots, seeds, predictor="fa")
     same = all(np.array_equal(a.arrays[k], b.arrays[k]) for a, b in zip(alone, together, strict=True) for k in a.arrays)
     t_alone = _best(lambda: one_by_one(drl))
-    t_together = _best(lambda: simulate_many(args.scenario, drl, args.slots, seeds, predictor="fa"))
+    t_together = _best(lambda: simulate_many(sc, drl, args.slots, seeds, predictor="fa"))
     t_greedy = _best(lambda: one_by_one(greedy))
     print(f"| {args.scenario}, {len(seeds)} replications x {args.slots} slots | ms per slot |\n| --- | ---: |")
     print(f"| FA-DRL (per-device network), one replication at a time | {1e3 * t_alone / n:.3f} |")

@@ -18,8 +18,8 @@ import argparse
 
 import numpy as np
 
+from analysis import simulate
 from desim_uav.scenario import load_scenario
-from desim_uav.simulation import simulate
 from desim_uav.world import build_world
 from policies.base import Policy
 from policies.registry import make_policy

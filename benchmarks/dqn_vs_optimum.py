@@ -13,10 +13,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from analysis import simulate
 from analysis.confidence import t_interval
 from analysis.mdp import discounted_return, horizon_for, solve
 from desim_uav.metrics import series
-from desim_uav.simulation import simulate
+from desim_uav.scenario import load_scenario
 from desim_uav.world import build_world
 from policies import make_policy
 from policies.dqn.config import DqnConfig
@@ -35,7 +36,7 @@ def main() -> None:
     ap.add_argument("--out", default="runs/mdp_dqn")
     args = ap.parse_args()
     sol = solve(SCENARIO, gamma=args.gamma)
-    v0 = sol.start_value(tuple(build_world(SCENARIO).start_cells[0]))
+    v0 = sol.start_value(tuple(build_world(load_scenario(SCENARIO)).start_cells[0]))
     cfg = DqnConfig.from_recipe(args.recipe, total_timesteps=args.steps, horizon=200, seed=args.seed,
                                 update={"gamma": args.gamma})
     train(SCENARIO, "genie", cfg, args.out)

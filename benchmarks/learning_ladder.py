@@ -36,10 +36,10 @@ from pathlib import Path
 import numpy as np
 
 from analysis.confidence import t_interval
-from desim_cli.learn_cmds import parse_settings
 from desim_uav.lockstep import simulate_many
 from desim_uav.metrics import summarize
 from desim_uav.scenario import preset
+from policies.dqn.config import parse_settings
 from policies.registry import resolve_policy
 
 CASES = {

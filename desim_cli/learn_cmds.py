@@ -30,10 +30,10 @@ def add_parsers(sub) -> None:
                    "per-device network with post-move distances and Q split into one part per term of the reward, "
                    "linear epsilon over the first 30%% of the steps, MSE, an update every 8 steps on 128 "
                    "transitions with the learning rate falling linearly from 0.0024 to 0, acting with the best of held-out "
-                   "evaluations every 5000 steps: what learns on our model (docs/MODEL.md L15, L18, L20, L23, "
-                   "L24); table1 = the paper's Table I settings, literally; dqfd = tuned plus 20k steps of "
+                   "evaluations every 5000 steps: what learns on our model (docs/MODEL.md#recipes, #move-features, #selected-weights, "
+                   "#reward-decomposition, #lr-schedule); table1 = the paper's Table I settings, literally; dqfd = tuned plus 20k steps of "
                    "greedy-AoI demonstrations (DQfD, not the paper's method) and shaping "
-                   "(docs/MODEL.md L22). Flags and --set override any of them")
+                   "(docs/MODEL.md#demonstrations). Flags and --set override any of them")
     t.add_argument("--horizon", type=positive_int, default=None, help="slots per training episode (default 200)")
     t.add_argument("--reward-scale", type=float, default=None, help="multiply rewards in the TD targets (tuned: 0.01, table1: 1)")
     t.add_argument("--out", "-o", required=True, help="run folder")
@@ -95,7 +95,7 @@ def add_parsers(sub) -> None:
 
 def cmd_train(args) -> int:
     from desim_cli.progress import slot_progress
-    from policies.dqn.config import DqnConfig
+    from policies.dqn.config import DqnConfig, parse_settings
     from policies.dqn.train import train
 
     out_folder(args.out)
@@ -115,25 +115,6 @@ def cmd_train(args) -> int:
         print_json({"run_dir": str(res.run_dir), "steps": res.steps, "episodes": res.episodes,
                     "resumed_from": res.resumed_from, "predictor": args.predictor, "config": cfg.to_dict()})
     return 0
-
-
-def parse_settings(items: list[str]) -> dict:
-    """``["update.learning_rate=1e-3", "network.hidden=64,128", "eval=none"]`` ->
-    ``{"update.learning_rate": 0.001, "network.hidden": [64, 128], "eval": None}``."""
-    import json
-
-    out = {}
-    for item in items:
-        key, eq, text = item.partition("=")
-        key = key.strip()
-        if not eq or not key:
-            raise DesimError(f"--set {item!r}: expected PATH=VALUE, e.g. --set update.learning_rate=1e-3")
-        try:
-            value = json.loads(f"[{text}]") if key.rpartition(".")[2] == "hidden" else json.loads(text)
-        except ValueError:
-            value = None if text.strip() == "none" else text  # a bare word such as linear; none: a group off
-        out[key] = value
-    return out
 
 
 def cmd_evaluate(args) -> int:

@@ -112,7 +112,7 @@ def cmd_predict(args) -> int:
 
     held = slice(n_train, T)
     decision = (prob > 0.5).astype(np.int8)
-    truth = truths(tr["S"], act, eps_on, eps_off)  # both MSE readings (docs/MODEL.md P2)
+    truth = truths(tr["S"], act, eps_on, eps_off)  # both MSE readings (docs/MODEL.md#mse-reference)
     info.update({f"mse_{k}": mse(v[held], prob[held]) for k, v in truth.items()})
     info.update({f"mse_{k}_all_rows": mse(v, prob) for k, v in truth.items()})
     info.update(classification(W[held], decision[held]))

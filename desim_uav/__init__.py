@@ -7,9 +7,9 @@ See ``docs/MODEL.md`` for every modelling choice.
 Data flows one way: scenario -> world -> SimPy processes -> recorder ->
 ergodic metrics (:mod:`desim_uav.metrics`). This package is the bottom layer:
 it imports nothing from ``policies``, ``analysis``, ``paper_figures`` or the
-``desim-uav`` command (``desim_cli``); ``simulate()`` resolves policy names
-through the ``desim_uav.policy_specs`` entry point instead (import-linter
-contracts in ``setup.cfg``).
+``desim-uav`` command (``desim_cli``), and takes built objects (a world, a policy,
+a predictor); scenario names, files and policy specs are resolved above it, in
+:mod:`analysis.resolve` (import-linter contracts in ``setup.cfg``).
 """
 
 from __future__ import annotations

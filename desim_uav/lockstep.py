@@ -13,7 +13,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from desim_uav.policy import Policy
 from desim_uav.recorder import RunRecord
+from desim_uav.scenario import Scenario
 from desim_uav.simulation import Simulation, simulate
 from desim_uav.world import build_world
 
@@ -28,28 +30,26 @@ def batches(policy: Any) -> bool:
 
 
 def simulate_many(
-    scenario: Any,
-    policy: Any,
+    scenario: Scenario,
+    policy: Policy,
     slots: int | None,
     seeds: Sequence[int],
     *,
     predictor: str | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[RunRecord]:
-    """One record per seed, as ``[simulate(scenario, policy, slots, seed=s, predictor=predictor) for s in seeds]``.
+    """One record per seed, as ``[simulate(build_world(scenario, s), policy, slots, predictor=predictor) for s in
+    seeds]``.
 
-    ``policy`` is a policy object; ``predictor`` a predictor name (default: the policy's own, else the
-    scenario's), built afresh for every replication. ``progress`` gets the slots finished, summed over
-    the replications, about every 1024 slots of each.
+    ``predictor`` is a predictor name (None: the scenario's), built afresh for every replication.
+    ``progress`` gets the slots finished, summed over the replications, about every 1024 slots of each.
     """
-    if predictor is None:
-        predictor = getattr(policy, "predictor", None)
     if not batches(policy) or len(seeds) < 2:
         done = 0
         records = []
         for s in seeds:
             cb = None if progress is None else (lambda k, base=done: progress(base + k))
-            records.append(simulate(scenario, policy, slots, seed=s, predictor=predictor, progress=cb))
+            records.append(simulate(build_world(scenario, s), policy, slots, predictor=predictor, progress=cb))
             done += records[-1].slots
             if progress is not None:
                 progress(done)

@@ -1,8 +1,6 @@
 """What a policy sees, and the shape of what it returns.
 
-This module is the simulator's half of the policy interface; the other half,
-the :class:`policies.base.Policy` base class, lives in ``policies`` (which
-imports this module, never the other way round).
+The policy interface that takes these is :class:`desim_uav.policy.Policy`.
 
 Action convention
 -----------------
@@ -16,7 +14,7 @@ move is ignored and its scheduled device sends straight to the BS.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -156,20 +154,3 @@ class PolicyContext:
     device_cell: np.ndarray
     depots: np.ndarray
     scenario: Any
-
-
-class PolicyLike(Protocol):
-    """The duck type the controller calls (Stable-Baselines3's ``predict`` convention)."""
-
-    name: str
-    privileged: bool
-
-    def reset(self, seed: int | None = None, context: PolicyContext | None = None) -> None: ...
-
-    def predict(
-        self,
-        observation: Observation,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = False,
-    ) -> tuple[np.ndarray, Any]: ...

@@ -143,7 +143,7 @@ class SlotLog:
         """Log slot ``t``: AoI after the update, W(t), S(t), schedules, deliveries and UAV rows.
 
         ``resources`` is omega_t's pool: U, or the devices scheduled when idle
-        UAVs are not regret (``reward.idle_regret``, docs/MODEL.md row 10).
+        UAVs are not regret (``reward.idle_regret``, docs/MODEL.md#idle-regret).
 
         ``A`` and ``w`` are kept by reference: the caller hands over fresh
         lists every slot and never modifies them afterwards.

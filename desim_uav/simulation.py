@@ -1,7 +1,14 @@
 """Assemble a world's SimPy processes and run them: scenario -> world -> processes -> record.
 
->>> from desim_uav.simulation import simulate
->>> rec = simulate("paper", "greedy@fa", slots=500, seed=1)   # doctest: +SKIP
+The core takes built objects (a :class:`~desim_uav.world.World`, a policy and a predictor); names,
+files and policy specs are resolved above it, once, by :mod:`analysis.resolve`::
+
+    from desim_uav.scenario import preset
+    from desim_uav.simulation import simulate
+    from desim_uav.world import build_world
+    from policies import make_policy
+
+    rec = simulate(build_world(preset("paper"), seed=1), make_policy("greedy"), slots=500, predictor="fa")
 """
 
 from __future__ import annotations
@@ -12,7 +19,8 @@ from typing import Any
 import simpy
 
 from desim_uav.errors import DesimError
-from desim_uav.observation import Observation, PolicyContext, PolicyLike
+from desim_uav.observation import Observation, PolicyContext
+from desim_uav.policy import Policy
 from desim_uav.prediction import Predictor, make_predictor
 from desim_uav.processes.controller import Controller
 from desim_uav.processes.event_chain import EventChain
@@ -22,7 +30,7 @@ from desim_uav.recorder import RunRecord, trips_started
 from desim_uav.scenario import dump_toml
 from desim_uav.scenario.validate import record_error
 from desim_uav.streams import stream
-from desim_uav.world import World, build_world
+from desim_uav.world import World
 
 
 def policy_context(world: World) -> PolicyContext:
@@ -88,27 +96,26 @@ class Simulation:
 
     Parameters
     ----------
-    world : a :class:`~desim_uav.world.World` (or anything :func:`build_world` takes).
-    policy : an object with the policy interface (see :mod:`policies.base`).
-    seed : master seed; defaults to the world's.
-    predictor : a predictor object or name; defaults to ``scenario.observation.predictor``.
+    world : a built :class:`~desim_uav.world.World` (:func:`~desim_uav.world.build_world`); its seed is the
+        run's master seed.
+    policy : an object with the policy interface (:class:`desim_uav.policy.Policy`).
+    predictor : a predictor object, or the name of one of :func:`~desim_uav.prediction.predictor_names`;
+        None: the scenario's ``observation.predictor``.
     full : keep per-device arrays (needed for a trace file).
     progress : called with the number of finished slots every 1024 slots.
     """
 
     def __init__(
         self,
-        world: Any,
-        policy: PolicyLike,
+        world: World,
+        policy: Policy,
         slots: int,
         *,
-        seed: int | None = None,
         predictor: Predictor | str | None = None,
         full: bool = False,
         progress: Callable[[int], None] | None = None,
     ):
-        if not isinstance(world, World) or (seed is not None and seed != world.seed):
-            world = build_world(world.scenario if isinstance(world, World) else world, seed)
+        _built(world, policy)
         self.world = world
         sc = world.scenario
         self.slots = int(slots)
@@ -223,45 +230,30 @@ class Simulation:
         return self.record
 
 
+def _built(world: Any, policy: Any) -> None:
+    """The core runs built objects only: names and files are resolved above it (:mod:`analysis.resolve`)."""
+    if not isinstance(world, World):
+        raise DesimError(f"the simulation core takes a built World, not {type(world).__name__} {world!r:.60}; "
+                         "use analysis.simulate for scenario names and files, or desim_uav.world.build_world")
+    if isinstance(policy, str):
+        raise DesimError(f"the simulation core takes a policy object, not the spec {policy!r}; "
+                         "use analysis.simulate for specs such as 'greedy@fa'")
+
+
 def simulate(
-    scenario: Any,
-    policy: PolicyLike | str,
+    world: World,
+    policy: Policy,
     slots: int | None = None,
     *,
-    seed: int | None = None,
     predictor: Predictor | str | None = None,
     full: bool = False,
     progress: Callable[[int], None] | None = None,
 ) -> RunRecord:
-    """Build the world of ``scenario`` and run ``policy`` for ``slots`` (default ``sim.slots``).
+    """Run ``policy`` on the built ``world`` for ``slots`` (default ``sim.slots``); the world's seed is the run's.
 
-    ``policy`` is a policy object or a spec as the command line takes it
-    (``"random"``, ``"greedy@bayes"``, a trained run folder). The predictor is
-    ``predictor``, else the spec's or the policy's own default (its
-    ``predictor`` attribute), else the scenario's ``observation.predictor``.
+    ``predictor``: a predictor object or name, else the scenario's ``observation.predictor``. Scenario
+    names, files and policy specs (``"greedy@fa"``, a run folder) go through :func:`analysis.simulate`.
     """
-    if isinstance(policy, str):
-        policy, named = resolve_spec(policy, predictor if isinstance(predictor, str) else None)
-        if predictor is None or isinstance(predictor, str):  # a name comes back checked; an object is kept
-            predictor = named
-    elif predictor is None:
-        predictor = getattr(policy, "predictor", None)
-    world = scenario if isinstance(scenario, World) else build_world(scenario, seed)
+    _built(world, policy)
     n = world.scenario.sim.slots if slots is None else slots
-    return Simulation(world, policy, n, seed=seed, predictor=predictor, full=full, progress=progress).run()
-
-
-#: the entry-point group through which the core resolves policy specs without importing ``policies``
-SPEC_GROUP = "desim_uav.policy_specs"
-
-
-def resolve_spec(spec: str, predictor: str | None = None) -> tuple[PolicyLike, str | None]:
-    """(policy, predictor name or None) of a spec, by the resolver registered under :data:`SPEC_GROUP`
-    (``policies.registry.resolve_policy`` in this distribution's ``setup.cfg``)."""
-    from importlib.metadata import entry_points
-
-    found = list(entry_points(group=SPEC_GROUP))
-    if not found:
-        raise DesimError(f"policy {spec!r}: no policy resolver is installed (entry point group {SPEC_GROUP}); "
-                         "install the package with `pip install -e .`, or pass a policy object")
-    return found[0].load()(spec, predictor)
+    return Simulation(world, policy, n, predictor=predictor, full=full, progress=progress).run()

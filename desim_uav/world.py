@@ -9,15 +9,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
 
 import numpy as np
 
+from desim_uav.errors import DesimError
 from desim_uav.model.channel import db_to_linear, dbm_to_watts, device_tx_power_w, snr_factor
 from desim_uav.model.energy import SlotCosts, slot_costs
 from desim_uav.model.grid import cell_to_xy, depot_cells, slot_duration_s, xy_to_cell
 from desim_uav.model.traffic import stationary_activity
-from desim_uav.scenario import Scenario, load_scenario
+from desim_uav.scenario import Scenario
 from desim_uav.streams import stream
 
 
@@ -128,15 +128,18 @@ def _activation(sc: Scenario, seed: int) -> np.ndarray:
     return p
 
 
-def build_world(scenario: Any, seed: int | None = None) -> World:
-    """Resolve ``scenario`` (preset name, path, dict or Scenario) into a :class:`World`.
+def build_world(scenario: Scenario, seed: int | None = None) -> World:
+    """The :class:`World` of a :class:`Scenario` (names and files: :func:`load_scenario` first).
 
     ``seed`` is the run seed (default ``scenario.seed``): it drives the event
     chains, the activity and the policy. The layout (generated positions and
     p_dk) comes from ``scenario.seed`` when ``sim.fixed_world`` is true, so
     replications share one network, and from the run seed otherwise.
     """
-    sc = load_scenario(scenario)
+    if not isinstance(scenario, Scenario):
+        raise DesimError(f"build_world takes a Scenario, not {type(scenario).__name__} {scenario!r:.60}; "
+                         "load names and files with desim_uav.scenario.load_scenario")
+    sc = scenario
     seed = sc.seed if seed is None else int(seed)
     layout_seed = sc.seed if sc.sim.fixed_world else seed
     g, u, ch = sc.grid, sc.uav, sc.channel

@@ -448,11 +448,11 @@ CLAIMS: tuple[Claim, ...] = (
           "FA MSE below 0.5 % after 12 slots, D = 10, vs P(w(t) | S(t))", "< 0.5 % after 12 slots",
           fa_mse_after_12(10, "vs S(t)"),
           why="against P(w(t) | S(t)) the flips of slot t, which no predictor foresees, are a floor far above "
-              "0.5 % on this traffic (docs/MODEL.md P2)"),
+              "0.5 % on this traffic (docs/MODEL.md#mse-reference)"),
     Claim("fig4a.mse_after_12.current.D=7", "Fig. 4a",
           "FA MSE below 0.5 % after 12 slots, D = 7, vs P(w(t) | S(t))", "< 0.5 % after 12 slots",
           fa_mse_after_12(7, "vs S(t)"),
-          why="as for D = 10: the flips of slot t are a floor (docs/MODEL.md P2)"),
+          why="as for D = 10: the flips of slot t are a floor (docs/MODEL.md#mse-reference)"),
     Claim("fig4a.lstm_epochs", "Fig. 4a", "the LSTM's loss converges after about 20 epochs", "≈ 20 epochs",
           lstm_epochs),
     Claim("table2.lstm_accuracy", "Table II", "LSTM overall accuracy", "94 %", lstm_accuracy),
@@ -521,10 +521,10 @@ CLAIMS: tuple[Claim, ...] = (
                                 for z2 in (0.0, 1000.0)]), why=SEED_SPREAD),
     Claim("fig9.regret.hundred_zero_lowest", "Fig. 9", "(100, 0) gives the lowest regret", "yes",
           fig9(_lowest("accumulative_regret", (100.0, 0.0))),
-          why="with ζ2 = 0 regret is not priced; the paper's prose swaps ζ1 and ζ2 here (docs/MODEL.md row 2)"),
+          why="with ζ2 = 0 regret is not priced; the paper's prose swaps ζ1 and ζ2 here (docs/MODEL.md#zeta-weights)"),
     Claim("fig9.power.zero_thousand_lower", "Fig. 9b", "(0, 1000) reduces power: below (0, 0)'s", "yes",
           fig9(lambda p: [Less("ergodic_power_w", setting(p, (0.0, 1000.0)), setting(p, ZERO))]),
-          why="with ζ1 = 0 power is not priced; read with ζ1 and ζ2 swapped (docs/MODEL.md row 2) the claim is "
+          why="with ζ1 = 0 power is not priced; read with ζ1 and ζ2 swapped (docs/MODEL.md#zeta-weights) the claim is "
               "'high ζ1 lowers power', which is judged above"),
     Claim("fig9.lstm_below_fa", "Fig. 9", "LSTM-DRL below FA-DRL in AoI and power at every setting", "yes",
           fig9(lambda _: [Less(m, setting(LSTM, z), setting(FA, z)) for z in FIG9_GRID

@@ -4,7 +4,7 @@ Left: MSE(t) = (1/D) sum_d (Y_d(t) - Y~_d(t))^2 between a true activation
 probability Y_d(t) and the FA's prediction Y~_d(t) from W(0..t-1)
 (eq. (activation_t_1)), averaged over ``fa_traces`` independent traces started
 from the stationary law, with a 95% t-band, under both readings of "the true
-activation probabilities" (docs/MODEL.md, row P2):
+activation probabilities" (docs/MODEL.md#mse-reference):
 
 * solid, against P(w_d(t) = 1 | S(t-1)): eq. (activation_t_1) at the true
   S(t-1), the formula the FA evaluates at its estimate S*(t-1) (from t = 1;

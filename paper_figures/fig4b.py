@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis import resolve
 from analysis.plots import save_figure
 from desim_uav.recorder import atomic_savez
 from desim_uav.scenario import load_scenario
@@ -33,7 +34,6 @@ from paper_figures import agent_cache, runner, style, writers
 from paper_figures.plotting import FORMATS, figure
 from paper_figures.profiles import Profile
 from paper_figures.runner import Progress
-from policies.registry import resolve_policy
 
 LOWER = [[-400.0, -400.0], [-200.0, -300.0], [0.0, -400.0], [200.0, -200.0], [400.0, -300.0]]
 UPPER = [[-400.0, 300.0], [-200.0, 400.0], [0.0, 200.0], [200.0, 400.0], [400.0, 200.0]]
@@ -95,8 +95,8 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
                      "device_activity": world.stationary_activity, "lower_half_grid_share": 5 / 11, "policies": {}}
     arrays: dict[str, np.ndarray] = {"device_xy": world.device_xy, "activity": world.stationary_activity}
     for ax, (label, spec, key) in zip(axes, ((name, str(drl), "drl"), ("greedy-AoI (FA)", "greedy@fa", "greedy")), strict=True):
-        pol, pred = resolve_policy(spec)
-        rec = simulate(world, pol, profile.fig4b_slots, seed=profile.eval_seed, predictor=pred, full=True)
+        pol, pred = resolve.policy(spec)
+        rec = simulate(world, pol, profile.fig4b_slots, predictor=pred, full=True)
         tr = rec.trace_arrays()
         share = lower_share(tr["uav_xy"])
         sc_map = _draw(ax, world, tr, f"{label}: share of slots in the lower half "

@@ -37,7 +37,7 @@ class Profile:
     seed is the unit of their intervals), Fig. 4b and Table II's timing use the first"""
     recipe: str = "tuned"
     """DQN settings (``train --recipe``): 'tuned' learns the schedules on our model, 'table1' is the
-    paper's Table I (docs/MODEL.md L15); the profile's horizon and learning_starts apply on top"""
+    paper's Table I (docs/MODEL.md#recipes); the profile's horizon and learning_starts apply on top"""
     zeta: tuple[float, float] = (25.0, 500.0)
     """(zeta_1, zeta_2) of Figs. 4b, 8 and Table III (the paper's optimised values)"""
     train_episodes: int = 75
@@ -47,7 +47,7 @@ class Profile:
     learning_starts: int = 1000
     """DQN steps of pure exploration before the first update"""
     selection_slots: int = 2000
-    """slots per held-out evaluation of the recipe's best-weights selection (``eval_slots``; docs/MODEL.md L20)"""
+    """slots per held-out evaluation of the recipe's best-weights selection (``eval_slots``; docs/MODEL.md#selected-weights)"""
     eval_slots: int = 2000
     """slots per evaluation run (Figs. 8, 9)"""
     eval_seed: int = 1000

@@ -19,7 +19,7 @@ predictor can do with the model known.
   predicted (active, silent), decisions prob > 0.5, as in the paper.
 
 * the MSE under both readings of "the true activation probabilities"
-  (docs/MODEL.md, row P2): against P(w_d(t) = 1 | S(t-1)), eq. (activation_t_1)
+  (docs/MODEL.md#mse-reference): against P(w_d(t) = 1 | S(t-1)), eq. (activation_t_1)
   at the true previous state (the reading under which the paper's 0.5 % holds),
   and against P(w_d(t) = 1 | S(t)), eq. (activation_Prop) at the true state.
 
@@ -103,12 +103,13 @@ def dqn_test_seconds(profile: Profile, run_dir: Path) -> float:
     from policies import make_policy
 
     pol = make_policy(str(run_dir))
-    world = build_world(agent_cache.scenario_for(profile), profile.eval_seed)
-    simulate(world, pol, profile.horizon, seed=profile.eval_seed, predictor=pol.predictor)  # warm-up
+    sc = agent_cache.scenario_for(profile)
+    simulate(build_world(sc, profile.eval_seed), pol, profile.horizon, predictor=pol.predictor)  # warm-up
     times = []
     for i in range(profile.dqn_test_episodes):
+        world = build_world(sc, profile.eval_seed + i)
         t0 = time.perf_counter()
-        simulate(world, pol, profile.horizon, seed=profile.eval_seed + i, predictor=pol.predictor)
+        simulate(world, pol, profile.horizon, predictor=pol.predictor)
         times.append(time.perf_counter() - t0)
     return float(np.median(times))
 

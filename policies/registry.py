@@ -8,10 +8,8 @@ torch only when a run folder is asked for); a user's own class joins with
 by its import path ``module:Class`` (importable, or a module file in the
 current folder), which works on the command line and in sweeps. A spec is a name, optionally
 ``@predictor``, a trained DQN run folder, or ``sb3:MODEL.zip`` (a
-Stable-Baselines3 model trained on the Gymnasium environment). The simulation core takes specs
-too (``desim_uav.simulation.simulate(sc, "greedy@fa")``): it finds
-:func:`resolve_policy` through the ``desim_uav.policy_specs`` entry point of
-``setup.cfg``, so the core never imports this package.
+Stable-Baselines3 model trained on the Gymnasium environment). The simulation core takes policy
+objects only; :mod:`analysis.resolve` turns specs into them (``analysis.simulate(sc, "greedy@fa")``).
 
 Which predictor feeds a policy: the spec's ``@predictor``, else the caller's
 ``predictor`` (``--predictor``), else the policy's own default (its

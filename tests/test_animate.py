@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from analysis import simulate
 from analysis.animation import RunFrames, animation_figure, frame_slots, write_gif
 from desim_cli.main import main
 from desim_uav.errors import DesimError
 from desim_uav.recorder import load_trace
-from desim_uav.simulation import simulate
 from policies import make_policy
 
 

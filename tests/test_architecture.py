@@ -49,3 +49,61 @@ def test_an_upward_import_breaks_the_layers(tmp_path):
     res = _lint(tmp_path, cfg, env)
     assert res.returncode != 0
     assert "low.core -> high.top" in res.stdout
+
+
+def test_the_core_resolves_no_name_through_the_upper_packages():
+    """desim_uav reaches the upper packages neither by import (import-linter, above) nor at run time: no entry
+    point lookup, no import_module or __import__ at all."""
+    hits = []
+    for path in (ROOT / "desim_uav").rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        for word in ("entry_points", "import_module", "__import__", "importlib"):
+            if word in text:
+                hits.append(f"{path.relative_to(ROOT)}: {word}")
+    assert not hits, hits
+    cfg = (ROOT / "setup.cfg").read_text(encoding="utf-8")
+    assert "desim_uav.policy_specs" not in cfg
+    layers = cfg.split("[importlinter:contract:layers]")[1].split("[")[0]
+    assert "desim_cli | benchmarks" in layers, "benchmarks left the top layer"
+
+
+def test_the_core_refuses_names_and_points_at_the_resolver():
+    from desim_uav.errors import DesimError
+    from desim_uav.scenario import preset
+    from desim_uav.simulation import simulate
+    from desim_uav.world import build_world
+    from policies import make_policy
+
+    with pytest.raises(DesimError, match="built World.*analysis.simulate"):
+        simulate(preset("paper"), make_policy("random"), 5)
+    with pytest.raises(DesimError, match="policy object.*analysis.simulate"):
+        simulate(build_world(preset("paper")), "greedy@fa", 5)
+    with pytest.raises(DesimError, match="takes a Scenario.*load_scenario"):
+        build_world("paper")
+
+
+def test_one_simulate_command_converts_its_scenario_once_and_builds_one_world(monkeypatch, tmp_path):
+    """From the command line to the recorder: one preset lookup or file read, one world."""
+    from desim_cli.main import main
+    from desim_uav import world as world_mod
+    from desim_uav.scenario import toml_io
+
+    counts = {"preset": 0, "file": 0, "world": 0}
+
+    def counted(key, fn):
+        def wrapper(*a, **k):
+            counts[key] += 1
+            return fn(*a, **k)
+        return wrapper
+
+    monkeypatch.setattr(toml_io, "preset", counted("preset", toml_io.preset))
+    monkeypatch.setattr(toml_io, "load_toml", counted("file", toml_io.load_toml))
+    init = world_mod.World.__init__
+    monkeypatch.setattr(world_mod.World, "__init__", counted("world", init))
+    assert main(["simulate", "-s", "paper", "-p", "greedy@fa", "-n", "50", "--no-progress"]) == 0
+    assert counts == {"preset": 1, "file": 0, "world": 1}
+    path = tmp_path / "case.toml"
+    path.write_text('base = "paper"\n[uav]\ncount = 3\n')
+    counts.update(preset=0, world=0)
+    assert main(["simulate", "-s", str(path), "-p", "random", "-n", "50", "--no-progress"]) == 0
+    assert counts["file"] == 1 and counts["world"] == 1

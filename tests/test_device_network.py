@@ -8,9 +8,9 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("gymnasium")
 
+from analysis import simulate  # noqa: E402
 from desim_uav.errors import DesimError  # noqa: E402
 from desim_uav.scenario import load_scenario  # noqa: E402
-from desim_uav.simulation import simulate  # noqa: E402
 from policies.dqn import checkpoint  # noqa: E402
 from policies.dqn.agent import DqnPolicy  # noqa: E402
 from policies.dqn.config import DqnConfig  # noqa: E402
@@ -304,7 +304,7 @@ def test_env_reward_parts_sum_to_the_reward(tmp_path):
             parts = info["reward_parts"]
             assert parts.shape == (env.core.n_devices + 1,)
             assert parts.sum() == pytest.approx(reward, rel=1e-9, abs=1e-9)
-            # R(t)'s weighted share sits with the scheduled silent devices and the idle UAVs (MODEL L23)
+            # R(t)'s weighted share sits with the scheduled silent devices and the idle UAVs (docs/MODEL.md#reward-decomposition)
             aoi, delivered, powers, taken, resources = env.core.sim.last_slot_devices()
             regret = info["regret"]
             omega = resources - len(delivered)

@@ -14,8 +14,10 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("gymnasium")
 
+from analysis import simulate  # noqa: E402
 from desim_uav.errors import DesimError  # noqa: E402
-from desim_uav.simulation import policy_context, simulate  # noqa: E402
+from desim_uav.scenario import preset  # noqa: E402
+from desim_uav.simulation import policy_context  # noqa: E402
 from desim_uav.world import build_world  # noqa: E402
 from policies import make_policy  # noqa: E402
 from policies.dqn import checkpoint  # noqa: E402
@@ -152,7 +154,7 @@ def test_nan_reward_stops_training_and_names_the_step(tmp_path, monkeypatch):
 def test_policy_refuses_another_problem_size(tmp_path):
     train("paper", "fa", tiny_cfg(), tmp_path / "run")
     p = DqnPolicy.load(tmp_path / "run")
-    world = build_world("dense")
+    world = build_world(preset("dense"))
     with pytest.raises(DesimError, match="trained for a state of 40 inputs"):
         p.reset(0, policy_context(world))
 

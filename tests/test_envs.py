@@ -9,10 +9,10 @@ gymnasium = pytest.importorskip("gymnasium")
 pytest.importorskip("pettingzoo")
 
 import desim_uav.envs  # noqa: E402,F401  (registers the id)
+from analysis import simulate  # noqa: E402
 from desim_uav.envs import UavAoIEnv, UavAoIParallelEnv  # noqa: E402
 from desim_uav.envs.features import decode, encode_action, n_actions  # noqa: E402
 from desim_uav.scenario import preset  # noqa: E402
-from desim_uav.simulation import simulate  # noqa: E402
 from policies import make_policy  # noqa: E402
 
 
@@ -215,7 +215,7 @@ def test_state_and_mask_follow_the_table_of_features_py():
     assert away_seen > 0
 
 
-# -- the mid-slot state: earlier UAVs at their post-move cells (features.py, docs/MODEL.md L1) ----
+# -- the mid-slot state: earlier UAVs at their post-move cells (features.py, docs/MODEL.md#action-space) ----
 
 def _positions(x, d, u):
     return x[2 * d : 2 * d + 2 * u].reshape(u, 2)

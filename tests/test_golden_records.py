@@ -13,8 +13,8 @@ import hashlib
 import numpy as np
 import pytest
 
+from analysis import simulate
 from desim_uav.scenario import preset
-from desim_uav.simulation import simulate
 
 GOLDEN = [
     ("greedy", "paper", {}, "89ead0488c003fd8", 1.6829221100000002e-06),

@@ -13,6 +13,7 @@ import pytest
 import simpy
 from scipy import stats
 
+from analysis import simulate
 from analysis.confidence import t_interval
 from analysis.theory import device_activity_probability, event_on_probability
 from desim_cli.main import main
@@ -28,7 +29,6 @@ from desim_uav.model.traffic import activation_probability, stationary_on
 from desim_uav.prediction.synthetic import sample_activity
 from desim_uav.processes.event_chain import EventChain
 from desim_uav.scenario import preset
-from desim_uav.simulation import simulate
 from desim_uav.streams import stream
 from policies import make_policy
 from tests.test_scenario import errors_of

@@ -68,8 +68,8 @@ def test_shaping_changes_the_learner_rewards_only(tmp_path):
 def test_demonstrator_steps_reproduce_greedys_run_through_the_adapter():
     """Every step taken from the demonstrator (unmasked) gives exactly simulate()'s greedy record (paper, U = 2)."""
     pytest.importorskip("gymnasium")
+    from analysis import simulate
     from desim_uav.envs import UavAoIEnv
-    from desim_uav.simulation import simulate
     from policies.dqn.demo import Demonstrator
     from policies.registry import make_policy
 
@@ -127,8 +127,8 @@ EVAL = {"total_timesteps": 1200, "horizon": 40, "update.learning_starts": 200, "
 def test_eval_runs_keep_the_best_weights_and_act_with_them(tmp_path):
     import csv
 
+    from analysis import simulate
     from desim_uav.metrics import summarize
-    from desim_uav.simulation import simulate
     from policies.dqn import checkpoint
     from policies.dqn.agent import DqnPolicy
     from policies.dqn.selection import EVAL_SEED

@@ -21,10 +21,10 @@ pytest.importorskip("gymnasium")
 
 import numpy as np  # noqa: E402
 
+from analysis import simulate  # noqa: E402
 from desim_uav.lockstep import simulate_many  # noqa: E402
 from desim_uav.metrics import summarize  # noqa: E402
 from desim_uav.scenario import preset  # noqa: E402
-from desim_uav.simulation import simulate  # noqa: E402
 from policies import make_policy  # noqa: E402
 from policies.dqn.config import DqnConfig  # noqa: E402
 from policies.dqn.train import train  # noqa: E402

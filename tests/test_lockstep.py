@@ -8,11 +8,13 @@ import pytest
 pytest.importorskip("torch")
 pytest.importorskip("gymnasium")
 
+from analysis import simulate  # noqa: E402
 from analysis.experiment import run_replications  # noqa: E402
 from desim_uav import lockstep  # noqa: E402
 from desim_uav.lockstep import batches, simulate_many  # noqa: E402
 from desim_uav.scenario import preset  # noqa: E402
-from desim_uav.simulation import Simulation, simulate  # noqa: E402
+from desim_uav.simulation import Simulation, policy_context  # noqa: E402
+from desim_uav.world import build_world  # noqa: E402
 from policies.dqn.agent import DqnPolicy  # noqa: E402
 from policies.dqn.config import DqnConfig  # noqa: E402
 from policies.dqn.train import train  # noqa: E402
@@ -57,15 +59,16 @@ def test_a_replications_record_does_not_depend_on_the_batch_it_runs_in(tmp_path)
     train("paper", "fa", DqnConfig.from_recipe("tuned", total_timesteps=3000, eval=None), tmp_path / "run")
     agent = DqnPolicy.load(tmp_path / "run")
     seeds = list(range(1000, 1010))
-    ten = simulate_many("paper", agent, 2000, seeds)
-    threes = [r for i in range(0, 10, 3) for r in simulate_many("paper", agent, 2000, seeds[i:i + 3])]
+    ten = simulate_many(preset("paper"), agent, 2000, seeds)
+    threes = [r for i in range(0, 10, 3) for r in simulate_many(preset("paper"), agent, 2000, seeds[i:i + 3])]
     assert all(_same(a, b) for a, b in zip(ten, threes, strict=True))
     assert all(_same(a, simulate("paper", agent, 2000, seed=s)) for a, s in zip(ten[:3], seeds[:3], strict=True))
 
 
 def test_a_batch_of_observations_gets_the_actions_of_each_alone(agent):
     sc = preset("paper").override(SMALL)
-    sims = [Simulation(sc, make_policy("random"), 50, seed=s) for s in (1, 2, 3, 4)]
+    sims = [Simulation(build_world(sc, s), make_policy("random"), 50) for s in (1, 2, 3, 4)]
+    agent.reset(seed=1, context=policy_context(sims[0].world))  # whatever ran before on this worker
     observations = [sim.start() for sim in sims]
     for _ in range(20):  # drive the worlds apart with random actions, then compare at each slot
         together = agent.predict_batch(observations)

@@ -21,6 +21,7 @@ import math
 import numpy as np
 import pytest
 
+from analysis import simulate
 from analysis.confidence import control_variate_interval, t_interval
 from analysis.markov_exact import aoi_tail, device_aoi, exact_aoi, tdma_periods
 from analysis.theory import (
@@ -32,7 +33,6 @@ from desim_uav.errors import DesimError
 from desim_uav.metrics import summarize
 from desim_uav.prediction.joint import JointChain
 from desim_uav.scenario import preset
-from desim_uav.simulation import simulate
 from desim_uav.world import build_world
 from policies import make_policy
 from policies.tdma import split_by_angle

@@ -7,15 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from analysis import simulate
 from analysis.confidence import t_interval
 from analysis.mdp import OptimalPolicy, discounted_return, horizon_for, solve
 from desim_uav.errors import DesimError
 from desim_uav.metrics import series
-from desim_uav.simulation import simulate
+from desim_uav.scenario import load_scenario
 from desim_uav.world import build_world
 from policies import make_policy
 
-SMALL = str(Path(__file__).resolve().parents[1] / "scenarios" / "mdp_small.toml")
+SMALL = load_scenario(str(Path(__file__).resolve().parents[1] / "scenarios" / "mdp_small.toml"))
 GAMMA = 0.95
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from desim_uav.simulation import simulate
+from analysis import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = [sys.executable, "-m", "desim_cli.main"]
@@ -24,6 +24,16 @@ def readme_policy() -> str:
     text = (ROOT / "README.md").read_text()
     section = text[text.index("### Writing a policy"):]
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+
+
+def test_the_readme_python_example_runs_as_written(capsys):
+    """The README's "From Python" block: a spec through analysis.simulate, the record summarised."""
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"```python\n(.*?)```", text[text.index("From Python:"):], re.S).group(1)
+    scope: dict = {}
+    exec(compile(block, "README.md", "exec"), scope)
+    assert scope["rec"].meta["predictor"] == "bayes" and scope["rec"].meta["policy"] == "greedy"
+    assert "ergodic_age" in capsys.readouterr().out
 
 
 def test_the_readme_policy_runs_as_written():

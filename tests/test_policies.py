@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from analysis import simulate
 from desim_uav.errors import DesimError
 from desim_uav.observation import Observation
 from desim_uav.scenario import preset
-from desim_uav.simulation import policy_context, simulate
+from desim_uav.simulation import policy_context
 from desim_uav.world import build_world
 from policies import Policy, make_policy, policy_names, register
 from policies.base import move_toward, moves_toward
@@ -83,7 +84,7 @@ def obs_for(world, t=0, aoi=None, prob=None, active=None):
 
 @pytest.mark.parametrize("name", ["random", "tdma", "greedy", "genie"])
 def test_predict_convention(name):
-    world = build_world("paper")
+    world = build_world(preset("paper"))
     p = make_policy(name)
     p.reset(seed=0, context=policy_context(world))
     action, state = p.predict(obs_for(world, active=np.ones(world.n_devices, bool)), state="s")
@@ -106,7 +107,7 @@ def test_only_privileged_policies_see_the_truth():
     class PrivSpy(Spy):
         privileged = True
 
-    world = build_world("paper")
+    world = build_world(preset("paper"))
     truth = np.ones(world.n_devices, bool)
     for cls in (Spy, PrivSpy):
         p = cls()
@@ -167,7 +168,7 @@ def test_moves_toward_is_move_toward_for_every_pair_of_cells():
 
 
 def test_greedy_picks_largest_expected_aoi_reduction():
-    world = build_world("paper")
+    world = build_world(preset("paper"))
     p = make_policy("greedy")
     p.reset(0, policy_context(world))
     aoi = np.arange(1, 11)
@@ -271,7 +272,7 @@ def test_greedy_with_many_uavs_finds_the_cheapest_matching():
 
 
 def test_greedy_ties_go_to_the_lower_index():
-    world = build_world("paper")
+    world = build_world(preset("paper"))
     p = make_policy("greedy")
     p.reset(0, policy_context(world))
     action, _ = p.predict(obs_for(world, aoi=np.full(10, 3), prob=np.full(10, 0.5)))

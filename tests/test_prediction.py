@@ -175,7 +175,7 @@ def test_exact_filter_is_calibrated():
     ("paper", "previous", True), ("paper", "current", False), ("paper-slow", "current", True),
 ])
 def test_fa_mse_below_half_percent_after_a_dozen_slots(preset, reading, claim_holds):
-    """Fig. 4a's claim for D = 7 and 10 (docs/MODEL.md, row P2): on `paper` it holds against
+    """Fig. 4a's claim for D = 7 and 10 (docs/MODEL.md#mse-reference): on `paper` it holds against
     P(w(t) | S(t-1)), while against P(w(t) | S(t)) the unforeseeable flips leave a floor of about 5 %;
     only the slow events of `paper-slow` meet it under that reading."""
     from desim_uav.prediction.kpi import truth_given_current_state, truth_given_previous_state

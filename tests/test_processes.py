@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import simpy
 
+from analysis import simulate
 from desim_uav.errors import PolicyError
 from desim_uav.processes.boundary import BoundaryTimeout
 from desim_uav.processes.event_chain import EventChain
 from desim_uav.scenario import preset
-from desim_uav.simulation import simulate
 from policies import make_policy
 from policies.base import Policy, move_toward
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from analysis import simulate
 from desim_cli.main import main
 from desim_uav.scenario import preset
-from desim_uav.simulation import simulate
 from policies import make_policy, policy_names
 
 

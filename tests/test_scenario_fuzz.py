@@ -173,7 +173,7 @@ def _cheap(sc: Scenario) -> bool:
 
 def _run_small(sc: Scenario) -> None:
     """A small accepted scenario builds its world and simulates a few slots without exception or warning."""
-    from desim_uav.simulation import simulate
+    from analysis import simulate
     from desim_uav.world import build_world
 
     with warnings.catch_warnings():

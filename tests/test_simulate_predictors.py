@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from analysis import simulate
 from analysis.confidence import t_interval
 from desim_uav.metrics import summarize
 from desim_uav.prediction.forward import predict
 from desim_uav.prediction.joint import JointChain
-from desim_uav.simulation import simulate
 from policies import make_policy
 
 

@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from analysis import simulate
 from analysis.confidence import t_interval
 from analysis.theory import (
     aoi_lower_bound,
@@ -28,7 +29,6 @@ from analysis.theory import (
 from desim_uav.metrics import summarize
 from desim_uav.model.energy import slot_costs
 from desim_uav.scenario import preset
-from desim_uav.simulation import simulate
 from desim_uav.world import build_world
 from policies import make_policy
 from policies.base import Policy

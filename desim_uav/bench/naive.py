@@ -25,8 +25,6 @@ long runs).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import simpy
 
@@ -34,7 +32,7 @@ from desim_uav.model.grid import MOVES, path_to_nearest_depot, valid_move_mask
 from desim_uav.recorder import RunRecord
 from desim_uav.simulation import record_meta
 from desim_uav.streams import stream
-from desim_uav.world import World, build_world
+from desim_uav.world import World
 
 SERVICE, TRANSIT, CHARGING = 0, 1, 2
 
@@ -42,11 +40,9 @@ SERVICE, TRANSIT, CHARGING = 0, 1, 2
 class NaiveModel:
     """One replication of the naive model; :meth:`run` returns a :class:`RunRecord`."""
 
-    def __init__(self, world: Any, policy, slots: int, *, seed: int | None = None):
+    def __init__(self, world: World, policy, slots: int):
         from desim_uav.simulation import policy_context
 
-        if not isinstance(world, World) or (seed is not None and seed != world.seed):
-            world = build_world(world.scenario if isinstance(world, World) else world, seed)
         self.world = w = world
         sc = w.scenario
         self.slots = int(slots)
@@ -245,6 +241,6 @@ class NaiveModel:
         a["active_count"][t] = n_active
 
 
-def simulate_naive(scenario: Any, policy, slots: int, *, seed: int | None = None) -> RunRecord:
-    """Run the naive model (see the module docstring) and return its record."""
-    return NaiveModel(scenario, policy, slots, seed=seed).run()
+def simulate_naive(world: World, policy, slots: int) -> RunRecord:
+    """Run the naive model (see the module docstring) on a built world and return its record."""
+    return NaiveModel(world, policy, slots).run()

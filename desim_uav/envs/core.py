@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from desim_uav.envs.features import (
@@ -19,7 +17,7 @@ from desim_uav.model.reward import (
     regret_shares,
     regret_weight,
 )
-from desim_uav.scenario import load_scenario
+from desim_uav.scenario import Scenario
 from desim_uav.simulation import Simulation
 from desim_uav.world import build_world
 
@@ -65,9 +63,10 @@ class EnvView:
 class EnvCore:
     """One episode at a time of the SimPy model, driven slot by slot."""
 
-    def __init__(self, scenario: Any, predictor: str | None, horizon: int | None, reward_parts: bool = False):
-        self.scenario = load_scenario(scenario)
-        sc = self.scenario
+    def __init__(self, scenario: Scenario, predictor: str | None, horizon: int | None, reward_parts: bool = False):
+        if not isinstance(scenario, Scenario):
+            raise TypeError(f"EnvCore takes a Scenario (load_scenario), not {type(scenario).__name__}")
+        self.scenario = sc = scenario
         self.predictor = predictor or sc.observation.predictor
         self.horizon = int(horizon or sc.sim.slots)
         world = build_world(sc)
@@ -112,7 +111,7 @@ class EnvCore:
         return reward, info
 
     def reward_parts(self, regret: int) -> np.ndarray:
-        """r(t) split into D + 1 terms that sum to it (eq. (reward_function); docs/MODEL.md L23): for
+        """r(t) split into D + 1 terms that sum to it (eq. (reward_function); docs/MODEL.md#reward-decomposition): for
         each device d, -(A_d(t) + zeta1 P_d(t)) / D (P_d in the reward's power unit, 0 if d did not
         send) minus the weighted share of R(t) its own resource carries if it was scheduled and silent;
         last, the idle resources' share (``model.reward.regret_shares``)."""
@@ -134,7 +133,7 @@ class EnvCore:
         """The state for UAV ``turn`` (None: the global view); the slot's shared part is cached.
 
         ``taken`` and ``moves``: the devices and the moves UAVs 0..turn-1 chose this slot; the
-        state shows those UAVs at their post-move cells (features.py, docs/MODEL.md L1).
+        state shows those UAVs at their post-move cells (features.py, docs/MODEL.md#action-space).
         """
         key = (id(self.sim), self.obs.t, self.done)
         if self._shared_key != key:

@@ -18,7 +18,7 @@ move ``a % 5`` (0 hover, 1 north, 2 south, 3 east, 4 west). A slot takes U
 such actions, one per UAV in turn, so the action space grows as 5 (D + 1)
 instead of (5 (D + 1))^U.
 
-Inside a slot (docs/MODEL.md L1), the state UAV u > 0 decides in shows UAVs
+Inside a slot (docs/MODEL.md#action-space), the state UAV u > 0 decides in shows UAVs
 0..u-1 at the cells their chosen moves take them to, by the simulator's rules
 (:func:`desim_uav.model.grid.apply_move`: a move off the grid hovers; a UAV
 away does not move), and the devices they took; the later UAVs are still at

@@ -31,6 +31,7 @@ from gymnasium import spaces
 from desim_uav.envs.core import EnvCore, EnvView
 from desim_uav.envs.features import StateLayout, decode, n_actions
 from desim_uav.envs.render import RENDER_MODES, Window, check_render_mode
+from desim_uav.scenario import load_scenario
 
 
 class UavAoIEnv(gym.Env):
@@ -61,7 +62,7 @@ class UavAoIEnv(gym.Env):
                  render_mode: str | None = None, reward_parts: bool = False):
         self.render_mode = check_render_mode(render_mode)
         self._window = Window(self.metadata["render_fps"]) if self.render_mode == "human" else None
-        self.core = EnvCore(scenario, predictor, horizon, reward_parts)
+        self.core = EnvCore(load_scenario(scenario), predictor, horizon, reward_parts)
         self.view = EnvView(self.core)
         d, u = self.core.n_devices, self.core.n_uavs
         self.action_space = spaces.Discrete(n_actions(d))

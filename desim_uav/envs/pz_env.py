@@ -11,6 +11,7 @@ from pettingzoo import ParallelEnv
 from desim_uav.envs.core import EnvCore
 from desim_uav.envs.features import StateLayout, decode, n_actions
 from desim_uav.envs.render import RENDER_MODES, Window, check_render_mode
+from desim_uav.scenario import load_scenario
 
 
 class UavAoIParallelEnv(ParallelEnv):
@@ -32,7 +33,7 @@ class UavAoIParallelEnv(ParallelEnv):
                  render_mode: str | None = None):
         self.render_mode = check_render_mode(render_mode)
         self._window = Window(self.metadata["render_fps"]) if self.render_mode == "human" else None
-        self.core = EnvCore(scenario, predictor, horizon)
+        self.core = EnvCore(load_scenario(scenario), predictor, horizon)
         d, u = self.core.n_devices, self.core.n_uavs
         self.possible_agents = [f"uav_{i}" for i in range(u)]
         self.agents: list[str] = []

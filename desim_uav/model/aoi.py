@@ -21,7 +21,7 @@ def regret(scheduled, active, resources: int | None = None) -> int:
 
     eta_t counts active devices left unserved. omega_t counts the resources
     that carried no packet: with ``resources`` (the U UAVs, ``reward.idle_regret
-    = true``, docs/MODEL.md row 10) every resource not given to an active
+    = true``, docs/MODEL.md#idle-regret) every resource not given to an active
     device, idle ones included; without it, only resources given to silent
     devices. ``scheduled`` and ``active`` are (D,) booleans.
     """

@@ -9,7 +9,7 @@ def power_in_reward_unit(power_w: float, unit: str, reference_w: float) -> float
     """P_d expressed in ``reward.power_unit``: W, nW, or normalized by ``reference_w``.
 
     In watts P_d is about 1e-11 to 1e-9, which would make zeta_1 = 25
-    meaningless (docs/MODEL.md row 3), hence the explicit unit.
+    meaningless (docs/MODEL.md#power-unit), hence the explicit unit.
     """
     if unit == "normalized":
         return power_w / reference_w
@@ -34,7 +34,7 @@ def regret_shares(regret: int, taken: list[int], delivered: list[int], resources
     ``reward.idle_regret``, else the number of scheduled devices) and R(t) = min(omega_t, eta_t), so
     each wasted resource carries R(t) / omega_t. Returns the scheduled devices that were silent
     (one wasted resource each), that share, and the idle resources' total share; the shares sum to
-    R(t) (docs/MODEL.md L23).
+    R(t) (docs/MODEL.md#reward-decomposition).
     """
     if not regret:
         return [], 0.0, 0.0
@@ -46,5 +46,5 @@ def regret_shares(regret: int, taken: list[int], delivered: list[int], resources
 
 def regret_weight(zeta2: float, per_device: bool, n_devices: int) -> float:
     """The weight of R(t) in r(t): zeta2 / D with ``reward.regret_per_device`` (R(t) averaged over the
-    devices as A_d and P_d are, docs/MODEL.md row 3b), else zeta2 as eq. (reward_function) prints it."""
+    devices as A_d and P_d are, docs/MODEL.md#regret-weight), else zeta2 as eq. (reward_function) prints it."""
     return zeta2 / n_devices if per_device else zeta2

@@ -2,7 +2,7 @@
 
 The paper scores the FA's probability Y~_d against "the true activation
 probabilities Y_d" without saying at which state Y_d is evaluated. Both
-readings are computed (docs/MODEL.md, row P2):
+readings are computed (docs/MODEL.md#mse-reference):
 
 ``mse_vs_current_state``
     against P(w_d(t) = 1 | S(t)), eq. (activation_Prop) at the true S(t). No

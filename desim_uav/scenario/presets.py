@@ -9,7 +9,7 @@
     active (its confusion counts: 50 of 100), 94.4 % Bayes-optimal accuracy
     (94 %), the FA's MSE against P(w(t) = 1 | S(t - 1)) below 0.5 % from
     slot 1 on, and it leaves room to learn: serving every active device
-    every slot ages 0.62x random walk (docs/MODEL.md, row 11).
+    every slot ages 0.62x random walk (docs/MODEL.md#paper-traffic).
 ``paper-slow``
     The same network with slowly switching events (eps ~ 0.004-0.008,
     stationary on-probabilities 1/3, 1/2, 2/3) and p_dk ~ U(0.8, 1) on the

@@ -92,7 +92,7 @@ class Update:
     gradient step down to 0 at the last, so the weights settle instead of jittering at the end"""
     gamma: float = 0.99
     """discount factor per slot (Table I): a slot is U environment steps, one per UAV; the steps
-    inside a slot are not discounted, the step that completes the slot is (docs/MODEL.md L1)"""
+    inside a slot are not discounted, the step that completes the slot is (docs/MODEL.md#action-space)"""
     buffer_size: int = 100_000
     """replay memory (Table I)"""
     batch_size: int = 64
@@ -151,10 +151,10 @@ class DeviceNetwork:
     width: int = 64
     """width of every layer"""
     move_features: bool = False
-    """add a term in each (device, move) pair's post-move distances (docs/MODEL.md L18)"""
+    """add a term in each (device, move) pair's post-move distances (docs/MODEL.md#move-features)"""
     decompose: bool = False
     """Q as a sum of one part per term of r(t), each trained on its own term (reward decomposition;
-    docs/MODEL.md L23)"""
+    docs/MODEL.md#reward-decomposition)"""
 
     def problems(self, path: str) -> list[str]:
         e: list[str] = []
@@ -213,7 +213,7 @@ def _start_end(path: str, g) -> list[str]:
 class Demonstrations:
     """The first ``steps`` steps acted by the demonstrator (fed by the trainer's predictor), kept in the replay
     memory for the whole run, and a large-margin loss pulling Q's greedy action toward theirs (DQfD;
-    policies/dqn/demo.py, docs/MODEL.md L22; not in the paper)."""
+    policies/dqn/demo.py, docs/MODEL.md#demonstrations; not in the paper)."""
 
     policy: str = "greedy"
     """the demonstrator (greedy-AoI)"""
@@ -236,7 +236,7 @@ class Demonstrations:
 @dataclass(frozen=True)
 class HeldOut:
     """Held-out evaluations of the greedy policy; the best weights go to best.pt and the run acts with them
-    (policies/dqn/selection.py, docs/MODEL.md L20; not in the paper)."""
+    (policies/dqn/selection.py, docs/MODEL.md#selected-weights; not in the paper)."""
 
     every: int = 5_000
     """steps between evaluations"""
@@ -439,6 +439,23 @@ def _close(key: str, names) -> str:
     return f" (did you mean {near[0]!r}?)" if near else ""
 
 
+def parse_settings(items: list[str]) -> dict:
+    """``["update.learning_rate=1e-3", "network.hidden=64,128", "eval=none"]`` ->
+    ``{"update.learning_rate": 0.001, "network.hidden": [64, 128], "eval": None}``."""
+    out = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        key = key.strip()
+        if not eq or not key:
+            raise DesimError(f"--set {item!r}: expected PATH=VALUE, e.g. --set update.learning_rate=1e-3")
+        try:
+            value = json.loads(f"[{text}]") if key.rpartition(".")[2] == "hidden" else json.loads(text)
+        except ValueError:
+            value = None if text.strip() == "none" else text  # a bare word such as linear; none: a group off
+        out[key] = value
+    return out
+
+
 def setting_paths() -> list[str]:
     """Every setting's path, for help texts and did-you-mean."""
     top = [f.name for f in fields(DqnConfig) if f.name not in _VARIANTS]
@@ -452,7 +469,7 @@ def setting_paths() -> list[str]:
 
 #: Named starting points (``desim-uav train --recipe``; ``tuned`` when none is given); explicit
 #: settings override them. 'table1' is the paper's Table I, literally (the defaults).
-#: 'tuned' is what learns on our model (docs/MODEL.md L14-L15, L18, L20, L23, L24): rewards scaled by 0.01
+#: 'tuned' is what learns on our model (docs/MODEL.md#q-network, #recipes, #move-features, #selected-weights, #reward-decomposition, #lr-schedule): rewards scaled by 0.01
 #: (the optimal policy is unchanged; Q of order 1 instead of 10^3 under MSE), gamma 0.9 per slot, the
 #: per-device network with 'nobody' scored by the same head, the post-move distances, and Q decomposed
 #: into one part per term of r(t), CleanRL's per-step epsilon over the first 30 % of the steps, an update
@@ -469,7 +486,7 @@ RECIPES: dict[str, dict[str, Any]] = {
     },
 }
 #: 'dqfd': 'tuned' plus shaping c = 10 (= 1/(1 - gamma) per slot), and 20k steps of greedy-AoI
-#: demonstrations with margin 0.1, then epsilon 0.05 (docs/MODEL.md L17-L22). Not the paper's
+#: demonstrations with margin 0.1, then epsilon 0.05 (docs/MODEL.md#reward-shaping, #move-features, #selected-weights, #demonstrations). Not the paper's
 #: method: the learner starts from greedy's schedule.
 RECIPES["dqfd"] = {
     **RECIPES["tuned"],

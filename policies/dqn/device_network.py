@@ -33,7 +33,7 @@ With ``decomposed`` (``network.decompose``, reward decomposition) the head
 gives 15 values per row instead of 5, and Q is a sum of D + 1 parts, one per
 term of r(t): device d's term -(A_d + zeta1 P_d)/D less the weighted share of R(t) that
 its own resource carries when it was scheduled silent, then the idle resources' share of
-R(t) (``desim_uav.model.reward.regret_shares``, docs/MODEL.md L23):
+R(t) (``desim_uav.model.reward.regret_shares``, docs/MODEL.md#reward-decomposition):
 
     Q_d(s, (d', m)) = serve_d(m) if d' = d, else skip_d(m)      (device d's part)
     Q_R(s, (d', m)) = glob_d'(m)                                 (the idle part; d' may be nobody)

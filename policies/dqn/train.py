@@ -6,7 +6,7 @@ FA-DRL, Bayes-DRL, LSTM-DRL or genie-DRL), one UAV's (device, move) per
 environment step, and the reward of eq. (reward_function), paid on the step
 that completes the slot. Discounting is per slot: a transition between two
 UAVs of the same slot has discount 1, the one that completes the slot gamma
-(the paper's MDP has one step per slot; docs/MODEL.md L1).
+(the paper's MDP has one step per slot; docs/MODEL.md#action-space).
 
 :func:`train` reads as Algorithm 1: set up (:class:`Run`), resume or start, then
 per step :meth:`Run.act`, :meth:`Run.store`, :meth:`Run.learn`, and at each

@@ -35,6 +35,7 @@ from desim_uav.metrics import summarize
 from desim_uav.model.reward import power_in_reward_unit
 from desim_uav.scenario import load_scenario
 from desim_uav.simulation import simulate
+from desim_uav.world import build_world
 from policies.dqn.agent import DqnPolicy
 from policies.dqn.config import DqnConfig
 from policies.dqn.train import train
@@ -116,7 +117,7 @@ def tune(
     def evaluate(i: int, eval_seed: int) -> tuple[float, dict]:
         z1, z2 = grid[i]
         sc_i = sc.override({"reward.zeta1": z1, "reward.zeta2": z2})
-        rec = simulate(sc_i, agent(i), slots=eval_slots, seed=eval_seed, predictor=predictor)
+        rec = simulate(build_world(sc_i, eval_seed), agent(i), slots=eval_slots, predictor=predictor)
         s = summarize(rec)
         return r_dqn(s, rec.meta), s
 
