@@ -73,7 +73,7 @@ def simulate_many(
         actions = policy.predict_batch([observations[i] for i in live])
         for i, action in zip(live, actions, strict=True):
             sims[i].act(action)
-            observations[i] = sims[i].controller.obs
+            observations[i] = sims[i].observation
         live = [i for i in live if not sims[i].done]
         t += 1
         if progress is not None and ((t & 1023) == 0 or not live):

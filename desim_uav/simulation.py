@@ -22,7 +22,7 @@ from desim_uav.errors import DesimError
 from desim_uav.observation import Observation, PolicyContext
 from desim_uav.policy import Policy
 from desim_uav.prediction import Predictor, make_predictor
-from desim_uav.processes.controller import Controller
+from desim_uav.processes.controller import Controller, SlotRules
 from desim_uav.processes.event_chain import EventChain
 from desim_uav.processes.traffic import DeviceTraffic
 from desim_uav.processes.uav import Uav
@@ -165,7 +165,8 @@ class Simulation:
             self.slots, world.n_devices, world.n_uavs, world.n_events, full
         )
         self.record.meta.update(record_meta(world, policy, self.predictor))
-        self.controller = Controller(self)
+        self.controller = Controller(self.env, SlotRules.of(sc), world, self.uavs, self.traffic, policy,
+                                     self.predictor, self.record, progress)
         self._stepped = None
 
     def run(self) -> RunRecord:
@@ -183,20 +184,21 @@ class Simulation:
         """
         self._stepped = self.env.process(self.controller.run_stepped(self.slots))
         self._advance()
-        return self.controller.obs
+        return self.controller.observation
+
+    @property
+    def observation(self) -> Observation:
+        """The current decision point's observation."""
+        return self.controller.observation
 
     def act(self, action) -> tuple[float, float, int]:
         """Apply the (U, 2) ``action`` to the current slot and advance to the next decision point.
 
         Returns the slot's (mean AoI, mean power in W, regret R(t)).
         """
-        ev = self.controller.pending
-        if ev is None:
-            raise RuntimeError("no decision is pending: call start() first, or the run is over")
-        self.controller.pending = None
-        ev.succeed(action)
+        self.controller.decide(action)
         self._advance()
-        aoi_sum, power_sum, regret = self.controller.log.scalars[-1][:3]
+        aoi_sum, power_sum, regret = self.controller.last_slot()
         d = self.world.n_devices
         return aoi_sum / d, power_sum / d, regret
 
@@ -204,8 +206,11 @@ class Simulation:
         """The last slot's A_d(t) (after the update), the devices that delivered, their P_d in W, the
         devices scheduled, and the resources omega_t counts (U, or the scheduled devices without
         ``reward.idle_regret``)."""
-        ctl = self.controller
-        return ctl.A, ctl.last_delivered, ctl.last_powers, ctl.last_taken, ctl.last_resources
+        return self.controller.last_slot_devices()
+
+    def activity(self) -> list[bool]:
+        """The current slot's true activity W(t) (for drawing it; policies get it only when privileged)."""
+        return self.controller.activity()
 
     @property
     def done(self) -> bool:
@@ -214,7 +219,7 @@ class Simulation:
 
     def _advance(self) -> None:
         env, ctl = self.env, self.controller
-        while ctl.pending is None and not self._stepped.triggered:
+        while not ctl.awaiting and not self._stepped.triggered:
             env.step()
         if self._stepped.triggered:
             self._finish()
@@ -223,8 +228,8 @@ class Simulation:
         self.record.meta.update(
             recharge_trips=[u.trips for u in self.uavs],
             trips_started=trips_started(self.record.arrays["mode"]).tolist(),
-            invalid_moves=self.controller.invalid_moves,
-            duplicate_picks=self.controller.duplicates,
+            invalid_moves=self.controller.conflicts()[0],
+            duplicate_picks=self.controller.conflicts()[1],
             event_toggles=[c.toggles for c in self.chains],
         )
         return self.record

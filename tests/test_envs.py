@@ -52,7 +52,7 @@ def test_rgb_array_draws_the_slot_and_records_video(tmp_path):
 
     mid = (cells - 1) // 2
     assert pixel((mid, mid)) == (20, 20, 20)  # the BS
-    w = core.sim.controller.w
+    w = core.sim.activity()
     assert any(w) and not all(w)
     uav_cells = {tuple(c) for c in core.obs.uav_cell.tolist()}
     for d, cell in enumerate(core.device_cell.tolist()):

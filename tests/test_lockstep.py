@@ -75,7 +75,7 @@ def test_a_batch_of_observations_gets_the_actions_of_each_alone(agent):
         for sim, obs, action in zip(sims, observations, together, strict=True):
             np.testing.assert_array_equal(action, agent.predict(obs)[0])
             sim.act(action)
-        observations = [sim.controller.obs for sim in sims]
+        observations = [sim.observation for sim in sims]
 
 
 def test_policies_that_draw_from_their_own_stream_run_one_at_a_time():

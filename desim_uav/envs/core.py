@@ -152,7 +152,7 @@ class EnvCore:
         if self.sim is None:
             raise RuntimeError("call reset() before render()")
         w = self._world
-        active = None if self.done else self.sim.controller.w
+        active = None if self.done else self.sim.activity()
         img = render_grid(w.cells, w.device_cell, w.depots, self.obs.uav_cell, self.obs.away, active, self._served)
         return with_caption(img, int(self.obs.t), float(np.mean(self.obs.aoi)))
 

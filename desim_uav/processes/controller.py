@@ -24,6 +24,7 @@ its arrival).
 from __future__ import annotations
 
 from collections.abc import Generator
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,34 +34,64 @@ from desim_uav.observation import Observation
 from desim_uav.processes.uav import SERVICE, TRANSIT
 
 
+@dataclass(frozen=True)
+class SlotRules:
+    """What the scenario fixes about a slot's bookkeeping, handed to the :class:`Controller` once
+    (docs/MODEL.md#aoi-reset, #initial-aoi, #idle-regret, #conflicts, #bs-observes)."""
+
+    a_max: int
+    initial_aoi: int
+    reset_on_schedule: bool
+    idle_regret: bool
+    duplicate_is_error: bool
+    off_grid_is_error: bool
+    seen_only_served: bool
+    spacing_m: float
+
+    @classmethod
+    def of(cls, sc) -> SlotRules:
+        return cls(
+            a_max=sc.aoi.a_max,
+            initial_aoi=int(sc.aoi.initial),
+            reset_on_schedule=sc.aoi.reset == "schedule",
+            idle_regret=sc.reward.idle_regret,
+            duplicate_is_error=sc.conflicts.duplicate_device == "error",
+            off_grid_is_error=sc.conflicts.off_grid_move == "error",
+            seen_only_served=sc.observation.history == "served",
+            spacing_m=sc.grid.spacing_m,
+        )
+
+
 class Controller:
     """Runs the slots of one simulation; see the module docstring for the order of work.
 
     It is also the observation's live source (:meth:`field`, :meth:`values`):
     the AoI is kept as a Python list ``A``, and the policy's numpy views are
-    built only when it reads them.
+    built only when it reads them. A stepped run (an external agent) talks to it through
+    :attr:`observation`, :attr:`awaiting`, :meth:`decide`, :meth:`last_slot`,
+    :meth:`last_slot_devices`, :meth:`activity` and :meth:`conflicts`, nothing else.
     """
 
-    def __init__(self, sim) -> None:
-        self.sim = sim
-        w = sim.world
-        sc = w.scenario
-        self.env = sim.env
-        self.uavs = sim.uavs
-        self.traffic = sim.traffic
-        self.policy = sim.policy
-        self.predictor = sim.predictor
-        self.record = sim.record
-        self.log = sim.record.log()
+    def __init__(self, env, rules: SlotRules, world, uavs, traffic, policy, predictor, record,
+                 progress=None) -> None:
+        w = world
+        self.env = env
+        self.uavs = uavs
+        self.traffic = traffic
+        self.policy = policy
+        self.predictor = predictor
+        self.record = record
+        self.progress = progress
+        self.log = record.log()
         D, U = w.n_devices, w.n_uavs
         self.D, self.U = D, U
         self.cells = w.cells
-        self.a_max = sc.aoi.a_max
-        self.reset_on_schedule = sc.aoi.reset == "schedule"
-        self.idle_regret = sc.reward.idle_regret
-        self.dup_error = sc.conflicts.duplicate_device == "error"
-        self.offgrid_error = sc.conflicts.off_grid_move == "error"
-        self.seen_only_served = sc.observation.history == "served"
+        self.a_max = rules.a_max
+        self.reset_on_schedule = rules.reset_on_schedule
+        self.idle_regret = rules.idle_regret
+        self.dup_error = rules.duplicate_is_error
+        self.offgrid_error = rules.off_grid_is_error
+        self.seen_only_served = rules.seen_only_served
         # the stationary predictor ignores what the BS saw: skip building W(t) as an array for it
         self.feed_predictor = getattr(self.predictor, "name", None) != "stationary"
         # a genie-type predictor reads the slot's true activity
@@ -72,7 +103,7 @@ class Controller:
         self.power_uav, self.power_bs = tables["power_uav"], tables["power_bs"]
         self.privileged = bool(getattr(self.policy, "privileged", False))
         #: A_d after the last slot, eq. (AoI_update)
-        self.A: list[int] = [int(sc.aoi.initial)] * D
+        self.A: list[int] = [rules.initial_aoi] * D
         self.w: list[bool] = []
         self.prob = None
         self._prob_src = None
@@ -82,7 +113,7 @@ class Controller:
         self._valid_lists = w.tables["valid_moves"]
         self.valid_table = np.array(self._valid_lists, dtype=bool)
         self._origin = (n - 1) / 2.0
-        self._spacing = sc.grid.spacing_m
+        self._spacing = rules.spacing_m
         self.obs = Observation(0, source=self, truth=self.privileged)
         self.invalid_moves = 0
         self.duplicates = 0
@@ -108,7 +139,7 @@ class Controller:
 
     def _run_slots(self, t: int, end: int) -> int:
         """Run slot ``t`` (= env.now) and the slots after it before ``end``; return the next slot."""
-        step, recall_due, progress = self.step, self._recall_due, self.sim.progress
+        step, recall_due, progress = self.step, self._recall_due, self.progress
         due = recall_due()
         while True:
             step(t, due)
@@ -125,8 +156,8 @@ class Controller:
         """The controller for an external agent (the Gymnasium and PettingZoo adapters).
 
         Before each slot it sets :attr:`pending` to a fresh event and waits on
-        it; the agent reads :attr:`obs` and succeeds the event with the (U, 2)
-        action. One slot per decision, otherwise the same work in the same
+        it; the agent reads :attr:`observation` and hands the (U, 2) action to
+        :meth:`decide`. One slot per decision, otherwise the same work in the same
         order as :meth:`run`, so a policy driven through the adapter gives the
         same record as the same policy inside :meth:`run` (tested).
         """
@@ -138,6 +169,43 @@ class Controller:
             self._apply(t, action, w, n_active)
             yield env.timeout(1)
         self.log.finish()
+
+    # -- what a stepped run reads and does -----------------------------------------------
+    @property
+    def observation(self) -> Observation:
+        """The current slot's observation (the policies' view)."""
+        return self.obs
+
+    @property
+    def awaiting(self) -> bool:
+        """Whether a stepped run waits for :meth:`decide`."""
+        return self.pending is not None
+
+    def decide(self, action) -> None:
+        """Hand the waiting slot its (U, 2) action; the slot runs when SimPy next steps."""
+        ev = self.pending
+        if ev is None:
+            raise RuntimeError("no decision is pending: call start() first, or the run is over")
+        self.pending = None
+        ev.succeed(action)
+
+    def last_slot(self) -> tuple[float, float, int]:
+        """The last slot's (sum of A_d(t), sum of P_d in W, regret R(t))."""
+        aoi_sum, power_sum, regret = self.log.scalars[-1][:3]
+        return aoi_sum, power_sum, regret
+
+    def last_slot_devices(self) -> tuple[list[int], list[int], list[float], list[int], int]:
+        """The last slot's A_d(t), the devices that delivered, their P_d in W, the devices scheduled and
+        the resources omega_t counts."""
+        return self.A, self.last_delivered, self.last_powers, self.last_taken, self.last_resources
+
+    def activity(self) -> list[bool]:
+        """The current slot's true activity W(t)."""
+        return self.w
+
+    def conflicts(self) -> tuple[int, int]:
+        """(moves off the grid, devices picked twice) so far."""
+        return self.invalid_moves, self.duplicates
 
     # -- one slot ---------------------------------------------------------------------
     def step(self, t: int, recall: bool = True) -> None:
