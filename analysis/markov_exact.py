@@ -56,7 +56,6 @@ two to each other.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -64,6 +63,7 @@ from scipy.sparse.linalg import spsolve
 
 from desim_uav.errors import DesimError
 from desim_uav.prediction.joint import JointChain
+from desim_uav.scenario import Scenario
 from desim_uav.world import build_world
 from policies.tdma import split_by_angle, tour
 
@@ -256,7 +256,7 @@ def tdma_periods(world) -> np.ndarray:
     return np.array([c.size for c in tdma_service(world)], dtype=np.int64)
 
 
-def exact_aoi(scenario: Any, policy: str, seed: int | None = None) -> ExactAoi:
+def exact_aoi(scenario: Scenario, policy: str, seed: int | None = None) -> ExactAoi:
     """Exact stationary AoI of ``policy`` ("tdma" or "random") on the world of ``scenario``.
 
     The world (positions, p_dk) is ``build_world(scenario, seed)``'s. See the
@@ -290,7 +290,7 @@ def exact_aoi(scenario: Any, policy: str, seed: int | None = None) -> ExactAoi:
     )
 
 
-def serve_all_bound(scenario: Any, seed: int | None = None) -> ExactAoi:
+def serve_all_bound(scenario: Scenario, seed: int | None = None) -> ExactAoi:
     """Exact stationary AoI when every active device delivers in every slot: a bound for any policy.
 
     AoI resets only on a delivery, and a delivery needs the device active

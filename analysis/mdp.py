@@ -28,7 +28,6 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -38,6 +37,7 @@ from desim_uav.model.grid import MOVES
 from desim_uav.model.reward import power_in_reward_unit, regret_weight
 from desim_uav.model.traffic import activation_probability, state_bits, stationary_on
 from desim_uav.observation import Observation
+from desim_uav.scenario import Scenario
 from desim_uav.world import build_world
 from policies.base import Policy
 
@@ -86,7 +86,7 @@ def _joint_w(world) -> np.ndarray:
     return out
 
 
-def solve(scenario: Any, gamma: float = 0.99, tol: float = 1e-8, max_sweeps: int = 20_000, horizon: int = 5_000) -> MdpSolution:
+def solve(scenario: Scenario, gamma: float = 0.99, tol: float = 1e-8, max_sweeps: int = 20_000, horizon: int = 5_000) -> MdpSolution:
     """Value iteration on the instance described in the module docstring."""
     world = build_world(scenario)
     sc = world.scenario

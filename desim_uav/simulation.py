@@ -64,7 +64,7 @@ def _scenario_toml(sc) -> str:
     return text
 
 
-def record_meta(world: World, policy: Any, predictor: Any) -> dict[str, Any]:
+def record_meta(world: World, policy: Policy, predictor: Predictor) -> dict[str, Any]:
     """What a :class:`RunRecord` keeps about its run besides the per-slot arrays."""
     sc = world.scenario
     return dict(

@@ -135,7 +135,8 @@ slots = {slots}
         (50, "devices.count", "10, 100000000000000000000", "vary {devices.count = 100000000000000000000}: devices.count"),
         (50, "uav.height_m", "100.0, inf", 'vary."uav.height_m": values must be finite numbers'),
         (50, "channel.noise_dbm", "-100.0, nan", 'vary."channel.noise_dbm": values must be finite numbers'),
-        (99999999999999999999, "uav.count", "1, 2", "slots: a run of 99999999999999999999 slots with 2 UAVs"),
+        (99999999999999999999, "uav.count", "1, 2", "slots: must be <= 2,147,483,647 (a run's length)"),
+        (50_000_000, "uav.count", "1, 2", "slots: a run of 50000000 slots with 2 UAVs records about"),
     ],
 )
 def test_sweep_spec_refuses_in_one_line(tmp_path, capsys, slots, key, values, words):
@@ -150,20 +151,20 @@ def test_sweep_spec_refuses_in_one_line(tmp_path, capsys, slots, key, values, wo
 @pytest.mark.parametrize(
     "setting, words",
     [
-        ("update.learning_rate=NaN", "update.learning_rate: expected a value in (0, 1), got nan"),
-        ("update.gamma=Infinity", "update.gamma: expected a value in [0, 1], got inf"),
-        ("update.reward_scale=1e999", "update.reward_scale: expected a finite value > 0 and <= 1e+12, got inf"),
-        ("update.shaping=-Infinity", "update.shaping: expected a finite value >= 0"),
+        ("update.learning_rate=NaN", "update.learning_rate: must be finite, got nan"),
+        ("update.gamma=Infinity", "update.gamma: must be finite, got inf"),
+        ("update.reward_scale=1e999", "update.reward_scale: must be finite, got inf"),
+        ("update.shaping=-Infinity", "update.shaping: must be finite, got -inf"),
         ("update.learning_rate=abc", "update.learning_rate: expected a number, got 'abc'"),
-        ("update.gamma=99999999999999999999", "update.gamma: expected a value in [0, 1], got 99999999999999999999"),
-        ("update.buffer_size=99999999999999999999", "update.buffer_size: expected a whole number <= 10,000,000"),
-        ("update.batch_size=true", "update.batch_size: expected a whole number >= 1, got True"),
+        ("update.gamma=99999999999999999999", "update.gamma: must be <= 1 (a discount factor), got 99999999999999999999"),
+        ("update.buffer_size=99999999999999999999", "update.buffer_size: must be <= 10,000,000"),
+        ("update.batch_size=true", "update.batch_size: expected a whole number, got True"),
         # the default recipe's network is the per-device one: the MLP's layer sizes come with its kind
         (("network.kind=mlp", "network.hidden=64,99999999999999999999"),
-         "network.hidden: expected layer sizes >= 1 and <= 4096"),
-        ("network.width=1e999", "network.width: expected a whole number >= 1, got inf"),
-        ("seed=99999999999999999999", "seed: expected a whole number <= 9,223,372,036,854,775,807"),
-        ("horizon=" + "9" * 5000, "horizon: expected a whole number >= 1, got '9999"),
+         "network.hidden: expected layer sizes >= 1 and <= 4,096"),
+        ("network.width=1e999", "network.width: expected a whole number, got inf"),
+        ("seed=99999999999999999999", "seed: must be <= 9,223,372,036,854,775,807"),
+        ("horizon=" + "9" * 5000, "horizon: expected a whole number, got '9999"),
     ],
 )
 def test_train_set_refuses_in_one_line(tmp_path, capsys, setting, words):

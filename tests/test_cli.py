@@ -58,7 +58,7 @@ BAD = [
     (lambda t: ["train", "-s", "paper", "--set", "learning_rate=0.1", "--out", str(t / "r")],
      "learning_rate: now update.learning_rate; write --set update.learning_rate=VALUE"),
     (lambda t: ["train", "-s", "paper", "--set", "exploration.schedule=episode", "--set", "exploration.decay=2",
-                "--out", str(t / "r")], "exploration.decay: expected a value in (0, 1]"),
+                "--out", str(t / "r")], "exploration.decay: must be <= 1 (a factor per episode), got 2"),
     (lambda t: ["train", "-s", "paper", "--set", "update.gamma", "--out", str(t / "r")],
      "--set 'update.gamma': expected PATH=VALUE"),
     (lambda t: ["tune", "-s", "paper", "--grid", "1,2", "--out", str(t / "r")], "--grid: expected"),
@@ -127,7 +127,7 @@ def test_sweep_spec_lists_every_error(tmp_path):
                  '[vary]\n"devices.count" = [10, 0, 100000000000000000000]\n"uav.cont" = [1, 2]\n')
     r = cli("sweep", "run", spec, "--out", str(tmp_path / "out"))
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    for words in ("policies[1]: unknown policy 'bogus'", "slots: expected a whole number >= 1",
+    for words in ("policies[1]: unknown policy 'bogus'", "slots: must be >= 1, got 0",
                   "did you mean 'uav.count'?", "vary {devices.count = 0}", "vary {devices.count = 100000000000000000000}"):
         assert words in r.stderr, (words, r.stderr)
     assert not (tmp_path / "out").exists()

@@ -185,7 +185,7 @@ def test_device_network_needs_a_fixed_layout(tmp_path):
     sc = load_scenario("scenarios/tiny.toml").override({"sim.fixed_world": False})
     with pytest.raises(DesimError, match="fixed_world"):
         train(sc, "genie", tiny_cfg(), tmp_path / "c")
-    with pytest.raises(DesimError, match="network.kind: expected 'mlp' or 'device', got 'cnn'"):
+    with pytest.raises(DesimError, match="network.kind: must be one of 'mlp', 'device', got 'cnn'"):
         DqnConfig.from_settings("table1", {"network.kind": "cnn"})
     with pytest.raises(DesimError, match="network.move_features: not a setting of network kind 'mlp'"):
         DqnConfig.from_settings("table1", {"network.move_features": True})  # the MLP has no device rows
@@ -366,7 +366,7 @@ def test_decomposed_targets_sum_to_the_plain_target(same_world):
 def test_decompose_settings_are_checked():
     with pytest.raises(DesimError, match="network.decompose: not a setting of network kind 'mlp'"):
         DqnConfig.from_settings("table1", {"network.decompose": True})
-    with pytest.raises(DesimError, match="network.decompose: expected true or false"):
+    with pytest.raises(DesimError, match="network.decompose: must be true or false"):
         DqnConfig.from_settings("table1", {"network.kind": "device", "network.decompose": "yes"})
 
 

@@ -269,7 +269,7 @@ def test_linear_learning_rate_falls_to_zero_at_the_last_step(tmp_path):
     train("paper", "fa", tiny_cfg({"update.train_frequency": 4}), tmp_path / "const")
     assert not all(torch.equal(a, b) for a, b in zip(weights(tmp_path / "lin").values(),
                                                       weights(tmp_path / "const").values(), strict=True))
-    with pytest.raises(DesimError, match="update.lr_schedule: expected 'constant' or 'linear', got 'cosine'"):
+    with pytest.raises(DesimError, match="update.lr_schedule: must be one of 'constant', 'linear', got 'cosine'"):
         DqnConfig.from_settings("table1", {"update.lr_schedule": "cosine"})
 
 

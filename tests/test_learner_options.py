@@ -32,7 +32,7 @@ def test_potential_shaping_by_hand():
     np.testing.assert_allclose(sh.device_terms(s, s2, 0.9), [-250 * (0.9 * 11 / 50 - 10 / 50),
                                                              -250 * (0.9 * 1 / 50 - 30 / 50)], rtol=1e-5)
     assert sh.device_terms(s, s2, 0.9).sum() == pytest.approx(146.0, rel=1e-5)
-    with pytest.raises(DesimError, match="update.shaping: expected a finite value >= 0"):
+    with pytest.raises(DesimError, match="update.shaping: must be >= 0"):
         table1({"update.shaping": -1.0})
 
 
@@ -201,7 +201,7 @@ def test_best_weights_are_asked_for_clearly(tmp_path):
         DqnPolicy.load(tmp_path / "p", weights="best")
     with pytest.raises(DesimError, match="weights"):
         DqnPolicy.load(tmp_path / "p", weights="newest")
-    with pytest.raises(DesimError, match="eval.every: expected a whole number >= 1"):
+    with pytest.raises(DesimError, match="eval.every: must be >= 1, got -1"):
         table1({"eval.every": -1})
     # a field of the switched-off group beside its switch is a contradiction; alone it switches the group on
     with pytest.raises(DesimError, match=r"^eval: switched off \(none\) and given eval\.slots; keep one$"):
@@ -321,7 +321,7 @@ def test_the_margin_loss_makes_q_imitate_the_demonstrations(tmp_path):
 
 
 def test_demo_settings_are_checked():
-    with pytest.raises(DesimError, match="demo.policy: expected 'greedy', got 'tdma'"):
+    with pytest.raises(DesimError, match="demo.policy: must be one of 'greedy', got 'tdma'"):
         table1({"demo.policy": "tdma"})
     with pytest.raises(DesimError, match=r"^demo: switched off \(none\) and given demo\.steps, demo\.margin; keep one$"):
         table1({"demo": None, "demo.steps": 10, "demo.margin": 0.1})
@@ -329,7 +329,7 @@ def test_demo_settings_are_checked():
         table1({"demo.policy": "greedy", "total_timesteps": 1000, "demo.steps": 1000})
     with pytest.raises(DesimError, match="demo.margin: expected a number"):
         table1({"demo.policy": "greedy", "demo.margin": "wide"})
-    with pytest.raises(DesimError, match="demo.margin: expected a finite value > 0"):
+    with pytest.raises(DesimError, match="demo.margin: must be > 0"):
         table1({"demo.policy": "greedy", "demo.margin": 0.0})
     with pytest.raises(DesimError, match="demo.steps: expected a whole number"):
         table1({"demo.policy": "greedy", "demo.steps": True})

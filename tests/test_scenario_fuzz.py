@@ -123,9 +123,10 @@ def near_files(draw) -> dict:
         name = draw(st.sampled_from(KNOWN[sec]))
         f = next(f for f in fields(SECTIONS[sec]) if f.name == name)
         default = base[sec][f.name]
-        bounds = f.metadata.get("range")
+        rule = f.metadata.get("rule")
+        bounds = (rule.lo, rule.hi, rule.why) if rule is not None and rule.kind in ("whole", "real") else None
         if isinstance(default, bool) or not isinstance(default, (int, float)):
-            choices = list(f.metadata.get("choices") or ())
+            choices = list(rule.choices if rule is not None else ())
             if isinstance(default, list) and default and isinstance(default[0], float):
                 choices.append([draw(st.sampled_from([0.0, 1e-12, 1e-9, 0.5, 1.0, math.nan, 2.0]))
                                 for _ in default])
@@ -204,9 +205,12 @@ def test_files_near_the_edges_of_the_ranges(tmp_path, data):
 
 
 def test_every_number_of_the_schema_declares_its_range():
-    """The range walk covers every number: a field without ``metadata["range"]`` would be unchecked."""
+    """The rule walk covers every number: a field without a whole or real ``metadata["rule"]`` would be
+    unchecked."""
     for sec, cls in SECTIONS.items():
         for f in fields(cls):
             if isinstance(f.default, (int, float)) and not isinstance(f.default, bool):
-                lo, hi, why = f.metadata["range"]
+                rule = f.metadata["rule"]
+                assert rule.kind == ("whole" if isinstance(f.default, int) else "real"), f"{sec}.{f.name}"
+                lo, hi, why = rule.lo, rule.hi, rule.why
                 assert lo <= f.default <= hi and why, f"{sec}.{f.name}"

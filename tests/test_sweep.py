@@ -82,8 +82,8 @@ def test_bad_spec_lists_every_error_on_its_own_line(tmp_path, capsys):
     for words in (
         "polices: unknown key (did you mean 'policies'?)",
         "policies: missing",
-        "seeds: expected a non-empty list of whole numbers >= 0",
-        "slots: expected a whole number >= 1, got 0",
+        "seeds[1]: must be >= 0, got -1",
+        "slots: must be >= 1, got 0",
         "not a scenario key (did you mean 'devices.count'?)",
         'vary."uav.count": expected a non-empty list',
     ):

@@ -42,11 +42,19 @@ from analysis.sweep.training import (
     make_agent,
     parse_train,
 )
+from desim_uav import checks
 from desim_uav.errors import DesimError, ScenarioError, show_value
 from desim_uav.scenario import SECTIONS, dump_toml, load_scenario
+from desim_uav.scenario.schema import MAX_WHOLE
 from desim_uav.scenario.validate import MAX_SEED, record_error
 
 KEYS = ("scenario", "policies", "seeds", "slots", "warmup", "vary", "train")
+#: the rules of the spec's plain keys (:mod:`desim_uav.checks`); ``seeds`` holds distinct seeds
+RULES = {
+    "seeds": checks.Rule("whole", 0, MAX_SEED, "seeds are 64-bit integers"),
+    "slots": checks.Rule("whole", 1, MAX_WHOLE, "a run's length"),
+    "warmup": checks.Rule("whole", 0, MAX_WHOLE, "slots left out of the metrics"),
+}
 #: at most this many failing vary combinations are listed (then a count of the rest)
 MAX_COMBO_ERRORS = 10
 
@@ -148,10 +156,6 @@ def _suggest(key: str, known) -> str:
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
-def _is_int(x: Any) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool)
-
-
 def scenario_keys() -> list[str]:
     """Every dotted key a scenario has (``seed`` and ``section.field``)."""
     return ["seed"] + [f"{sec}.{f.name}" for sec, cls in SECTIONS.items() for f in fields(cls)]
@@ -188,7 +192,8 @@ def load_spec(path: str | Path) -> SweepSpec:
 
 def parse_spec(data: dict[str, Any], folder: Path) -> SweepSpec:
     """Validate a parsed spec; relative paths (scenario, run folders) resolve against ``folder``."""
-    errors: list[str] = []
+    report = checks.Report()
+    errors = report.errors
     for k in data:
         if k not in KEYS:
             errors.append(f"{k}: unknown key{_suggest(k, KEYS)}; a spec has {', '.join(KEYS)}")
@@ -198,26 +203,21 @@ def parse_spec(data: dict[str, Any], folder: Path) -> SweepSpec:
 
     base = _check_scenario(data.get("scenario"), folder, errors) if "scenario" in data else None
     policies, policy_args = _check_policies(data.get("policies"), folder, errors)
-    seeds = _check_int_list("seeds", data.get("seeds"), 0, errors) if "seeds" in data else ()
-    if any(s > MAX_SEED for s in seeds):
-        errors.append(f"seeds: {show_value(max(seeds))} is above 2^63 - 1; seeds are 64-bit integers")
+    seeds = data.get("seeds")
+    seeds = tuple(seeds) if "seeds" in data and report.check_list("seeds", RULES["seeds"], seeds, "seeds") else ()
     slots = data.get("slots")
-    if "slots" in data and (not _is_int(slots) or slots < 1):
-        errors.append(f"slots: expected a whole number >= 1, got {show_value(slots)}")
+    if "slots" in data and not report.check("slots", RULES["slots"], slots):
         slots = None
     warmup = data.get("warmup")
-    if warmup is not None:
-        if not _is_int(warmup) or warmup < 0:
-            errors.append(f"warmup: expected a whole number >= 0, got {show_value(warmup)}")
-        elif _is_int(slots) and warmup >= slots:
-            errors.append(f"warmup: {warmup} must be smaller than slots ({slots})")
+    if warmup is not None and report.check("warmup", RULES["warmup"], warmup) and checks.is_whole(slots) and warmup >= slots:
+        report.err("warmup", f"{warmup} must be smaller than slots ({slots})")
     vary = _check_vary(data.get("vary", {}), errors)
     learned = [p for p in policies if is_learned(p)]
     train = parse_train(data.get("train"), errors) if learned else None
     if "train" in data and not learned and policies:
         errors.append(f"train: no {LEARNED}@P policy in policies uses it; add one (e.g. '{LEARNED}@fa') or drop [train]")
-    if base is not None and _is_int(slots):
-        uavs = [base.uav.count] + [u for k, vals in vary if k == "uav.count" for u in vals if _is_int(u)]
+    if base is not None and checks.is_whole(slots):
+        uavs = [base.uav.count] + [u for k, vals in vary if k == "uav.count" for u in vals if checks.is_whole(u)]
         too_long = record_error(slots, max(uavs))
         if too_long:
             errors.append(f"slots: {too_long}")
@@ -300,15 +300,6 @@ def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[
     if dup:
         errors.append(f"policies: {', '.join(dup)} listed more than once; list each policy once")
     return tuple(value), tuple(args)
-
-
-def _check_int_list(key: str, value: Any, minimum: int, errors: list[str]) -> tuple[int, ...]:
-    if not isinstance(value, list) or not value or not all(_is_int(v) and v >= minimum for v in value):
-        errors.append(f"{key}: expected a non-empty list of whole numbers >= {minimum}, got {value!r}")
-        return ()
-    if len(set(value)) != len(value):
-        errors.append(f"{key}: {value!r} repeats a value; list each once")
-    return tuple(value)
 
 
 def _check_vary(value: Any, errors: list[str]) -> tuple[tuple[str, tuple[Any, ...]], ...]:

@@ -24,6 +24,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from desim_uav import checks
 from desim_uav.errors import DesimError, show_value
 
 #: the policy name of a learned policy in a spec: ``drl@P`` for a predictor P
@@ -33,6 +34,9 @@ TRAIN_KEYS = ("recipe", "steps", "seeds")
 RENAMED = {"total_timesteps": "steps", "seed": "seeds"}
 #: training seeds when [train] gives none
 DEFAULT_SEEDS = (0,)
+#: the rules of ``[train]``'s own keys (:mod:`desim_uav.checks`)
+STEPS = checks.Rule("whole", 1, 2**31 - 1, "environment steps per agent, a 32-bit integer")
+SEEDS = checks.Rule("whole", 0, 2**63 - 1, "seeds are 64-bit integers")
 
 
 def is_learned(policy: str) -> bool:
@@ -86,19 +90,14 @@ def parse_train(value: Any, errors: list[str]) -> TrainSettings:
     if recipe not in RECIPES:
         errors.append(f"train.recipe: expected one of {', '.join(RECIPES)}, got {show_value(recipe)}")
         recipe, ok = "tuned", False
+    report = checks.Report()
     steps = value.get("steps")
-    if steps is not None and (not isinstance(steps, int) or isinstance(steps, bool) or steps < 1):
-        errors.append(f"train.steps: expected a whole number >= 1 (environment steps per agent), got {show_value(steps)}")
+    if steps is not None and not report.check("train.steps", STEPS, steps):
         steps, ok = None, False
     seeds = value.get("seeds", list(DEFAULT_SEEDS))
-    if (not isinstance(seeds, list) or not seeds
-            or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= 2**63 - 1 for s in seeds)):
-        errors.append(f"train.seeds: expected a non-empty list of whole numbers >= 0 (training seeds), "
-                      f"got {show_value(seeds)}")
+    if not report.check_list("train.seeds", SEEDS, seeds, "training seeds"):
         seeds, ok = list(DEFAULT_SEEDS), False
-    elif len(set(seeds)) != len(seeds):
-        errors.append(f"train.seeds: {seeds!r} repeats a seed; list each once")
-        ok = False
+    errors.extend(report.errors)
     from policies.dqn.config import flatten
 
     settings = {}

@@ -49,47 +49,57 @@ import numpy as np
 import torch
 from torch import nn
 
+from desim_uav import checks
 from desim_uav.errors import DesimError
 from desim_uav.scenario.validate import lstm_table_error
+
+_WINDOW = "slots, allocated up front per window"
 
 
 @dataclass
 class LstmConfig:
-    """Hyper-parameters (Table I: layers (64, 128, 64), BCE, Adam; the rest measured, see the module docstring)."""
+    """Hyper-parameters (Table I: layers (64, 128, 64), BCE, Adam; the rest measured, see the module docstring).
+    Each field's rule (:mod:`desim_uav.checks`) is checked on construction; every problem is reported at once."""
 
-    hidden: tuple[int, ...] = (64, 128, 64)
+    hidden: tuple[int, ...] = field(default=(64, 128, 64), metadata=checks.sizes(1, 4096, 16))
     """LSTM layer sizes, the paper's (64, 128, 64)."""
-    seq_len: int = 64
+    seq_len: int = field(default=64, metadata=checks.whole(1, 1_000_000, _WINDOW))
     """scored slots per training window"""
-    warmup: int = 32
+    warmup: int = field(default=32, metadata=checks.whole(0, 1_000_000, _WINDOW))
     """slots before them in each window that run the state up from zero, not scored"""
-    batch_size: int = 4
+    batch_size: int = field(default=4, metadata=checks.whole(1, 65_536, "windows per step"))
     """windows per Adam step"""
-    lr: float = 3e-3
+    lr: float = field(default=3e-3, metadata=checks.real(0.0, 1.0, "a step size", lo_open=True, hi_open=True))
     """Adam learning rate"""
-    clip_norm: float = 1.0
+    clip_norm: float = field(default=1.0, metadata=checks.real(0.0, 1e12, "a gradient norm"))
     """gradient-norm clip per step (0: none)"""
-    ema: float = 0.995
+    ema: float = field(default=0.995, metadata=checks.real(0.0, 1.0, "a decay", hi_open=True))
     """cap on the decay of the moving average of the weights that is validated and kept (0: the raw
     weights); the decay ramps up as (1 + n) / (10 + n) after n steps and stays below the cap in
     runs of ~1 000 steps, so the average spans the last ~10 % of the steps"""
-    reverse_augment: bool = True
+    reverse_augment: bool = field(default=True, metadata=checks.flag())
     """also train on the time-reversed rows (the traffic law is time-reversible)"""
-    max_epochs: int = 400
+    max_epochs: int = field(default=400, metadata=checks.whole(1, 1_000_000, "epochs"))
     """safety bound on epochs; validation stops training long before it"""
-    patience: int = 10
+    patience: int = field(default=10, metadata=checks.whole(1, 1_000_000, "epochs"))
     """epochs without validation improvement before stopping"""
-    min_delta: float = 1e-5
+    min_delta: float = field(default=1e-5, metadata=checks.real(0.0, 1.0, "a change of the BCE"))
     """improvement of the validation BCE that counts"""
-    val_fraction: float = 0.1
+    val_fraction: float = field(default=0.1, metadata=checks.real(0.0, 1.0, "a share of the rows",
+                                                                  lo_open=True, hi_open=True))
     """share of the training rows (the last ones) held out for early stopping"""
-    burn_in: int = 256
+    burn_in: int = field(default=256, metadata=checks.whole(0, 1_000_000, _WINDOW))
     """slots that warm up the state before each prediction chunk (and the validation split)"""
-    chunk: int = 2048
+    chunk: int = field(default=2048, metadata=checks.whole(1, 10_000_000, "slots per chunk"))
     """slots predicted per parallel chunk"""
-    seed: int = 0
-    threshold: float = 0.5
+    seed: int = field(default=0, metadata=checks.whole(0, 2**63 - 1, "seeds are 64-bit integers"))
+    threshold: float = field(default=0.5, metadata=checks.probability())
     """probability above which the binary decision is 'active'"""
+
+    def __post_init__(self) -> None:
+        errors = checks.walk(self, "lstm").errors
+        if errors:
+            raise DesimError("; ".join(errors))
 
 
 class LstmNet(nn.Module):

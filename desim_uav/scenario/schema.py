@@ -4,8 +4,9 @@ Each section is a frozen dataclass whose field names are the TOML keys, so
 ``[uav] battery_j = 10000`` sets :attr:`UavSpec.battery_j`. A field's
 ``metadata["doc"]`` is its one-line meaning, printed by
 ``desim-uav scenario show``; ``metadata["paper"]`` names the paper's symbol.
-A number's ``metadata["range"]`` (the ``bounds`` of :func:`_f`) is ``(lo, hi, why)``: the closed interval the
-validator accepts and what the bounds stand for (docs/MODEL.md, "The range of
+A field's ``metadata["rule"]`` (:class:`desim_uav.checks.Rule`, made by :func:`_f` from its ``bounds``
+``(lo, hi, why)`` or ``choices``) is what the validator accepts: for a number the closed interval and what
+the bounds stand for (docs/MODEL.md, "The range of
 every number"). Inside these ranges every quantity the model derives stays
 finite in 64-bit floating point and every count fits the run record.
 
@@ -18,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from desim_uav import checks
 from desim_uav.scenario.build import apply_dotted, scenario_from_dict, sections_of
 from desim_uav.scenario.validate import validate_scenario
 
@@ -42,9 +44,16 @@ WEIGHT = (0.0, 1e12, "a reward weight: 0 to 1e+12")
 
 
 def _f(default: Any, doc: str, paper: str = "", choices: tuple[str, ...] = (), bounds: tuple | None = None) -> Any:
-    meta = {"doc": doc, "paper": paper, "choices": choices}
-    if bounds is not None:
-        meta["range"] = bounds
+    """A field with its doc line, its paper symbol and its rule (:mod:`desim_uav.checks`): one of ``choices``,
+    a flag for a boolean default, a whole or real number within ``bounds`` = (lo, hi, why)."""
+    meta: dict[str, Any] = {"doc": doc, "paper": paper}
+    if choices:
+        meta.update(checks.choice(*choices))
+    elif isinstance(default, bool):
+        meta.update(checks.flag())
+    elif bounds is not None:
+        lo, hi, why = bounds
+        meta.update(checks.whole(lo, hi, why) if isinstance(default, int) else checks.real(lo, hi, why))
     return field(default=default, metadata=meta)
 
 

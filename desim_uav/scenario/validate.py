@@ -4,9 +4,9 @@ Every check appends ``"field.path: problem; expected ..."`` to one list, so a
 user sees every mistake in one go. Type and unknown-key errors from the dict
 builder are merged into the same list before construction.
 
-One walk over the schema checks every number against its declared range
-(``metadata["range"]``: type, finiteness, bounds) and every flag and choice;
-the checks after it relate fields to each other and bound the memory the
+One walk over the schema (:func:`desim_uav.checks.walk`) checks every field
+against its declared rule (type, finiteness, bounds, flag, choices); the
+checks after it relate fields to each other and bound the memory the
 scenario's tables would take (:data:`MEMORY_BUDGET`). docs/MODEL.md, "The
 range of every number", gives each bound and its reason.
 """
@@ -14,10 +14,9 @@ range of every number", gives each bound and its reason.
 from __future__ import annotations
 
 import math
-from dataclasses import fields, is_dataclass
-from numbers import Real
 from typing import Any
 
+from desim_uav import checks
 from desim_uav.errors import ScenarioError, show_value
 
 ACTIVATION_GENERATORS = ("sparse", "uniform", "one_per_device")
@@ -32,83 +31,20 @@ BITS_PER_HZ = (1e-9, 100.0)
 MAX_PERIOD = 1e9
 
 
-def _is_num(x: Any) -> bool:
-    return isinstance(x, Real) and not isinstance(x, bool)
+_is_num, _is_int = checks.is_number, checks.is_whole
+#: a finite number of any size: a position's coordinate
+FINITE = checks.Rule("real", why="")
 
 
-def _is_int(x: Any) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool)
-
-
-class _Checker:
-    def __init__(self) -> None:
-        self.errors: list[str] = []
-        self._paths: set[str] = set()
-
-    def err(self, path: str, msg: str) -> None:
-        """Record a problem; one per field path (a wrong type is not reported again by a range check)."""
-        if path not in self._paths:
-            self._paths.add(path)
-            self.errors.append(f"{path}: {msg}")
-
-    def finite(self, path: str, x: Any) -> bool:
-        if not _is_num(x):
-            self.err(path, f"expected a number, got {show_value(x)}")
-            return False
-        if not isinstance(x, int) and not math.isfinite(float(x)):  # an int of any size is finite
-            self.err(path, f"must be finite, got {x!r}")
-            return False
-        return True
-
-    def count(self, path: str, x: Any, minimum: int = 1) -> bool:
-        if not _is_int(x):
-            self.err(path, f"expected a whole number, got {show_value(x)}")
-            return False
-        if x < minimum:
-            self.err(path, f"must be >= {minimum}, got {show_value(x)}")
-            return False
-        return True
-
-    def in_range(self, path: str, x: Any, whole: bool, bounds: tuple) -> bool:
-        """``x`` is a (whole) number in ``bounds`` = (lo, hi, why); a positive lower bound of a real
-        number is reported as "must be > 0" for x <= 0 and as the bound itself above 0."""
-        lo, hi, why = bounds
-        if not (self.count(path, x, lo) if whole else self.finite(path, x)):
-            return False
-        if not whole and x < lo:
-            if lo > 0 and x <= 0:
-                self.err(path, f"must be > 0, got {show_value(x)}")
-            else:
-                self.err(path, f"must be >= {lo:g} ({why}), got {show_value(x)}")
-            return False
-        if x > hi:
-            self.err(path, f"must be <= {_num(hi)} ({why}), got {show_value(x)}")
-            return False
-        return True
-
-    def prob(self, path: str, x: Any) -> bool:
-        if not self.finite(path, x):
-            return False
-        if not 0.0 <= x <= 1.0:
-            self.err(path, f"is a probability and must lie in [0, 1], got {show_value(x)}")
-            return False
-        return True
-
-    def choice(self, path: str, x: Any, choices: tuple[str, ...]) -> None:
-        if x not in choices:
-            opts = ", ".join(repr(c) for c in choices)
-            self.err(path, f"must be one of {opts}, got {show_value(x)}")
-
-
-def _num(x: float) -> str:
-    return f"{x:,}" if isinstance(x, int) else f"{x:g}"
+def _choices(*options: str) -> checks.Rule:
+    return checks.Rule("choice", choices=options)
 
 
 def _gib(n: float) -> str:
     return f"{n / 2**30:.3g} GiB"
 
 
-def _check_points(c: _Checker, path: str, pts: Any, n: int, count_path: str, half: float) -> None:
+def _check_points(c: checks.Report, path: str, pts: Any, n: int, count_path: str, half: float) -> None:
     if not isinstance(pts, (list, tuple)):
         c.err(path, f"expected a list of [x_m, y_m] pairs or a keyword, got {show_value(pts)}")
         return
@@ -119,12 +55,12 @@ def _check_points(c: _Checker, path: str, pts: Any, n: int, count_path: str, hal
         if not isinstance(p, (list, tuple)) or len(p) != 2:
             c.err(ip, f"expected [x_m, y_m], got {show_value(p)}")
             continue
-        ok = c.finite(ip + "[0]", p[0]) & c.finite(ip + "[1]", p[1])
+        ok = c.check(ip + "[0]", FINITE, p[0]) & c.check(ip + "[1]", FINITE, p[1])
         if ok and (abs(p[0]) > half + 1e-9 or abs(p[1]) > half + 1e-9):
             c.err(ip, f"{show_value(list(p))} is off the grid; |x| and |y| must be <= {half:g} m")
 
 
-def _check_holding(c: _Checker, e: Any) -> None:
+def _check_holding(c: checks.Report, e: Any) -> None:
     """A non-geometric ``events.holding`` needs every 1/eps (a mean period) to exist, and whole for deterministic."""
     from desim_uav.model.holding import whole_period
 
@@ -214,7 +150,7 @@ def record_error(slots: int, uavs: int) -> str | None:
             f"slots with uav.count = {uavs}")
 
 
-def _check_memory(c: _Checker, sc: Any) -> None:
+def _check_memory(c: checks.Report, sc: Any) -> None:
     """The world's and the run record's tables fit :data:`MEMORY_BUDGET`, and so do the predictor's when
     ``observation.predictor`` builds one (the predictors check their own tables whoever names them)."""
     d, n, k, u = sc.devices.count, sc.grid.cells, sc.events.count, sc.uav.count
@@ -240,7 +176,7 @@ def _check_memory(c: _Checker, sc: Any) -> None:
         c.err(path, msg)
 
 
-def _check_battery(c: _Checker, sc: Any) -> None:
+def _check_battery(c: checks.Report, sc: Any) -> None:
     """The battery must at least carry a UAV from the far corner of the grid home (costs in floats first,
     so no cost is converted to an integer before it is known to be small)."""
     from desim_uav.model.energy import slot_energy
@@ -265,27 +201,12 @@ def _check_battery(c: _Checker, sc: Any) -> None:
 
 def validate_scenario(sc: Any) -> None:
     """Raise :class:`ScenarioError` listing every problem of ``sc``; return ``None`` if valid."""
-    c = _Checker()
+    c = checks.walk(sc)  # every field's declared rule
     if not isinstance(sc.name, str):
         c.err("name", f"expected a string, got {show_value(sc.name)}")
     if not _is_int(sc.seed) or not 0 <= sc.seed <= MAX_SEED:
         c.err("seed", f"must be a whole number >= 0 and <= 2^63 - 1 (a 64-bit seed), got {show_value(sc.seed)}")
-
-    # every number in its declared range, every flag a boolean, every string one of its choices
-    ok: dict[str, bool] = {}
-    for section in fields(sc):
-        obj, sec = getattr(sc, section.name), section.name
-        if not is_dataclass(obj):
-            continue
-        for f in fields(obj):
-            v = getattr(obj, f.name)
-            path = f"{sec}.{f.name}"
-            if f.metadata.get("choices"):
-                c.choice(path, v, f.metadata["choices"])
-            elif "range" in f.metadata:
-                ok[path] = c.in_range(path, v, isinstance(f.default, int), f.metadata["range"])
-            elif isinstance(f.default, bool) and not isinstance(v, bool):
-                c.err(path, f"must be true or false, got {show_value(v)}")
+    ok = c.ok
 
     g, u, d, e = sc.grid, sc.uav, sc.devices, sc.events
     grid_ok, dev_ok, k_ok = ok["grid.cells"], ok["devices.count"], ok["events.count"]
@@ -304,11 +225,11 @@ def validate_scenario(sc: Any) -> None:
 
     # positions
     if isinstance(d.positions, str):
-        c.choice("devices.positions", d.positions, ("uniform",))
+        c.check("devices.positions", _choices("uniform"), d.positions)
     elif dev_ok:
         _check_points(c, "devices.positions", d.positions, d.count, "devices.count", half)
     if isinstance(u.start, str):
-        c.choice("uav.start", u.start, ("depots",))
+        c.check("uav.start", _choices("depots"), u.start)
     elif ok["uav.count"]:
         _check_points(c, "uav.start", u.start, u.count, "uav.count", half)
 
@@ -322,7 +243,7 @@ def validate_scenario(sc: Any) -> None:
         if k_ok and len(vals) != e.count:
             c.err(path, f"has {len(vals)} values but events.count is {e.count}")
         for i, v in enumerate(vals):
-            c.prob(f"{path}[{i}]", v)
+            c.check(f"{path}[{i}]", checks.PROBABILITY, v)
     if isinstance(e.eps_on, (list, tuple)) and isinstance(e.eps_off, (list, tuple)):
         for i, (a, b) in enumerate(zip(e.eps_on, e.eps_off, strict=False)):
             if _is_num(a) and _is_num(b) and a == 0 and b == 0:
@@ -338,11 +259,11 @@ def validate_scenario(sc: Any) -> None:
     ls = e.link_strength
     if not isinstance(ls, (list, tuple)) or len(ls) != 2:
         c.err("events.link_strength", f"expected [low, high], two probabilities, got {show_value(ls)}")
-    elif c.prob("events.link_strength[0]", ls[0]) & c.prob("events.link_strength[1]", ls[1]) and ls[0] > ls[1]:
+    elif c.check("events.link_strength[0]", checks.PROBABILITY, ls[0]) & c.check("events.link_strength[1]", checks.PROBABILITY, ls[1]) and ls[0] > ls[1]:
         c.err("events.link_strength", f"low must be <= high, got {list(ls)}; swap them")
     act = e.activation
     if isinstance(act, str):
-        c.choice("events.activation", act, ACTIVATION_GENERATORS)
+        c.check("events.activation", _choices(*ACTIVATION_GENERATORS), act)
     elif not isinstance(act, (list, tuple)):
         c.err("events.activation", f"expected a D x K list of lists or a generator name, got {show_value(act)}")
     else:
@@ -356,7 +277,7 @@ def validate_scenario(sc: Any) -> None:
             if k_ok and len(row) != e.count:
                 c.err(rp, f"has {len(row)} columns but events.count is {e.count}")
             for j, v in enumerate(row):
-                c.prob(f"{rp}[{j}]", v)
+                c.check(f"{rp}[{j}]", checks.PROBABILITY, v)
 
     # the tables' memory (only from sizes that are themselves valid), then the battery from the energy tables
     sizes = ("grid.cells", "devices.count", "events.count", "uav.count", "sim.slots", "observation.lstm_train_slots")

@@ -27,6 +27,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from desim_uav import checks
 from desim_uav.errors import DesimError, show_value
 
 #: the policies that can demonstrate (``demo.policy``, policies/dqn/demo.py)
@@ -48,209 +49,142 @@ _STEPS = "a count of steps, a 32-bit integer"
 MAX_WIDTH, MAX_LAYERS = 4096, 64
 
 
-def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
+_PROBABILITY = "a value in [0, 1]"
+_WEIGHT = "a finite weight"
 
 
-def _whole(errors: list[str], path: str, v: Any, lo: int, hi: int, why: str) -> None:
-    if not _is_int(v) or v < lo:
-        errors.append(f"{path}: expected a whole number >= {lo}, got {show_value(v)}")
-    elif v > hi:
-        errors.append(f"{path}: expected a whole number <= {hi:,} ({why}), got {show_value(v)}")
+class _Group:
+    """What every option group shares: its problems are its fields' rules (:mod:`desim_uav.checks`), then
+    :meth:`_relations` between fields that passed them."""
 
+    def problems(self, path: str) -> list[str]:
+        report = checks.walk(self, path)
+        return report.errors or self._relations(path)
 
-def _real(errors: list[str], path: str, v: Any, lo: float, hi: float, lo_open: bool, hi_open: bool, what: str) -> None:
-    if not isinstance(v, (int, float)) or isinstance(v, bool):
-        errors.append(f"{path}: expected a number, got {show_value(v)}")
-    elif not ((lo < v if lo_open else lo <= v) and (v < hi if hi_open else v <= hi)):
-        errors.append(f"{path}: expected {what}, got {show_value(v)}")
-
-
-def _choice(errors: list[str], path: str, v: Any, choices: tuple) -> None:
-    if v not in choices:
-        errors.append(f"{path}: expected {' or '.join(map(repr, choices))}, got {show_value(v)}")
-
-
-def _flag(errors: list[str], path: str, v: Any) -> None:
-    if not isinstance(v, bool):
-        errors.append(f"{path}: expected true or false, got {show_value(v)}")
-
-
-_UNIT = (0.0, 1.0, False, False, "a value in [0, 1]")
-_POSITIVE = (0.0, 1e12, True, False, "a finite value > 0 and <= 1e+12")
+    def _relations(self, path: str) -> list[str]:
+        return []
 
 
 # -- the groups ----------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class Update:
+class Update(_Group):
     """The TD update of Algorithm 1 (lines 13-15) and its replay memory."""
 
-    learning_rate: float = 4e-4
+    learning_rate: float = field(default=4e-4, metadata=checks.real(0.0, 1.0, "a step size", lo_open=True, hi_open=True))
     """Adam learning rate (Table I: alpha = 0.0004)"""
-    lr_schedule: str = "constant"
+    lr_schedule: str = field(default="constant", metadata=checks.choice("constant", "linear"))
     """'constant': learning_rate throughout (Table I); 'linear': from learning_rate at the first
     gradient step down to 0 at the last, so the weights settle instead of jittering at the end"""
-    gamma: float = 0.99
+    gamma: float = field(default=0.99, metadata=checks.real(0.0, 1.0, "a discount factor"))
     """discount factor per slot (Table I): a slot is U environment steps, one per UAV; the steps
     inside a slot are not discounted, the step that completes the slot is (docs/MODEL.md#action-space)"""
-    buffer_size: int = 100_000
+    buffer_size: int = field(default=100_000, metadata=checks.whole(
+        1, 10_000_000, "the replay memory is allocated up front, 8 x the state size bytes a transition"))
     """replay memory (Table I)"""
-    batch_size: int = 64
+    batch_size: int = field(default=64, metadata=checks.whole(1, 65_536, "transitions per gradient step"))
     """mini-batch sampled from the replay memory"""
-    learning_starts: int = 1_000
+    learning_starts: int = field(default=1_000, metadata=checks.whole(0, _INT32, _STEPS))
     """steps of pure exploration before the first update"""
-    train_frequency: int = 4
+    train_frequency: int = field(default=4, metadata=checks.whole(1, _INT32, _STEPS))
     """environment steps between gradient updates (the paper does not say; 4 is SB3's default)"""
-    target_network_frequency: int = 500
+    target_network_frequency: int = field(default=500, metadata=checks.whole(1, _INT32, _STEPS))
     """O: steps between copies of the estimate network into the target network"""
-    reward_scale: float = 1.0
+    reward_scale: float = field(default=1.0, metadata=checks.real(0.0, 1e12, _WEIGHT, lo_open=True))
     """rewards are multiplied by this in the TD targets (the optimal policy does not change)"""
-    shaping: float = 0.0
+    shaping: float = field(default=0.0, metadata=checks.real(0.0, 1e12, _WEIGHT))
     """c of the potential Phi(s) = -c mean_d A_d added as gamma Phi(s') - Phi(s) to the learner's
     rewards (policies/dqn/shaping.py; policy-invariant; not in the paper; 0: off)"""
 
-    def problems(self, path: str) -> list[str]:
-        e: list[str] = []
-        _real(e, f"{path}.learning_rate", self.learning_rate, 0.0, 1.0, True, True, "a value in (0, 1)")
-        _choice(e, f"{path}.lr_schedule", self.lr_schedule, ("constant", "linear"))
-        _real(e, f"{path}.gamma", self.gamma, *_UNIT)
-        _whole(e, f"{path}.buffer_size", self.buffer_size, 1, 10_000_000,
-               "the replay memory is allocated up front, 8 x the state size bytes a transition")
-        _whole(e, f"{path}.batch_size", self.batch_size, 1, 65_536, "transitions per gradient step")
-        _whole(e, f"{path}.learning_starts", self.learning_starts, 0, _INT32, _STEPS)
-        _whole(e, f"{path}.train_frequency", self.train_frequency, 1, _INT32, _STEPS)
-        _whole(e, f"{path}.target_network_frequency", self.target_network_frequency, 1, _INT32, _STEPS)
-        _real(e, f"{path}.reward_scale", self.reward_scale, *_POSITIVE)
-        _real(e, f"{path}.shaping", self.shaping, 0.0, 1e12, False, False, "a finite value >= 0 and <= 1e+12")
-        return e
-
 
 @dataclass(frozen=True)
-class MlpNetwork:
+class MlpNetwork(_Group):
     """Table I's MLP on the state vector (``network.kind = "mlp"``)."""
 
     kind = "mlp"
-    hidden: tuple[int, ...] = (64, 128, 128, 64)
+    hidden: tuple[int, ...] = field(default=(64, 128, 128, 64), metadata=checks.sizes(1, MAX_WIDTH, MAX_LAYERS))
     """layer sizes with ReLU (Table I: DQN layers)"""
-
-    def problems(self, path: str) -> list[str]:
-        h = self.hidden
-        if (isinstance(h, (tuple, list)) and 1 <= len(h) <= MAX_LAYERS
-                and all(_is_int(x) and 1 <= x <= MAX_WIDTH for x in h)):
-            return []
-        return [f"{path}.hidden: expected layer sizes >= 1 and <= {MAX_WIDTH} (at most {MAX_LAYERS} layers), "
-                f"got {show_value(h)}"]
 
 
 @dataclass(frozen=True)
-class DeviceNetwork:
+class DeviceNetwork(_Group):
     """One shared scorer per device (``network.kind = "device"``; policies/dqn/device_network.py; not in the
     paper; needs sim.fixed_world = true)."""
 
     kind = "device"
-    width: int = 64
+    width: int = field(default=64, metadata=checks.whole(1, MAX_WIDTH, "the widest layer"))
     """width of every layer"""
-    move_features: bool = False
+    move_features: bool = field(default=False, metadata=checks.flag())
     """add a term in each (device, move) pair's post-move distances (docs/MODEL.md#move-features)"""
-    decompose: bool = False
+    decompose: bool = field(default=False, metadata=checks.flag())
     """Q as a sum of one part per term of r(t), each trained on its own term (reward decomposition;
     docs/MODEL.md#reward-decomposition)"""
 
-    def problems(self, path: str) -> list[str]:
-        e: list[str] = []
-        _whole(e, f"{path}.width", self.width, 1, MAX_WIDTH, "the widest layer")
-        _flag(e, f"{path}.move_features", self.move_features)
-        _flag(e, f"{path}.decompose", self.decompose)
-        return e
-
 
 @dataclass(frozen=True)
-class EpisodeDecay:
+class EpisodeDecay(_Group):
     """epsilon <- max(end, epsilon x decay) at the end of every episode (Table I; ``exploration.schedule =
     "episode"``)."""
 
     schedule = "episode"
-    start: float = 1.0
+    start: float = field(default=1.0, metadata=checks.real(0.0, 1.0, _PROBABILITY))
     """initial exploration rate"""
-    end: float = 0.05
+    end: float = field(default=0.05, metadata=checks.real(0.0, 1.0, _PROBABILITY))
     """floor of the exploration rate"""
-    decay: float = 0.995
+    decay: float = field(default=0.995, metadata=checks.real(0.0, 1.0, "a factor per episode", lo_open=True))
     """factor per episode (Table I)"""
 
-    def problems(self, path: str) -> list[str]:
-        e: list[str] = []
-        _real(e, f"{path}.start", self.start, *_UNIT)
-        _real(e, f"{path}.end", self.end, *_UNIT)
-        _real(e, f"{path}.decay", self.decay, 0.0, 1.0, True, False, "a value in (0, 1]")
-        return e + _start_end(path, self)
+    def _relations(self, path: str) -> list[str]:
+        return _start_end(path, self)
 
 
 @dataclass(frozen=True)
-class LinearDecay:
+class LinearDecay(_Group):
     """From start to end over the first ``fraction`` of the steps, per step (CleanRL's; ``exploration.schedule =
     "linear"``), independent of the episode length."""
 
     schedule = "linear"
-    start: float = 1.0
-    end: float = 0.05
-    fraction: float = 0.5
+    start: float = field(default=1.0, metadata=checks.real(0.0, 1.0, _PROBABILITY))
+    end: float = field(default=0.05, metadata=checks.real(0.0, 1.0, _PROBABILITY))
+    fraction: float = field(default=0.5, metadata=checks.real(0.0, 1.0, "a share of the steps", lo_open=True))
     """share of the steps over which epsilon falls"""
 
-    def problems(self, path: str) -> list[str]:
-        e: list[str] = []
-        _real(e, f"{path}.start", self.start, *_UNIT)
-        _real(e, f"{path}.end", self.end, *_UNIT)
-        _real(e, f"{path}.fraction", self.fraction, 0.0, 1.0, True, False, "a value in (0, 1]")
-        return e + _start_end(path, self)
+    def _relations(self, path: str) -> list[str]:
+        return _start_end(path, self)
+
 
 
 def _start_end(path: str, g) -> list[str]:
-    ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (g.start, g.end))
-    return [] if not ok or g.end <= g.start else [f"{path}.start, {path}.end: expected 0 <= end <= start <= 1"]
+    return [] if g.end <= g.start else [f"{path}.start, {path}.end: expected 0 <= end <= start <= 1"]
 
 
 @dataclass(frozen=True)
-class Demonstrations:
+class Demonstrations(_Group):
     """The first ``steps`` steps acted by the demonstrator (fed by the trainer's predictor), kept in the replay
     memory for the whole run, and a large-margin loss pulling Q's greedy action toward theirs (DQfD;
     policies/dqn/demo.py, docs/MODEL.md#demonstrations; not in the paper)."""
 
-    policy: str = "greedy"
+    policy: str = field(default="greedy", metadata=checks.choice(*DEMONSTRATORS))
     """the demonstrator (greedy-AoI)"""
-    steps: int = 20_000
+    steps: int = field(default=20_000, metadata=checks.whole(1, _INT32, _STEPS))
     """environment steps acted by the demonstrator at the start"""
-    margin: float = 0.8
+    margin: float = field(default=0.8, metadata=checks.real(0.0, 1e12, _WEIGHT, lo_open=True))
     """DQfD's margin l(a_E, a), in the units of Q (rewards x reward_scale)"""
-    weight: float = 1.0
+    weight: float = field(default=1.0, metadata=checks.real(0.0, 1e12, _WEIGHT))
     """weight of the large-margin loss beside the TD loss"""
-
-    def problems(self, path: str) -> list[str]:
-        e: list[str] = []
-        _choice(e, f"{path}.policy", self.policy, DEMONSTRATORS)
-        _whole(e, f"{path}.steps", self.steps, 1, _INT32, _STEPS)
-        _real(e, f"{path}.margin", self.margin, *_POSITIVE)
-        _real(e, f"{path}.weight", self.weight, 0.0, 1e12, False, False, "a finite value >= 0 and <= 1e+12")
-        return e
 
 
 @dataclass(frozen=True)
-class HeldOut:
+class HeldOut(_Group):
     """Held-out evaluations of the greedy policy; the best weights go to best.pt and the run acts with them
     (policies/dqn/selection.py, docs/MODEL.md#selected-weights; not in the paper)."""
 
-    every: int = 5_000
+    every: int = field(default=5_000, metadata=checks.whole(1, _INT32, _STEPS))
     """steps between evaluations"""
-    episodes: int = 2
+    episodes: int = field(default=2, metadata=checks.whole(1, 10_000, "simulations per evaluation"))
     """simulations per evaluation (run side by side)"""
-    slots: int = 2000
+    slots: int = field(default=2000, metadata=checks.whole(
+        1, 1_000_000, "a simulation's record is allocated up front"))
     """slots per simulation"""
-
-    def problems(self, path: str) -> list[str]:
-        e: list[str] = []
-        _whole(e, f"{path}.every", self.every, 1, _INT32, _STEPS)
-        _whole(e, f"{path}.episodes", self.episodes, 1, 10_000, "simulations per evaluation")
-        _whole(e, f"{path}.slots", self.slots, 1, 1_000_000, "a simulation's record is allocated up front")
-        return e
 
 
 #: group name -> (the field that picks a variant, {choice: class}); a group with one class has no such field
@@ -269,13 +203,14 @@ OPTIONAL = ("demo", "eval")
 class DqnConfig:
     """Every setting of :func:`policies.dqn.train.train`; defaults: the paper's Table I."""
 
-    total_timesteps: int = 40_000
+    total_timesteps: int = field(default=40_000, metadata=checks.whole(1, _INT32, _STEPS))
     """environment steps to train for (one step = one UAV's decision)"""
-    seed: int = 0
+    seed: int = field(default=0, metadata=checks.whole(0, 2**63 - 1, "seeds are 64-bit integers"))
     """seed of the network, the replay sampling, exploration and the environment"""
-    horizon: int = 200
+    horizon: int = field(default=200, metadata=checks.whole(
+        1, 1_000_000, "an episode's record is allocated up front"))
     """slots per training episode"""
-    checkpoints: int = 10
+    checkpoints: int = field(default=10, metadata=checks.whole(1, 10_000, "checkpoint files per run"))
     """checkpoints per run (at the first episode end after each 1/checkpoints of the steps) and at the end"""
     update: Update = field(default_factory=Update)
     network: MlpNetwork | DeviceNetwork = field(default_factory=MlpNetwork)
@@ -284,11 +219,7 @@ class DqnConfig:
     eval: HeldOut | None = None
 
     def __post_init__(self) -> None:
-        e: list[str] = []
-        _whole(e, "total_timesteps", self.total_timesteps, 1, _INT32, _STEPS)
-        _whole(e, "seed", self.seed, 0, 2**63 - 1, "seeds are 64-bit integers")
-        _whole(e, "horizon", self.horizon, 1, 1_000_000, "an episode's record is allocated up front")
-        _whole(e, "checkpoints", self.checkpoints, 1, 10_000, "checkpoint files per run")
+        e = checks.walk(self, nested=False).errors  # the top-level settings' rules; each group checks its own
         for name in _VARIANTS:
             group = getattr(self, name)
             if group is not None:
@@ -392,7 +323,7 @@ def _group(name: str, tag: str | None, variants: dict[str, type], values: dict[s
         return None
     choice = mine.pop(tag, next(iter(variants))) if tag else ""
     if choice not in variants:
-        errors.append(f"{name}.{tag}: expected {' or '.join(map(repr, variants))}, got {show_value(choice)}")
+        errors.append(f"{name}.{tag}: {checks.problem(checks.Rule('choice', choices=tuple(variants)), choice)}")
         return None
     cls = variants[choice]
     own = {f.name for f in fields(cls)}
