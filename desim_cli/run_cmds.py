@@ -79,8 +79,7 @@ def add_parsers(sub) -> None:
 
 def _resolve(args):
     from desim_uav.prediction import make_predictor
-    from policies import make_policy
-    from policies.registry import parse_policy_spec
+    from policies.registry import parse_policy_spec, resolve_policy
 
     sc = load_scenario(args.scenario)
     for spec in getattr(args, "policies", None) or [args.policy]:
@@ -88,7 +87,7 @@ def _resolve(args):
             family(spec)
             continue
         name, pred = parse_policy_spec(spec)
-        make_policy(name)  # fail fast on an unknown name
+        resolve_policy(spec, getattr(args, "predictor", None))  # fail fast: an unknown name, two predictors
         if pred is not None and pred not in predictor_names():
             make_predictor(pred)  # raises the one-line error
     slots = args.slots or sc.sim.slots

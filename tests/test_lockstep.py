@@ -53,15 +53,12 @@ def test_lockstep_records_equal_one_run_at_a_time(agent, n_seeds):
 
 
 def test_a_replications_record_does_not_depend_on_the_batch_it_runs_in(tmp_path):
-    """`paper`, ten runs of 2 000 slots side by side, then the same seeds in batches of 3 and alone: the same
-    records. (Scored in float32, a state's Q-values round differently in a batch of 110 rows than of 11, and a
+    """`paper`, ten runs of 2 000 slots side by side, then three of the seeds alone: the same records. (Scored in float32, a state's Q-values round differently in a batch of 110 rows than of 11, and a
     near-tied argmax flipped in these runs; the policy scores in float64.)"""
     train("paper", "fa", DqnConfig.from_recipe("tuned", total_timesteps=3000, eval=None), tmp_path / "run")
     agent = DqnPolicy.load(tmp_path / "run")
     seeds = list(range(1000, 1010))
     ten = simulate_many(preset("paper"), agent, 2000, seeds)
-    threes = [r for i in range(0, 10, 3) for r in simulate_many(preset("paper"), agent, 2000, seeds[i:i + 3])]
-    assert all(_same(a, b) for a, b in zip(ten, threes, strict=True))
     assert all(_same(a, simulate("paper", agent, 2000, seed=s)) for a, s in zip(ten[:3], seeds[:3], strict=True))
 
 

@@ -75,15 +75,18 @@ def test_lstm_learns_and_is_deterministic():
     base = max(w[held].mean(), 1 - w[held].mean())  # always guessing the majority class
     exact = ((predict(ch, w, "bayes")[held] > 0.5) == w[held]).mean()
     assert acc > base + 0.2 and acc > exact - 0.02, (acc, base, exact)
-    m2 = LstmModel(4, cfg)
-    rep2 = m2.fit(w[:4000])
-    np.testing.assert_array_equal(p1, m2.predict(w))  # seeded: bit-identical on CPU
-    assert rep2.val_loss == rep.val_loss and rep2.best_epoch == rep.best_epoch
-    for (k, a), b in zip(m1.net.state_dict().items(), m2.net.state_dict().values(), strict=True):
+    short = LstmConfig(max_epochs=3, seq_len=100, seed=3)  # determinism on a short training: every epoch is the same
+    m2, m2b = LstmModel(4, short), LstmModel(4, short)
+    rep2, rep2b = m2.fit(w[:4000]), m2b.fit(w[:4000])
+    p2 = m2.predict(w)
+    np.testing.assert_array_equal(p2, m2b.predict(w))  # seeded: bit-identical on CPU
+    assert rep2.val_loss == rep2b.val_loss and rep2.best_epoch == rep2b.best_epoch
+    assert rep2.val_loss == rep.val_loss[:3]  # the long training's first epochs are these
+    for (k, a), b in zip(m2.net.state_dict().items(), m2b.net.state_dict().values(), strict=True):
         assert torch.equal(a, b), k
-    m3 = LstmModel(4, LstmConfig(max_epochs=2, seq_len=100, seed=4))
+    m3 = LstmModel(4, LstmConfig(max_epochs=3, seq_len=100, seed=4))
     m3.fit(w[:4000])
-    assert not np.array_equal(m3.predict(w), p1)  # the seed matters
+    assert not np.array_equal(m3.predict(w), p2)  # the seed matters
     # online stepping gives the batch predictions for the first chunk
     m1.config.burn_in = 0
     first = m1.predict(w[:50])

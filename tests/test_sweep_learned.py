@@ -260,17 +260,23 @@ def _without_rate(log: bytes) -> list[list[str]]:
 
 
 @pytest.mark.slow
-def test_the_learned_study_is_the_same_bytes_on_every_backend(tmp_path):
-    """scenarios/sweep_learned.toml: in-process, on the pool and on a local Ray instance."""
+def test_the_learned_study_is_the_same_bytes_on_every_backend(reference, tmp_path):
+    """The small learned study (4 agents) on the pool and on a local Ray instance: the in-process bytes."""
     os.environ.setdefault("RAY_DISABLE_USAGE_STATS", "1")
-    inproc, sw = sweep(str(STUDY), tmp_path / "inproc", jobs=1)
-    assert inproc.failed == 0 and inproc.agents == 6 and inproc.done == len(sw.plan)
-    ref = (tmp_path / "inproc" / "results.csv").read_bytes()
-    pool, _ = sweep(str(STUDY), tmp_path / "pool", jobs=2)
-    assert (tmp_path / "pool" / "results.csv").read_bytes() == ref
-    ray, rsw = sweep(str(STUDY), tmp_path / "ray", backend="ray", jobs=2)
-    assert (tmp_path / "ray" / "results.csv").read_bytes() == ref
+    spec, ref_out, _, _ = reference
+    ref = (ref_out / "results.csv").read_bytes()
+    pool, _ = sweep(spec, tmp_path / "pool", jobs=2)
+    assert pool.failed == 0 and pool.agents == 4 and (tmp_path / "pool" / "results.csv").read_bytes() == ref
+    ray, rsw = sweep(spec, tmp_path / "ray", backend="ray", jobs=2)
+    assert ray.failed == 0 and (tmp_path / "ray" / "results.csv").read_bytes() == ref
     assert json.loads((rsw.store.agents.dir(next(iter(rsw.agents))) / "agent.json").read_text())["backend"] == "ray"
+
+
+def test_the_shipped_learned_study_plans_what_its_comment_says():
+    """scenarios/sweep_learned.toml: 3 UAV counts x 2 training seeds = 6 agents, 36 runs (its header)."""
+    plan = expand(load_spec(STUDY))
+    assert len(agents_of(plan)) == 6 and len(plan) == 36
+    assert "6 agents" in STUDY.read_text() and "36 runs" in STUDY.read_text()
 
 
 def test_a_learned_policy_is_summarised_over_its_training_seeds():
