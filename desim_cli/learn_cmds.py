@@ -96,7 +96,6 @@ def add_parsers(sub) -> None:
 def cmd_train(args) -> int:
     from desim_cli.progress import slot_progress
     from policies.dqn.config import DqnConfig, parse_settings
-    from policies.dqn.train import train
 
     out_folder(args.out)
     flags = {"horizon": args.horizon, "update.reward_scale": args.reward_scale}
@@ -104,6 +103,8 @@ def cmd_train(args) -> int:
         "total_timesteps": args.steps, "seed": args.seed, **{k: v for k, v in flags.items() if v is not None},
         **parse_settings(args.settings),
     })
+    from policies.dqn.train import train  # torch: imported once the settings are known to be good
+
     with slot_progress(args.steps, "train", enabled=not args.no_progress) as cb:
         res = train(args.scenario, args.predictor, cfg, args.out, progress=(lambda s, n: cb(s)) if cb else None,
                     tensorboard=args.tensorboard)
