@@ -39,6 +39,10 @@ class Rule:
 
 
 PROBABILITY = Rule("probability", 0.0, 1.0)
+#: the largest seed: seeds are 64-bit integers (numpy's and torch's)
+MAX_SEED = 2**63 - 1
+#: a seed
+SEED = Rule("whole", 0, MAX_SEED, "seeds are 64-bit integers")
 
 
 def whole(lo: int, hi: int, why: str = "") -> dict[str, Rule]:

@@ -225,11 +225,12 @@ class Simulation:
             self._finish()
 
     def _finish(self) -> RunRecord:
+        invalid, duplicates = self.controller.conflicts()
         self.record.meta.update(
             recharge_trips=[u.trips for u in self.uavs],
             trips_started=trips_started(self.record.arrays["mode"]).tolist(),
-            invalid_moves=self.controller.conflicts()[0],
-            duplicate_picks=self.controller.conflicts()[1],
+            invalid_moves=invalid,
+            duplicate_picks=duplicates,
             event_toggles=[c.toggles for c in self.chains],
         )
         return self.record

@@ -46,12 +46,12 @@ from desim_uav import checks
 from desim_uav.errors import DesimError, ScenarioError, show_value
 from desim_uav.scenario import SECTIONS, dump_toml, load_scenario
 from desim_uav.scenario.schema import MAX_WHOLE
-from desim_uav.scenario.validate import MAX_SEED, record_error
+from desim_uav.scenario.validate import record_error
 
 KEYS = ("scenario", "policies", "seeds", "slots", "warmup", "vary", "train")
 #: the rules of the spec's plain keys (:mod:`desim_uav.checks`); ``seeds`` holds distinct seeds
 RULES = {
-    "seeds": checks.Rule("whole", 0, MAX_SEED, "seeds are 64-bit integers"),
+    "seeds": checks.SEED,
     "slots": checks.Rule("whole", 1, MAX_WHOLE, "a run's length"),
     "warmup": checks.Rule("whole", 0, MAX_WHOLE, "slots left out of the metrics"),
 }

@@ -36,7 +36,6 @@ RENAMED = {"total_timesteps": "steps", "seed": "seeds"}
 DEFAULT_SEEDS = (0,)
 #: the rules of ``[train]``'s own keys (:mod:`desim_uav.checks`)
 STEPS = checks.Rule("whole", 1, 2**31 - 1, "environment steps per agent, a 32-bit integer")
-SEEDS = checks.Rule("whole", 0, 2**63 - 1, "seeds are 64-bit integers")
 
 
 def is_learned(policy: str) -> bool:
@@ -95,7 +94,7 @@ def parse_train(value: Any, errors: list[str]) -> TrainSettings:
     if steps is not None and not report.check("train.steps", STEPS, steps):
         steps, ok = None, False
     seeds = value.get("seeds", list(DEFAULT_SEEDS))
-    if not report.check_list("train.seeds", SEEDS, seeds, "training seeds"):
+    if not report.check_list("train.seeds", checks.SEED, seeds, "training seeds"):
         seeds, ok = list(DEFAULT_SEEDS), False
     errors.extend(report.errors)
     from policies.dqn.config import flatten

@@ -92,7 +92,7 @@ class LstmConfig:
     """slots that warm up the state before each prediction chunk (and the validation split)"""
     chunk: int = field(default=2048, metadata=checks.whole(1, 10_000_000, "slots per chunk"))
     """slots predicted per parallel chunk"""
-    seed: int = field(default=0, metadata=checks.whole(0, 2**63 - 1, "seeds are 64-bit integers"))
+    seed: int = field(default=0, metadata={"rule": checks.SEED})
     threshold: float = field(default=0.5, metadata=checks.probability())
     """probability above which the binary decision is 'active'"""
 

@@ -20,8 +20,6 @@ from desim_uav import checks
 from desim_uav.errors import ScenarioError, show_value
 
 ACTIVATION_GENERATORS = ("sparse", "uniform", "one_per_device")
-#: seeds are 64-bit integers (numpy's and torch's)
-MAX_SEED = 2**63 - 1
 #: the most memory one table of a scenario may take (bytes); see :func:`table_bytes`
 MEMORY_BUDGET = 2**30
 #: M / B (bits per Hz) must lie in this range: above it 2^(M/B) - 1, the SNR a packet needs, exceeds
@@ -31,9 +29,8 @@ BITS_PER_HZ = (1e-9, 100.0)
 MAX_PERIOD = 1e9
 
 
-_is_num, _is_int = checks.is_number, checks.is_whole
 #: a finite number of any size: a position's coordinate
-FINITE = checks.Rule("real", why="")
+FINITE = checks.Rule("real")
 
 
 def _choices(*options: str) -> checks.Rule:
@@ -70,7 +67,7 @@ def _check_holding(c: checks.Report, e: Any) -> None:
         if not isinstance(vals, (list, tuple)):
             continue
         for i, v in enumerate(vals):
-            if not (_is_num(v) and 0.0 <= v <= 1.0):
+            if not (checks.is_number(v) and 0.0 <= v <= 1.0):
                 continue  # reported above
             path = f"events.{key}[{i}]"
             if v == 0:
@@ -204,7 +201,7 @@ def validate_scenario(sc: Any) -> None:
     c = checks.walk(sc)  # every field's declared rule
     if not isinstance(sc.name, str):
         c.err("name", f"expected a string, got {show_value(sc.name)}")
-    if not _is_int(sc.seed) or not 0 <= sc.seed <= MAX_SEED:
+    if not checks.is_whole(sc.seed) or not 0 <= sc.seed <= checks.MAX_SEED:
         c.err("seed", f"must be a whole number >= 0 and <= 2^63 - 1 (a 64-bit seed), got {show_value(sc.seed)}")
     ok = c.ok
 
@@ -246,7 +243,7 @@ def validate_scenario(sc: Any) -> None:
             c.check(f"{path}[{i}]", checks.PROBABILITY, v)
     if isinstance(e.eps_on, (list, tuple)) and isinstance(e.eps_off, (list, tuple)):
         for i, (a, b) in enumerate(zip(e.eps_on, e.eps_off, strict=False)):
-            if _is_num(a) and _is_num(b) and a == 0 and b == 0:
+            if checks.is_number(a) and checks.is_number(b) and a == 0 and b == 0:
                 c.err(
                     f"events.eps_on[{i}]",
                     "eps_on and eps_off are both 0, so event "

@@ -205,7 +205,7 @@ class DqnConfig:
 
     total_timesteps: int = field(default=40_000, metadata=checks.whole(1, _INT32, _STEPS))
     """environment steps to train for (one step = one UAV's decision)"""
-    seed: int = field(default=0, metadata=checks.whole(0, 2**63 - 1, "seeds are 64-bit integers"))
+    seed: int = field(default=0, metadata={"rule": checks.SEED})
     """seed of the network, the replay sampling, exploration and the environment"""
     horizon: int = field(default=200, metadata=checks.whole(
         1, 1_000_000, "an episode's record is allocated up front"))
