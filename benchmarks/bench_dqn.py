@@ -13,7 +13,10 @@ Two pairs, each timed in the same run, one torch thread, 1 000 learning-starts s
   module as its Q-network through a policy class.
 
 ``--profile`` instead runs ``tuned`` once (without held-out evaluations) under cProfile and prints where
-its time goes: gradient steps, environment steps, the acting forward pass, the rest.
+its time goes: gradient steps, environment steps, the acting forward pass, the rest; then, outside the
+profiler, one gradient step's time on real batches, the matrix products' share of it (torch's profiler), and
+the env steps/s that the gradient steps alone allow (train_frequency / the step's time: the trainer's speed
+if the environment, acting and the rest cost nothing), beside the environment alone in the same run.
 
 Our gamma is per slot, SB3's per step, and ours masks invalid actions in acting and in the targets
 while SB3 does not: that changes the targets, not the cost. Also reports ``tuned`` as ``desim-uav
@@ -156,6 +159,56 @@ def profile(scenario: str, steps: int) -> None:
     for what, t in parts.items():
         print(f"| {what} | {t / total:.0%} |")
     print(f"| the rest (replay, ε-greedy, states, masks, bookkeeping) | {1 - sum(parts.values()) / total:.0%} |")
+    step, mm, freq = gradient_step(scenario)
+    cap, ceiling = freq / step, env_ceiling(scenario, steps)
+    print(f"\none gradient step {step * 1e3:.2f} ms, matrix products {mm:.0%} of it, one every {freq} env steps: the "
+          f"gradient steps alone allow {cap:,.0f} env steps/s; the environment alone {ceiling:,.0f} "
+          f"({cap / ceiling:.1%} of it)")
+
+
+def gradient_step(scenario: str, repeats: int = 100) -> tuple[float, float, int]:
+    """(seconds per gradient step of ``tuned`` on batches from 3 000 random-action transitions, the share of
+    its self time in matrix products, train_frequency)."""
+    import tempfile
+    from pathlib import Path
+
+    from torch.profiler import ProfilerActivity
+    from torch.profiler import profile as torch_profile
+
+    from desim_uav.scenario import load_scenario
+    from policies.dqn.config import DqnConfig
+    from policies.dqn.train import Run
+
+    cfg = DqnConfig.from_recipe("tuned", total_timesteps=10_000, eval=None)
+    u = cfg.update
+    with tempfile.TemporaryDirectory() as d:
+        run = Run(load_scenario(scenario), "fa", cfg, Path(d), None)
+        run.start()
+        obs, info = run.obs, run.info
+        for _ in range(3000):
+            obs, done, info = run.store(obs, info, run.uniform(info["action_mask"]), -1)
+            if done:
+                obs, info = run.env.reset()
+
+        def one() -> None:
+            batch = run.memory.sample(u.batch_size, run.rng)
+            run.optimizer.zero_grad()
+            with torch.enable_grad():
+                run.loss_fn(run.q, run.target, batch, None).backward()
+            run.optimizer.step()
+
+        for _ in range(10):
+            one()
+        t = time.perf_counter()
+        for _ in range(repeats):
+            one()
+        step = (time.perf_counter() - t) / repeats
+        with torch_profile(activities=[ProfilerActivity.CPU]) as prof:
+            for _ in range(20):
+                one()
+    ev = prof.key_averages()
+    mm = sum(e.self_cpu_time_total for e in ev if e.key in ("aten::mm", "aten::addmm", "aten::bmm"))
+    return step, mm / sum(e.self_cpu_time_total for e in ev), u.train_frequency
 
 
 def main() -> None:
