@@ -78,6 +78,14 @@ def build_parser() -> Parser:
     return p
 
 
+#: the learned families (analysis/sweep/training.py FAMILIES) and what each is
+LEARNED_DOCS = {
+    "drl": "The paper's DQN, one central learner deciding for the UAVs one after another (trained per sweep point).",
+    "drl-ind": "Independent DQN: every UAV decides at once with one shared network fed its own id, on the team reward.",
+    "drl-vdn": "Value decomposition: as drl-ind, trained on the team's Q as the sum of the UAVs' Qs (VDN).",
+}
+
+
 def cmd_policies(args) -> int:
     from policies import policy_names
     from policies.registry import policy_class
@@ -87,6 +95,7 @@ def cmd_policies(args) -> int:
         cls = policy_class(name)
         fed = "true W(t)" if cls.privileged else (cls.predictor or "scenario's")
         rows.append({"policy": name, "fed_by": fed, "doc": ((cls.__doc__ or "").strip().splitlines() or [""])[0]})
+    rows += [{"policy": f"{family}@P", "fed_by": "P", "doc": doc} for family, doc in LEARNED_DOCS.items()]
     if args.json:
         from desim_cli.output import print_json
 
@@ -96,7 +105,8 @@ def cmd_policies(args) -> int:
     for r in rows:
         print(f"{r['policy']:13s} {r['fed_by']:11s} {r['doc']}")
     print("\nName another predictor with POLICY@PREDICTOR (greedy@bayes) or --predictor; a trained run folder "
-          "is fed the predictor it was trained with.")
+          "is fed the predictor it was trained with. FAMILY@P is an agent a sweep trains per point ([train]); "
+          "`desim-uav train --set learner=independent|vdn` trains a decentralised one into a run folder.")
     return 0
 
 

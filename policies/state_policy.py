@@ -7,6 +7,12 @@ their post-move cells and their devices taken, :mod:`desim_uav.envs.features`)
 and asks :meth:`choose` for that UAV's discrete action. The trained DQN
 (:class:`policies.dqn.agent.DqnPolicy`) and a Stable-Baselines3 model
 (:class:`policies.sb3.Sb3Policy`) are two such policies.
+
+A policy with ``simultaneous = True`` (the decentralised learners, ``learner = "independent" | "vdn"``)
+decides as the parallel env's agents do instead: every UAV from the slot's start, with its own one-hot and
+nothing taken (``observation.view = "local"``: its own view, :func:`~desim_uav.envs.features.local_view`),
+all of a slot's UAVs in one :meth:`choose_batch`; two UAVs that pick the same device meet the scenario's
+conflict rule in the simulator.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from desim_uav.envs.features import (
     action_mask,
     decode,
     encode_shared,
+    local_view,
     moved_positions,
     with_turn,
 )
@@ -29,6 +36,8 @@ from policies.base import Policy
 class StatePolicy(Policy):
     #: the state size the agent was trained for (None: any)
     n_inputs: int | None = None
+    #: every UAV decides from the slot's start, as the parallel env's agents (the module docstring)
+    simultaneous: bool = False
 
     def choose(self, x: np.ndarray, invalid: np.ndarray) -> int:
         """The discrete action (:func:`desim_uav.envs.features.decode`) for state ``x``; ``invalid``
@@ -50,8 +59,11 @@ class StatePolicy(Policy):
             )
         self._enc = (sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
         self._D, self._U = context.n_devices, context.n_uavs
+        self._local = sc.observation.view == "local"
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
+        if self.simultaneous:
+            return self._decide([obs], self.choose_batch)[0]
         return self._decide([obs], lambda xs, invalid: [self.choose(xs[0], invalid[0])])[0]
 
     def predict_batch(self, observations: list[Observation]) -> list[np.ndarray]:
@@ -62,6 +74,8 @@ class StatePolicy(Policy):
         return self._decide(observations, self.choose_batch)
 
     def _decide(self, observations: list[Observation], choose) -> list[np.ndarray]:
+        if self.simultaneous:
+            return self._decide_together(observations, choose)
         n, cells = len(observations), self._enc[1]
         taken: list[list[int]] = [[] for _ in range(n)]
         moves: list[list[int]] = [[] for _ in range(n)]
@@ -78,4 +92,18 @@ class StatePolicy(Policy):
                 moves[i].append(mv)
                 if dev >= 0:
                     taken[i].append(dev)
+        return list(rows)
+
+    def _decide_together(self, observations: list[Observation], choose) -> list[np.ndarray]:
+        """Every run's every UAV from the slot's start, in one :meth:`choose_batch` (n x U states)."""
+        u_all, lay = self._U, self._layout
+        xs, invalid = [], []
+        for obs in observations:
+            shared = encode_shared(obs, *self._enc)
+            for u in range(u_all):
+                x = with_turn(shared, lay, u, ())
+                xs.append(local_view(x, lay, u) if self._local else x)
+                invalid.append(action_mask(obs, u, (), self._D) == 0)
+        picks = np.asarray(choose(np.stack(xs), np.stack(invalid)), dtype=np.int64)
+        rows = np.stack([picks // 5 - 1, picks % 5], 1).reshape(len(observations), u_all, 2)
         return list(rows)

@@ -91,6 +91,8 @@ def test_the_plan_has_one_agent_per_point_and_training_seed(tmp_path):
     ("", ("drl@x",), "policies[0]: unknown predictor 'x'; choose one of"),
     ("", ("drl",), "policies[0]: drl needs a predictor: drl@fa"),
     ("[train]\nsteps = 10\n", ("random",), "train: no drl@P policy in policies uses it"),
+    ('[train]\nlearner = "vdn"\n', ("drl@fa",), "train.learner: set by the policy's family (drl, drl-ind, drl-vdn)"),
+    ("", ("drl-vdn",), "policies[0]: drl-vdn needs a predictor: drl-vdn@fa"),
 ])
 def test_bad_train_settings_are_one_line_errors(tmp_path, capsys, train, policies, words):
     spec = write(tmp_path, policies=policies, train=train)
@@ -99,6 +101,24 @@ def test_bad_train_settings_are_one_line_errors(tmp_path, capsys, train, policie
     assert len(err) == 1 and err[0].startswith("desim-uav: error: "), err
     assert words in err[0], err
     assert not (tmp_path / "o").exists()
+
+
+def test_each_learned_family_trains_its_own_learner(tmp_path):
+    """drl, drl-ind and drl-vdn at one point and seed are three agents, each with its family's learner; a
+    drl-vdn agent trained by the sweep acts with every UAV at once wherever its folder is a policy."""
+    spec = load_spec(write(tmp_path, policies=("drl@fa", "drl-ind@fa", "drl-vdn@fa"), seeds=(0,), slots=50,
+                           vary='"uav.count" = [2]', train="[train]\nsteps = 300\nupdate.learning_starts = 100\neval = \"none\"\n"))
+    agents = agents_of(expand(spec))
+    assert sorted((a.policy, a.config["learner"]) for a in agents.values()) == [
+        ("drl-ind@fa", "independent"), ("drl-vdn@fa", "vdn"), ("drl@fa", "central")]
+    spec = write(tmp_path, "v.toml", policies=("drl-vdn@fa",), seeds=(0,), slots=50, vary='"uav.count" = [2]',
+                 train="[train]\nsteps = 300\nupdate.learning_starts = 100\neval = \"none\"\n")
+    result, sw = sweep(spec, tmp_path / "out")
+    (agent_dir,) = (tmp_path / "out" / "agents").iterdir()
+    from policies.dqn.agent import DqnPolicy
+
+    assert DqnPolicy.load(agent_dir).simultaneous
+    assert json.loads((agent_dir / "config.json").read_text())["learner"] == "vdn"
 
 
 def test_a_train_table_switches_a_group_off_with_none(tmp_path):

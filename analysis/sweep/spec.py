@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from analysis.sweep.training import (
+    FAMILIES,
     LEARNED,
     AgentSpec,
     TrainSettings,
@@ -268,10 +269,10 @@ def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[
     for i, spec in enumerate(value):
         name, pred = parse_policy_spec(spec)
         arg = spec
-        if name == LEARNED:  # an agent trained per scenario variant ([train], analysis/sweep/training.py)
+        if name in FAMILIES:  # an agent trained per scenario variant ([train], analysis/sweep/training.py)
             if pred is None:
-                errors.append(f"policies[{i}]: {LEARNED} needs a predictor: {LEARNED}@fa, {LEARNED}@lstm, "
-                              f"{LEARNED}@bayes or {LEARNED}@genie")
+                errors.append(f"policies[{i}]: {name} needs a predictor: {name}@fa, {name}@lstm, "
+                              f"{name}@bayes or {name}@genie")
         elif name.startswith(SB3_PREFIX):  # a Stable-Baselines3 model file, relative to the spec's folder
             model = folder / name[len(SB3_PREFIX):]
             if model.is_file():
@@ -290,7 +291,7 @@ def _check_policies(value: Any, folder: Path, errors: list[str]) -> tuple[tuple[
             else:
                 errors.append(
                     f"policies[{i}]: unknown policy {name!r}; choose one of {', '.join(policy_names())}, "
-                    f"{LEARNED}@P (an agent trained per point), a trained run folder or sb3:MODEL.zip "
+                    f"{LEARNED}@P, {LEARNED}-ind@P or {LEARNED}-vdn@P (an agent trained per point), a trained run folder or sb3:MODEL.zip "
                     "(relative to the spec's folder)"
                 )
         if pred is not None and pred not in predictor_names():

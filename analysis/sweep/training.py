@@ -2,7 +2,7 @@
 
 ::
 
-    policies = ["random", "greedy", "drl@fa"]
+    policies = ["random", "greedy", "drl@fa", "drl-vdn@fa"]
     [train]                      # optional; how the agents are trained
     recipe = "tuned"             # default: the default recipe (`desim-uav train`'s)
     steps = 20000                # environment steps per agent (default 40000, as `train --steps`)
@@ -14,7 +14,9 @@ An agent is a pure function of (resolved scenario, predictor, DQN settings
 with its seed): its id is a hash of them (:func:`agent_id`), so every vary
 point, predictor and training seed has its own, and an unchanged one is never
 trained again. Its evaluations are runs like any other, whose id also hashes
-the agent's id. Nothing here imports torch.
+the agent's id. The family before ``@`` picks the learner (:data:`FAMILIES`): ``drl`` the paper's central
+one, ``drl-ind`` independent DQN, ``drl-vdn`` value decomposition (policies/dqn/team.py). Nothing here
+imports torch.
 """
 
 from __future__ import annotations
@@ -29,9 +31,11 @@ from desim_uav.errors import DesimError, show_value
 
 #: the policy name of a learned policy in a spec: ``drl@P`` for a predictor P
 LEARNED = "drl"
+#: the learned families, ``FAMILY@P``, and the DQN learner each trains (``DqnConfig.learner``)
+FAMILIES = {"drl": "central", "drl-ind": "independent", "drl-vdn": "vdn"}
 TRAIN_KEYS = ("recipe", "steps", "seeds")
 #: DQN settings that the [train] table names otherwise
-RENAMED = {"total_timesteps": "steps", "seed": "seeds"}
+RENAMED = {"total_timesteps": "steps", "seed": "seeds", "learner": "the policy's family (drl, drl-ind, drl-vdn)"}
 #: training seeds when [train] gives none
 DEFAULT_SEEDS = (0,)
 #: the rules of ``[train]``'s own keys (:mod:`desim_uav.checks`)
@@ -39,8 +43,8 @@ STEPS = checks.Rule("whole", 1, 2**31 - 1, "environment steps per agent, a 32-bi
 
 
 def is_learned(policy: str) -> bool:
-    """``drl@fa`` and friends (never a run folder or a registry name)."""
-    return policy.partition("@")[0] == LEARNED
+    """``drl@fa``, ``drl-vdn@lstm`` and friends (never a run folder or a registry name)."""
+    return policy.partition("@")[0] in FAMILIES
 
 
 def _canonical(obj: Any) -> str:
@@ -62,11 +66,13 @@ class TrainSettings:
     seeds: tuple[int, ...] = DEFAULT_SEEDS
     settings: dict[str, Any] = field(default_factory=dict)  #: the other DQN settings, by their paths
 
-    def config(self, seed: int) -> dict[str, Any]:
-        """The DqnConfig of the agent trained with ``seed``, as a plain dict."""
+    def config(self, seed: int, learner: str = "central") -> dict[str, Any]:
+        """The DqnConfig of the agent ``learner`` trains with ``seed``, as a plain dict."""
         from policies.dqn.config import DqnConfig
 
-        extra = {"seed": seed} if self.steps is None else {"seed": seed, "total_timesteps": self.steps}
+        extra = {"seed": seed, "learner": learner}
+        if self.steps is not None:
+            extra["total_timesteps"] = self.steps
         return DqnConfig.from_settings(self.recipe, {**self.settings, **extra}).to_dict()
 
     def data(self) -> dict[str, Any]:
@@ -102,7 +108,7 @@ def parse_train(value: Any, errors: list[str]) -> TrainSettings:
     settings = {}
     for k, v in flatten({k: v for k, v in value.items() if k not in TRAIN_KEYS}).items():
         if k in RENAMED:
-            errors.append(f"train.{k}: set it as train.{RENAMED[k]}")
+            errors.append(f"train.{k}: set by {RENAMED[k]}" if k == "learner" else f"train.{k}: set it as train.{RENAMED[k]}")
             ok = False
         else:
             settings[k] = None if v == "none" else list(v) if isinstance(v, (list, tuple)) else v
@@ -143,6 +149,6 @@ class AgentSpec:
 
 def make_agent(policy: str, scenario_toml: str, vary: tuple[tuple[str, Any], ...], train: TrainSettings,
                seed: int) -> AgentSpec:
-    predictor = policy.partition("@")[2]
-    config = train.config(seed)
+    family, _, predictor = policy.partition("@")
+    config = train.config(seed, FAMILIES[family])
     return AgentSpec(agent_id(scenario_toml, predictor, config), policy, predictor, seed, config, vary, scenario_toml)

@@ -137,6 +137,17 @@ def with_turn(shared: np.ndarray, layout: StateLayout, turn: int | None, taken, 
     return out
 
 
+def local_view(x: np.ndarray, layout: StateLayout, turn: int) -> np.ndarray:
+    """UAV ``turn``'s state under ``observation.view = "local"`` (in place, and returned): its own position,
+    Delta and away flag, every device's AoI and predicted activity, and the other UAVs' positions; the other
+    UAVs' Delta and away entries are 0 (docs/MODEL.md#agent-view)."""
+    keep_delta, keep_away = x[layout.delta.start + turn], x[layout.away.start + turn]
+    x[layout.delta] = 0.0
+    x[layout.away] = 0.0
+    x[layout.delta.start + turn], x[layout.away.start + turn] = keep_delta, keep_away
+    return x
+
+
 def cell_fraction(cell, cells: int) -> np.ndarray:
     """Grid indices as the state scales them: index / (cells - 1), in [0, 1] (array form)."""
     return np.asarray(cell, dtype=float) / max(cells - 1, 1)

@@ -8,8 +8,8 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from desim_uav.envs.core import EnvCore
-from desim_uav.envs.features import StateLayout, decode, n_actions
+from desim_uav.envs.core import EnvCore, EnvView
+from desim_uav.envs.features import StateLayout, decode, local_view, n_actions
 from desim_uav.envs.render import RENDER_MODES, Window, check_render_mode
 from desim_uav.scenario import load_scenario
 
@@ -25,15 +25,22 @@ class UavAoIParallelEnv(ParallelEnv):
     :meth:`state` is the global view (no one-hot). If two agents pick the same
     device, the scenario's conflict rule applies (``first_wins``: the
     lower-index UAV serves). Truncated after ``horizon`` slots.
+
+    With ``observation.view = "local"`` an agent's observation withholds the other UAVs' Delta and away
+    entries (0; :func:`~desim_uav.envs.features.local_view`). ``reward_parts`` also gives r(t)'s D + 1 terms
+    as ``infos[agent]["reward_parts"]`` (reward decomposition), and :attr:`view` is what a learner may read
+    beside the observations, as in the Gymnasium env.
     """
 
     metadata = {"name": "desim_uav_parallel_v0", "render_modes": RENDER_MODES, "render_fps": 4}
 
     def __init__(self, scenario: Any = "paper", predictor: str | None = None, horizon: int | None = None,
-                 render_mode: str | None = None):
+                 render_mode: str | None = None, reward_parts: bool = False):
         self.render_mode = check_render_mode(render_mode)
         self._window = Window(self.metadata["render_fps"]) if self.render_mode == "human" else None
-        self.core = EnvCore(load_scenario(scenario), predictor, horizon)
+        self.core = EnvCore(load_scenario(scenario), predictor, horizon, reward_parts)
+        self.view = EnvView(self.core)
+        self._local = self.core.scenario.observation.view == "local"
         d, u = self.core.n_devices, self.core.n_uavs
         self.possible_agents = [f"uav_{i}" for i in range(u)]
         self.agents: list[str] = []
@@ -89,8 +96,19 @@ class UavAoIParallelEnv(ParallelEnv):
     def state(self) -> np.ndarray:
         return self.core.encode(None, ())
 
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The generator that draws each episode's seed (set by ``reset(seed=...)``), as Gymnasium's."""
+        return self._rng
+
     def _observations(self) -> dict[str, np.ndarray]:
-        return {a: self.core.encode(i, ()) for i, a in enumerate(self.possible_agents) if a in self.agents}
+        core, lay = self.core, self.core.layout
+        out = {a: core.encode(i, ()) for i, a in enumerate(self.possible_agents) if a in self.agents}
+        if self._local:
+            for i, a in enumerate(self.possible_agents):
+                if a in out:
+                    local_view(out[a], lay, i)
+        return out
 
     def _infos(self) -> dict[str, dict]:
         return {

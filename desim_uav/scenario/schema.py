@@ -236,6 +236,13 @@ class ObservationSpec:
         "Sec. V-A.1",
         ("binary", "probability"),
     )
+    view: str = _f(
+        "global",
+        'what each UAV agent of the parallel env and of drl-ind / drl-vdn observes: "global", the whole state; '
+        '"local", the other UAVs\' battery and away entries withheld (0)',
+        "",
+        ("global", "local"),
+    )
 
 
 @dataclass(frozen=True)

@@ -26,11 +26,15 @@ class DqnPolicy(StatePolicy):
     :meth:`load`. Inference runs the same weights as plain numpy matrix products (in float64, so a
     state's decision does not depend on the batch it is scored in: :mod:`desim_uav.lockstep`), which is
     several times faster than torch's module dispatch for one state;
-    ``use_torch=True`` runs the torch network instead (they agree, tested).
+    ``use_torch=True`` runs the torch network instead (they agree, tested). A decentralised learner's
+    network (``learner = "independent" | "vdn"``) acts with ``simultaneous``: every UAV from the slot's
+    start, as it was trained (:class:`~policies.state_policy.StatePolicy`).
     """
 
-    def __init__(self, q: torch.nn.Module, n_inputs: int, predictor: str, run_dir: str, use_torch: bool = False):
+    def __init__(self, q: torch.nn.Module, n_inputs: int, predictor: str, run_dir: str, use_torch: bool = False,
+                 simultaneous: bool = False):
         super().__init__()
+        self.simultaneous = bool(simultaneous)
         self.q = q.eval()
         self.n_inputs = n_inputs
         self.predictor = predictor
@@ -65,7 +69,8 @@ class DqnPolicy(StatePolicy):
         ck = checkpoint.load(run_dir, name)
         q = network_from_spec(checkpoint.network_spec(ck))  # its buffers (device cells, move steps) load below
         q.load_state_dict(ck["q"])
-        return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir))
+        learner = ck.get("config", {}).get("learner", "central")
+        return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir), simultaneous=learner != "central")
 
     def _reset(self, context: PolicyContext) -> None:
         super()._reset(context)

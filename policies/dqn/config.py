@@ -4,6 +4,7 @@
 
     DqnConfig
       total_timesteps, seed, horizon, checkpoints          the run
+      learner                                             "central" | "independent" | "vdn"
       update        Update                                the TD update and its replay memory
       network       MlpNetwork | DeviceNetwork            network.kind = "mlp" | "device"
       exploration   EpisodeDecay | LinearDecay            exploration.schedule = "episode" | "linear"
@@ -32,6 +33,8 @@ from desim_uav.errors import DesimError, show_value
 
 #: the policies that can demonstrate (``demo.policy``, policies/dqn/demo.py)
 DEMONSTRATORS = ("greedy",)
+#: ``DqnConfig.learner``: the paper's central learner, and the two decentralised ones (policies/dqn/team.py)
+LEARNERS = ("central", "independent", "vdn")
 
 
 class ConfigError(DesimError):
@@ -212,6 +215,11 @@ class DqnConfig:
     """slots per training episode"""
     checkpoints: int = field(default=10, metadata=checks.whole(1, 10_000, "checkpoint files per run"))
     """checkpoints per run (at the first episode end after each 1/checkpoints of the steps) and at the end"""
+    learner: str = field(default="central", metadata=checks.choice(*LEARNERS))
+    """who decides (policies/dqn/team.py, docs/MODEL.md#learners): "central", one network deciding for the UAVs
+    one after another (the paper's); "independent", every UAV at once on the parallel env, one shared network
+    fed its own id, each UAV's transition on the team reward; "vdn", the same acting, trained on the team's Q as
+    the sum of the UAVs' Qs (value decomposition)"""
     update: Update = field(default_factory=Update)
     network: MlpNetwork | DeviceNetwork = field(default_factory=MlpNetwork)
     exploration: EpisodeDecay | LinearDecay = field(default_factory=EpisodeDecay)
@@ -229,6 +237,9 @@ class DqnConfig:
             e.append(f"demo.steps: {d.steps} demonstration steps need total_timesteps and update.buffer_size "
                      f"above them (now {self.total_timesteps} and {self.update.buffer_size}); raise the steps "
                      f"(--steps) or lower demo.steps (--set demo.steps=N)")
+        if not e and d is not None and self.learner != "central":
+            e.append(f"demo: greedy demonstrations act one UAV after another, the central learner's way; with "
+                     f"learner = {self.learner!r} set demo = none")
         if e:
             raise ConfigError(e)
 

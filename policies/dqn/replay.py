@@ -17,6 +17,10 @@ expert actions as a seventh tensor.
 With ``n_parts = C > 0`` (reward decomposition, ``network.decompose``) each
 transition also stores the C terms its reward is the sum of, and
 :meth:`ReplayBuffer.sample` returns them as its last tensor, (B, C).
+
+With ``group = U > 1`` (value decomposition, ``learner = "vdn"``) transitions come in slots of U
+consecutive rows, one per UAV (the capacity is a multiple of U), and :meth:`ReplayBuffer.sample` draws
+whole slots: ``batch_size // U`` of them (at least one), their rows in order.
 """
 
 from __future__ import annotations
@@ -26,10 +30,13 @@ import torch
 
 
 class ReplayBuffer:
-    def __init__(self, capacity: int, n_inputs: int, n_actions: int, keep: int = 0, n_parts: int = 0):
+    def __init__(self, capacity: int, n_inputs: int, n_actions: int, keep: int = 0, n_parts: int = 0,
+                 group: int = 1):
         if not 0 <= keep < capacity:
             raise ValueError(f"keep must be in [0, capacity), got {keep} for capacity {capacity}")
-        self.capacity, self.keep = capacity, keep
+        if group > 1 and (keep or capacity % group):
+            raise ValueError(f"slots of {group} rows need a capacity that is a multiple of {group} and keep = 0")
+        self.capacity, self.keep, self.group = capacity, keep, group
         self.obs = torch.zeros((capacity, n_inputs), dtype=torch.float32)
         self.next_obs = torch.zeros((capacity, n_inputs), dtype=torch.float32)
         self.actions = torch.zeros(capacity, dtype=torch.int64)
@@ -66,7 +73,12 @@ class ReplayBuffer:
         self.size = min(self.size + 1, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...]:
-        idx = torch.from_numpy(rng.integers(0, self.size, size=batch_size))
+        if self.group > 1:
+            g = self.group
+            starts = rng.integers(0, self.size // g, size=max(1, batch_size // g)) * g
+            idx = torch.from_numpy((starts[:, None] + np.arange(g)).ravel())
+        else:
+            idx = torch.from_numpy(rng.integers(0, self.size, size=batch_size))
         batch = (self.obs[idx], self.actions[idx], self.rewards[idx], self.next_obs[idx], self.discounts[idx], self.next_masks[idx])
         if self.keep:
             batch += (self.experts[idx],)

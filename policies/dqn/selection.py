@@ -46,8 +46,9 @@ class BestSelector(Callback):
 
     key = "selection"
 
-    def __init__(self, scenario: Any, predictor: str, every: int, episodes: int, slots: int, run_dir: Path, n_inputs: int):
-        self.scenario, self.predictor = scenario, predictor
+    def __init__(self, scenario: Any, predictor: str, every: int, episodes: int, slots: int, run_dir: Path, n_inputs: int,
+                 simultaneous: bool = False):
+        self.scenario, self.predictor, self.simultaneous = scenario, predictor, simultaneous
         self.every, self.episodes, self.slots = int(every), int(episodes), int(slots)
         self.run_dir, self.n_inputs = Path(run_dir), int(n_inputs)
         self.history: list[list[float]] = []  # [step, score, ergodic AoI, regret]
@@ -71,7 +72,7 @@ class BestSelector(Callback):
 
     def evaluate(self, q, step: int, meta: dict) -> float:
         """Score the current weights of ``q``; keep them in ``best.pt`` if they are the best so far."""
-        policy = DqnPolicy(q, self.n_inputs, self.predictor, str(self.run_dir))
+        policy = DqnPolicy(q, self.n_inputs, self.predictor, str(self.run_dir), simultaneous=self.simultaneous)
         seeds = [EVAL_SEED + i for i in range(self.episodes)]  # in lockstep: one forward pass per UAV turn
         runs = [summarize(r) for r in simulate_many(self.scenario, policy, self.slots, seeds, predictor=self.predictor)]
         q.train()  # DqnPolicy put the module in eval mode (no layer here depends on it)

@@ -15,7 +15,10 @@ that are not Algorithm 1 (demonstrations, reward shaping, held-out selection,
 TensorBoard) are callbacks (``policies/dqn/callbacks.py``): the loop calls their
 hooks and knows nothing else about them. Reward decomposition (``decompose``)
 asks the environment for r(t)'s parts and changes what the replay memory stores
-and the loss (``update.td_loss_decomposed``), not the loop's order.
+and the loss (``update.td_loss_decomposed``), not the loop's order. The decentralised
+learners (``learner = "independent" | "vdn"``, ``policies/dqn/team.py``) run the same loop
+on the parallel env, where one step is a slot: every UAV's decision at once, counted as U
+steps, each with its turn at :meth:`Run.learn`.
 
 Checkpoints are taken at episode boundaries, where the environment's whole
 state is its random generator (a running SimPy episode holds generator frames,
@@ -27,6 +30,7 @@ one and gives, on CPU, the same network as an uninterrupted run.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import time
@@ -41,7 +45,7 @@ import torch
 from desim_uav.atomic import atomic_write_text
 from desim_uav.errors import DesimError
 from desim_uav.scenario import dump_toml, load_scenario
-from policies.dqn import checkpoint
+from policies.dqn import checkpoint, team
 from policies.dqn.callbacks import Callback, TensorBoard
 from policies.dqn.checkpoint import BEST_FILENAME, EVAL_LOG
 from policies.dqn.config import DqnConfig
@@ -106,11 +110,12 @@ def train(
         while run.step < total:
             action, expert = run.act(obs, info)  # line 12
             next_obs, done, next_info = run.store(obs, info, action, expert)  # line 13
-            run.learn()  # lines 14-15
-            run.step += 1
-            ran += 1
+            for _ in range(run.decisions):  # one UAV's decision; a team's slot: U of them
+                run.learn()  # lines 14-15
+                run.step += 1
+            ran += run.decisions
             obs, info = next_obs, next_info
-            if progress is not None and run.step % 256 == 0:
+            if progress is not None and run.step % 256 < run.decisions:
                 progress(run.step, total)
             if done:
                 if run.end_episode(log) and pause is not None and pause():
@@ -128,15 +133,20 @@ class Run:
     """One training run: the environment, both networks, Adam, the replay memory, the generators, the
     options as callbacks, and the counters a checkpoint holds."""
 
+
     # -- Algorithm 1, lines 1-2: devices, the state, epsilon, gamma, alpha, O -----------
     def __init__(self, sc, predictor: str, cfg: DqnConfig, run_dir: Path, board: TensorBoard | None) -> None:
-        from desim_uav.envs import UavAoIEnv
-
         torch.set_num_threads(1)
         self.sc, self.predictor, self.cfg, self.run_dir, self.board = sc, predictor, cfg, run_dir, board
         u, net = cfg.update, cfg.network
         decompose = net.kind == "device" and net.decompose
-        self.env = env = UavAoIEnv(scenario=sc, predictor=predictor, horizon=cfg.horizon, reward_parts=decompose)
+        self.team = cfg.learner != "central"  # the decentralised learners: policies/dqn/team.py
+        if self.team and sc.conflicts.duplicate_device == "error":
+            raise DesimError(f"learner = {cfg.learner!r}: the UAVs decide at once and may pick the same device, which "
+                             "conflicts.duplicate_device = 'error' forbids; set it to 'first_wins' or use learner = 'central'")
+        self.env = env = self.make_env(decompose)
+        #: UAV decisions per environment step (the central learner: one; a team: U, every UAV at once)
+        self.decisions = env.n_uavs if self.team else 1
         view = env.view
         self.n_in, self.n_act = int(env.observation_space.shape[0]), int(env.action_space.n)
         torch.manual_seed(cfg.seed)
@@ -149,10 +159,12 @@ class Run:
         demo_steps = cfg.demo.steps if cfg.demo is not None else 0
         self.n_parts = view.n_devices + 1 if decompose else 0  # r(t)'s terms (reward decomposition)
         self.no_parts = np.zeros(self.n_parts)  # a mid-slot step's terms (read only: memory.add copies it)
-        self.memory = ReplayBuffer(min(u.buffer_size, cfg.total_timesteps), self.n_in, self.n_act, keep=demo_steps,
-                                   n_parts=self.n_parts)
+        group = self.decisions if cfg.learner == "vdn" else 1  # rows sampled together: a VDN slot's U
+        capacity = max(group, min(u.buffer_size, cfg.total_timesteps) // group * group)
+        self.memory = ReplayBuffer(capacity, self.n_in, self.n_act, keep=demo_steps, n_parts=self.n_parts, group=group)
         self.rng = np.random.default_rng(cfg.seed)
-        self.loss_fn = td_loss_decomposed if decompose else td_loss  # per part of r(t) when decomposed
+        loss = td_loss_decomposed if decompose else td_loss  # per part of r(t) when decomposed
+        self.loss_fn = loss if group == 1 else functools.partial(loss, group=group)
         self.demo_loss = (cfg.demo.margin, cfg.demo.weight) if demo_steps else None
         self.scenario_toml = dump_toml(sc, with_docs=False)
         self.callbacks: list[Callback] = []  # the options (callbacks.py), each only where it is on
@@ -162,7 +174,8 @@ class Run:
             self.callbacks.append(Shaping(u.shaping, view.layout, sc.aoi.a_max))
         if cfg.eval is not None:  # held-out evaluations and best.pt (selection.py)
             ev = cfg.eval
-            self.callbacks.append(BestSelector(sc, predictor, ev.every, ev.episodes, ev.slots, run_dir, self.n_in))
+            self.callbacks.append(BestSelector(sc, predictor, ev.every, ev.episodes, ev.slots, run_dir, self.n_in,
+                                               simultaneous=self.decisions > 1))
         if board is not None:
             self.callbacks.append(board)
         x = cfg.exploration
@@ -171,6 +184,16 @@ class Run:
         self.step, self.episode, self.epsilon, self.log_rows, self.resumed_from = 0, 0, x.start, 0, 0
         self.loss, self.episode_reward, self.episode_aoi, self.n_slots = float("nan"), 0.0, 0.0, 0
         self.obs = self.info = None
+
+    def make_env(self, reward_parts: bool):
+        """The environment the run steps: the Gymnasium env, one UAV's decision a step; a team's, the parallel
+        env, a slot a step (:class:`policies.dqn.team.TeamEnv`)."""
+        from desim_uav.envs import UavAoIEnv
+
+        sc, pred, horizon = self.sc, self.predictor, self.cfg.horizon
+        if self.team:
+            return team.TeamEnv(sc, pred, horizon, reward_parts)
+        return UavAoIEnv(scenario=sc, predictor=pred, horizon=horizon, reward_parts=reward_parts)
 
     # -- a fresh run, or back to the last checkpoint ---------------------------------------
     def start(self) -> None:
@@ -228,6 +251,8 @@ class Run:
         x = self.cfg.exploration
         if self.linear_e:
             self.epsilon = max(x.end, x.start - (x.start - x.end) * self.step / self.linear_e)
+        if self.team:  # every UAV at once
+            return team.act(self, obs, info), -1
         mask = info["action_mask"]
         for cb in self.callbacks:
             proposal = cb.propose(self.step, info, self.uniform)
@@ -242,10 +267,21 @@ class Run:
     def store(self, obs: np.ndarray, info: dict, action: int, expert: int) -> tuple[np.ndarray, bool, dict]:
         """Line 13: step the environment and save <s, a, r, s'> with the discount of its TD target: gamma on
         the step that completes the slot, 1 between the UAVs of a slot (0 after a termination)."""
-        u = self.cfg.update
         next_obs, reward, terminated, truncated, next_info = self.env.step(action)
         if not math.isfinite(reward):
             raise TrainingDiverged(f"step {self.step}: the reward is {reward}; check the scenario's reward weights")
+        if self.team:  # a slot: every UAV's transition
+            team.remember(self, obs, action, reward, next_obs, terminated, next_info)
+        else:
+            self._remember(obs, action, expert, reward, next_obs, terminated, next_info)
+        self.episode_reward += reward
+        if "mean_aoi" in next_info:  # the step completed a slot
+            self.episode_aoi += next_info["mean_aoi"]
+            self.n_slots += 1
+        return next_obs, terminated or truncated, next_info
+
+    def _remember(self, obs, action: int, expert: int, reward: float, next_obs, terminated: bool, next_info: dict) -> None:
+        u = self.cfg.update
         ends_slot = "mean_aoi" in next_info
         discount = 0.0 if terminated else u.gamma if ends_slot else 1.0
         learn_r = reward
@@ -254,11 +290,6 @@ class Run:
             learn_r, parts = cb.learner_reward(learn_r, parts, obs, next_obs, discount)
         self.memory.add(obs, action, learn_r * u.reward_scale, next_obs, discount, next_info["action_mask"], expert,
                         None if parts is None else parts * u.reward_scale)
-        self.episode_reward += reward
-        if ends_slot:
-            self.episode_aoi += next_info["mean_aoi"]
-            self.n_slots += 1
-        return next_obs, terminated or truncated, next_info
 
     def learn(self) -> None:
         """Lines 14-15: every train_frequency steps a gradient step on a mini-batch's TD error

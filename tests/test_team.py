@@ -1,0 +1,186 @@
+"""The decentralised learners (learner = "independent" | "vdn", policies/dqn/team.py): the parallel env they
+train on, the conflict rule both agents meet, VDN's sampling and loss, resume, and that they learn."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("pettingzoo")
+
+from analysis import simulate  # noqa: E402
+from desim_uav.envs.features import StateLayout, encode_action  # noqa: E402
+from desim_uav.envs.pz_env import UavAoIParallelEnv  # noqa: E402
+from desim_uav.errors import DesimError  # noqa: E402
+from desim_uav.scenario import load_scenario  # noqa: E402
+from policies import make_policy  # noqa: E402
+from policies.dqn import checkpoint  # noqa: E402
+from policies.dqn.agent import DqnPolicy  # noqa: E402
+from policies.dqn.config import DqnConfig  # noqa: E402
+from policies.dqn.replay import ReplayBuffer  # noqa: E402
+from policies.dqn.train import train  # noqa: E402
+from policies.dqn.update import td_loss  # noqa: E402
+
+TINY = str(Path(__file__).resolve().parents[1] / "scenarios" / "tiny.toml")
+
+
+def short(learner: str, steps: int = 1200, **settings) -> DqnConfig:
+    """The default recipe, short: held-out selection on one 100-slot run every 400 steps."""
+    settings = {"update": {"learning_starts": 200}, "eval": {"every": 400, "episodes": 1, "slots": 100}, **settings}
+    return DqnConfig.from_recipe("tuned", total_timesteps=steps, horizon=60, seed=4, learner=learner, **settings)
+
+
+def test_one_uav_team_learners_are_the_central_learner(tmp_path):
+    """With U = 1 a slot is one decision, so both decentralised learners draw, store and learn exactly as the
+    central one: the same weights bit for bit, and the same held-out evaluations."""
+    sc = load_scenario("paper").override({"uav.count": 1, "grid.cells": 7, "devices.count": 5})
+    for learner in ("central", "independent", "vdn"):
+        train(sc, "fa", short(learner), tmp_path / learner)
+    ref = checkpoint.load(tmp_path / "central")
+    for learner in ("independent", "vdn"):
+        ck = checkpoint.load(tmp_path / learner)
+        for (k, a), b in zip(ref["q"].items(), ck["q"].values(), strict=True):
+            assert torch.equal(a, b), (learner, k)
+        assert (tmp_path / learner / "eval.csv").read_text() == (tmp_path / "central" / "eval.csv").read_text()
+
+
+@pytest.mark.parametrize("learner", ["independent", "vdn"])
+def test_team_resume_is_bit_identical(tmp_path, learner):
+    cfg = short(learner, checkpoints=3)
+    train("paper", "fa", cfg, tmp_path / "a")
+    train("paper", "fa", cfg, tmp_path / "b", stop_after=500)  # past the first checkpoint (step 400)
+    assert checkpoint.load(tmp_path / "b")["step"] == 480  # the first episode end after 400 (60 slots x 2 UAVs)
+    assert train("paper", "fa", cfg, tmp_path / "b").resumed_from == 480
+    for (k, a), b in zip(checkpoint.load(tmp_path / "a")["q"].items(), checkpoint.load(tmp_path / "b")["q"].values(),
+                         strict=True):
+        assert torch.equal(a, b), k
+    assert (tmp_path / "a" / "eval.csv").read_text() == (tmp_path / "b" / "eval.csv").read_text()
+
+
+def test_the_conflict_rule_is_what_both_agents_of_a_duplicate_pick_see():
+    """Two agents pick device 3: under first_wins uav_0 serves and uav_1 idles, which is the slot where uav_1
+    picked nobody (same moves): the same team reward for both agents, the same next observations."""
+    dup, alone = UavAoIParallelEnv(scenario="paper", horizon=20), UavAoIParallelEnv(scenario="paper", horizon=20)
+    dup.reset(seed=11)
+    alone.reset(seed=11)
+    for _ in range(5):
+        obs_d, rew_d, *_ = dup.step({"uav_0": encode_action(3, 0), "uav_1": encode_action(3, 0)})
+        obs_a, rew_a, *_ = alone.step({"uav_0": encode_action(3, 0), "uav_1": encode_action(-1, 0)})
+        assert rew_d["uav_0"] == rew_d["uav_1"] == rew_a["uav_0"] == rew_a["uav_1"]
+        for agent in obs_d:
+            assert np.array_equal(obs_d[agent], obs_a[agent])
+    strict = load_scenario("paper").override({"conflicts.duplicate_device": "error"})
+    with pytest.raises(DesimError, match="first_wins"):
+        train(strict, "fa", short("vdn"), "/nonexistent/never-written")
+
+
+def test_parallel_env_api_with_render_mode_and_the_local_view():
+    """PettingZoo's parallel API test with frames on; under observation.view = "local" an agent keeps its own
+    Delta and away flag and sees 0 for the other UAVs', and everything else as the global view."""
+    from pettingzoo.test import parallel_api_test
+
+    env = UavAoIParallelEnv(scenario="paper", horizon=30, render_mode="rgb_array")
+    parallel_api_test(env, num_cycles=40)
+    env.reset(seed=2)
+    assert env.render().ndim == 3
+    glob = UavAoIParallelEnv(scenario="paper", horizon=100)
+    local = UavAoIParallelEnv(scenario=load_scenario("paper").override({"observation.view": "local"}), horizon=100)
+    lay = StateLayout(10, 2)
+    for e in (glob, local):
+        e.reset(seed=5)
+    for _ in range(60):  # long enough for a UAV to leave for its depot (Delta and away differ from 0)
+        joint = {a: encode_action(-1, 1 + i) for i, a in enumerate(glob.agents)}
+        og, *_ = glob.step(joint)
+        ol, *_ = local.step(joint)
+        for i, agent in enumerate(og):
+            other = 1 - i
+            keep = np.ones(lay.size, bool)
+            keep[[lay.delta.start + other, lay.away.start + other]] = False
+            assert np.array_equal(og[agent][keep], ol[agent][keep])
+            assert ol[agent][lay.delta.start + other] == ol[agent][lay.away.start + other] == 0.0
+    assert any(og[a][lay.delta].min() > 0 for a in og)
+
+
+def test_vdn_samples_whole_slots_and_trains_the_sum_of_the_uavs_q():
+    """Slots of U rows come out whole; the VDN loss is 0 exactly where sum_u Q(s_u, a_u) equals the team target
+    r + discount sum_u max Q(s'_u) worked out by hand, and not at the per-row (independent) targets."""
+    from policies.dqn.network import QNetwork
+
+    mem = ReplayBuffer(12, 4, 3, group=2)
+    for i in range(10):
+        mem.add(np.full(4, i, np.float32), i % 3, float(i // 2), np.full(4, i + 1, np.float32), 0.5, np.ones(3, bool))
+    s, a, r, s2, disc, m2 = mem.sample(8, np.random.default_rng(0))
+    assert s.shape == (8, 4)
+    first = s[::2, 0]
+    assert torch.equal(s[1::2, 0], first + 1) and torch.all(first % 2 == 0)  # (2k, 2k + 1): one slot's rows
+    with pytest.raises(ValueError, match="multiple"):
+        ReplayBuffer(11, 4, 3, group=2)
+    torch.manual_seed(0)
+    net = QNetwork(4, 3, hidden=(8,))
+    with torch.no_grad():
+        team_q = net(s).gather(1, a[:, None])[:, 0].reshape(-1, 2).sum(1)
+        boot = net(s2).max(1).values.reshape(-1, 2).sum(1)
+    r_team = torch.repeat_interleave(team_q - disc[::2] * boot, 2)  # each slot's reward: its target is its team Q
+    at_target = (s, a, r_team, s2, disc, m2)
+    assert float(td_loss(net, net, at_target, group=2).detach()) == pytest.approx(0.0, abs=1e-10)
+    assert float(td_loss(net, net, at_target).detach()) > 1e-4  # the independent learner's per-row targets differ
+
+
+def test_a_team_policy_decides_in_the_simulator_as_its_agents_did_on_the_parallel_env(tmp_path):
+    """A decentralised run folder acts with every UAV at once: its record equals the parallel env stepped with
+    each agent's argmax over its own valid actions (the same network), slot by slot."""
+    train("paper", "fa", short("vdn", steps=600, eval=None), tmp_path / "run")
+    policy = make_policy(str(tmp_path / "run"))
+    assert isinstance(policy, DqnPolicy) and policy.simultaneous
+    env = UavAoIParallelEnv(scenario="paper", predictor="fa", horizon=40)
+    obs, infos = env.reset(seed=9)
+    rec = simulate("paper", policy, slots=40, seed=env.core.sim.world.seed, predictor="fa", full=True)
+    served = []
+    while env.agents:
+        joint = {}
+        for a in env.agents:
+            q = policy.q_values(obs[a][None])[0]
+            q[infos[a]["action_mask"] == 0] = -np.inf
+            joint[a] = int(q.argmax())
+        served.append([j // 5 - 1 for j in joint.values()])
+        obs, _, _, _, infos = env.step(joint)
+    picked = np.array(served)
+    got = rec.arrays["served"]
+    dup = (picked[:, 0] == picked[:, 1]) & (picked[:, 0] >= 0)
+    assert np.array_equal(got[:, 0], picked[:, 0]) and np.array_equal(got[~dup, 1], picked[~dup, 1])
+    assert np.all(got[dup, 1] == -1)  # first_wins: the second of a duplicate pick idles
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("learner", ["independent", "vdn"])
+def test_team_learners_beat_random_walk_on_a_small_case(tmp_path, learner):
+    """4 000 steps on the tiny case with two UAVs (genie): reward above random walk's, paired over evaluation
+    seeds, the default recipe's other settings unchanged."""
+    from analysis.confidence import t_interval
+    from desim_uav.metrics import summarize
+
+    sc = load_scenario(TINY).override({"uav.count": 2})
+    train(sc, "genie", DqnConfig.from_recipe("tuned", total_timesteps=4000, horizon=100, seed=0, learner=learner),
+          tmp_path / "run")
+    team = make_policy(str(tmp_path / "run"))
+
+    def reward(policy, seed):
+        return summarize(simulate(sc, policy, slots=1000, seed=seed, predictor="genie"))["mean_reward"]
+
+    diff = [reward(team, s) - reward(make_policy("random"), s) for s in range(100, 104)]
+    assert t_interval(diff, 0.99).low > 0, diff
+
+
+def test_policies_lists_every_learned_family_and_what_feeds_it(capsys):
+    from analysis.sweep.training import FAMILIES
+    from desim_cli.main import LEARNED_DOCS, main
+
+    assert set(LEARNED_DOCS) == set(FAMILIES)
+    assert main(["policies"]) == 0
+    out = capsys.readouterr().out
+    for family in FAMILIES:
+        line = next(x for x in out.splitlines() if x.startswith(f"{family}@P "))
+        assert line.split()[1] == "P" and LEARNED_DOCS[family] in line
