@@ -163,8 +163,8 @@ def test_team_learners_beat_random_walk_on_a_small_case(tmp_path, learner):
     from desim_uav.metrics import summarize
 
     sc = load_scenario(TINY).override({"uav.count": 2})
-    train(sc, "genie", DqnConfig.from_recipe("tuned", total_timesteps=4000, horizon=100, seed=0, learner=learner),
-          tmp_path / "run")
+    cfg = DqnConfig.from_recipe("tuned", total_timesteps=4000, horizon=100, seed=0, learner=learner, eval=None)
+    train(sc, "genie", cfg, tmp_path / "run")
     team = make_policy(str(tmp_path / "run"))
 
     def reward(policy, seed):
