@@ -152,6 +152,14 @@ def test_a_team_policy_decides_in_the_simulator_as_its_agents_did_on_the_paralle
     dup = (picked[:, 0] == picked[:, 1]) & (picked[:, 0] >= 0)
     assert np.array_equal(got[:, 0], picked[:, 0]) and np.array_equal(got[~dup, 1], picked[~dup, 1])
     assert np.all(got[dup, 1] == -1)  # first_wins: the second of a duplicate pick idles
+    # side by side (one forward pass for every run's every UAV) each record is the one-at-a-time record
+    from desim_uav.lockstep import simulate_many
+
+    sc = load_scenario("paper")
+    together = simulate_many(sc, policy, 60, [3, 4, 5], predictor="fa")
+    for seed, rec in zip([3, 4, 5], together, strict=True):
+        alone = simulate(sc, policy, slots=60, seed=seed, predictor="fa")
+        assert np.array_equal(rec.arrays["served"], alone.arrays["served"]), seed
 
 
 @pytest.mark.slow
