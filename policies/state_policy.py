@@ -38,6 +38,8 @@ class StatePolicy(Policy):
     n_inputs: int | None = None
     #: every UAV decides from the slot's start, as the parallel env's agents (the module docstring)
     simultaneous: bool = False
+    #: the ``observation.view`` the agent was trained with (None: the scenario's it runs on)
+    view: str | None = None
 
     def choose(self, x: np.ndarray, invalid: np.ndarray) -> int:
         """The discrete action (:func:`desim_uav.envs.features.decode`) for state ``x``; ``invalid``
@@ -59,7 +61,7 @@ class StatePolicy(Policy):
             )
         self._enc = (sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
         self._D, self._U = context.n_devices, context.n_uavs
-        self._local = sc.observation.view == "local"
+        self._local = (self.view or sc.observation.view) == "local"
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
         if self.simultaneous:

@@ -93,6 +93,9 @@ def test_the_plan_has_one_agent_per_point_and_training_seed(tmp_path):
     ("[train]\nsteps = 10\n", ("random",), "train: no drl@P policy in policies uses it"),
     ('[train]\nlearner = "vdn"\n', ("drl@fa",), "train.learner: set by the policy's family (drl, drl-ind, drl-vdn)"),
     ("", ("drl-vdn",), "policies[0]: drl-vdn needs a predictor: drl-vdn@fa"),
+    ('[train]\nrecipe = "dqfd"\n', ("drl@fa", "drl-vdn@fa"),
+     "train.demo: greedy demonstrations act one UAV after another, the central learner's way; with learner = 'vdn' "
+     "set demo = none (for drl-vdn)"),
 ])
 def test_bad_train_settings_are_one_line_errors(tmp_path, capsys, train, policies, words):
     spec = write(tmp_path, policies=policies, train=train)
@@ -119,6 +122,11 @@ def test_each_learned_family_trains_its_own_learner(tmp_path):
 
     assert DqnPolicy.load(agent_dir).simultaneous
     assert json.loads((agent_dir / "config.json").read_text())["learner"] == "vdn"
+
+
+def test_a_team_family_at_a_point_that_forbids_duplicate_picks_is_refused_naming_it(tmp_path):
+    with pytest.raises(ScenarioError, match="drl-ind@fa let the UAVs pick at once, and vary point .*'error'"):
+        load_spec(write(tmp_path, policies=("drl-ind@fa",), vary='"conflicts.duplicate_device" = ["first_wins", "error"]'))
 
 
 def test_a_train_table_switches_a_group_off_with_none(tmp_path):

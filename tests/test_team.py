@@ -91,7 +91,8 @@ def test_parallel_env_api_with_render_mode_and_the_local_view():
     lay = StateLayout(10, 2)
     for e in (glob, local):
         e.reset(seed=5)
-    for _ in range(60):  # long enough for a UAV to leave for its depot (Delta and away differ from 0)
+    withheld = 0.0  # what the global view showed of the other UAV's away flag
+    for _ in range(60):  # long enough for the UAVs to fly to their depots and back (away is 1 for a while)
         joint = {a: encode_action(-1, 1 + i) for i, a in enumerate(glob.agents)}
         og, *_ = glob.step(joint)
         ol, *_ = local.step(joint)
@@ -101,7 +102,9 @@ def test_parallel_env_api_with_render_mode_and_the_local_view():
             keep[[lay.delta.start + other, lay.away.start + other]] = False
             assert np.array_equal(og[agent][keep], ol[agent][keep])
             assert ol[agent][lay.delta.start + other] == ol[agent][lay.away.start + other] == 0.0
-    assert any(og[a][lay.delta].min() > 0 for a in og)
+            assert og[agent][lay.delta.start + other] > 0 or og[agent][lay.away.start + other] == 1
+            withheld += og[agent][lay.away.start + other]
+    assert withheld > 0
 
 
 def test_vdn_samples_whole_slots_and_trains_the_sum_of_the_uavs_q():
@@ -110,12 +113,13 @@ def test_vdn_samples_whole_slots_and_trains_the_sum_of_the_uavs_q():
     from policies.dqn.network import QNetwork
 
     mem = ReplayBuffer(12, 4, 3, group=2)
-    for i in range(10):
+    for i in range(18):  # past the capacity: the ring wraps at a slot's boundary
         mem.add(np.full(4, i, np.float32), i % 3, float(i // 2), np.full(4, i + 1, np.float32), 0.5, np.ones(3, bool))
-    s, a, r, s2, disc, m2 = mem.sample(8, np.random.default_rng(0))
-    assert s.shape == (8, 4)
+    s, a, r, s2, disc, m2 = mem.sample(200, np.random.default_rng(0))
+    assert s.shape == (200, 4) and set(s[:, 0].tolist()) == set(range(6, 18))  # every kept row, whole slots only
     first = s[::2, 0]
     assert torch.equal(s[1::2, 0], first + 1) and torch.all(first % 2 == 0)  # (2k, 2k + 1): one slot's rows
+    assert torch.equal(r[::2], r[1::2])  # a slot's rows carry its one team reward
     with pytest.raises(ValueError, match="multiple"):
         ReplayBuffer(11, 4, 3, group=2)
     torch.manual_seed(0)
@@ -129,13 +133,16 @@ def test_vdn_samples_whole_slots_and_trains_the_sum_of_the_uavs_q():
     assert float(td_loss(net, net, at_target).detach()) > 1e-4  # the independent learner's per-row targets differ
 
 
-def test_a_team_policy_decides_in_the_simulator_as_its_agents_did_on_the_parallel_env(tmp_path):
+@pytest.mark.parametrize("view", ["global", "local"])
+def test_a_team_policy_decides_in_the_simulator_as_its_agents_did_on_the_parallel_env(tmp_path, view):
     """A decentralised run folder acts with every UAV at once: its record equals the parallel env stepped with
-    each agent's argmax over its own valid actions (the same network), slot by slot."""
-    train("paper", "fa", short("vdn", steps=600, eval=None), tmp_path / "run")
+    each agent's argmax over its own valid actions (the same network), slot by slot, in either view; a
+    local-view agent keeps its view on a scenario that says otherwise."""
+    trained = load_scenario("paper").override({"observation.view": view})
+    train(trained, "fa", short("vdn", steps=600, eval=None), tmp_path / "run")
     policy = make_policy(str(tmp_path / "run"))
-    assert isinstance(policy, DqnPolicy) and policy.simultaneous
-    env = UavAoIParallelEnv(scenario="paper", predictor="fa", horizon=40)
+    assert isinstance(policy, DqnPolicy) and policy.simultaneous and policy.view == view
+    env = UavAoIParallelEnv(scenario=trained, predictor="fa", horizon=40)
     obs, infos = env.reset(seed=9)
     rec = simulate("paper", policy, slots=40, seed=env.core.sim.world.seed, predictor="fa", full=True)
     served = []
@@ -192,3 +199,13 @@ def test_policies_lists_every_learned_family_and_what_feeds_it(capsys):
     for family in FAMILIES:
         line = next(x for x in out.splitlines() if x.startswith(f"{family}@P "))
         assert line.split()[1] == "P" and LEARNED_DOCS[family] in line
+
+
+def test_a_team_run_stops_at_its_step_count_when_a_slot_would_pass_it(tmp_path):
+    """55 decisions with 3 UAVs: the last slot's third decision is not learned from, so the run ends at step 55
+    and the falling learning rate never goes below 0."""
+    sc = load_scenario("paper").override({"uav.count": 3})
+    cfg = short("independent", steps=55, eval=None, update={"learning_starts": 0, "train_frequency": 8})
+    res = train(sc, "fa", cfg, tmp_path / "run")
+    ck = checkpoint.load(tmp_path / "run")
+    assert res.steps == ck["step"] == 55 and ck["optimizer"]["lr"] >= 0

@@ -80,8 +80,9 @@ class TrainSettings:
         return {"recipe": self.recipe, "steps": self.steps, "seeds": list(self.seeds), "settings": self.settings}
 
 
-def parse_train(value: Any, errors: list[str]) -> TrainSettings:
-    """Check a ``[train]`` table (every problem goes to ``errors``, prefixed ``train.``)."""
+def parse_train(value: Any, errors: list[str], families: tuple[str, ...] = (LEARNED,)) -> TrainSettings:
+    """Check a ``[train]`` table for the learned ``families`` of the spec (every problem goes to ``errors``,
+    prefixed ``train.``)."""
     from policies.dqn.config import RECIPES
 
     if value is None:
@@ -116,12 +117,17 @@ def parse_train(value: Any, errors: list[str]) -> TrainSettings:
     if ok:
         from policies.dqn.config import ConfigError
 
-        try:
-            out.config(seeds[0])
-        except ConfigError as exc:  # DqnConfig's own checks, each "path: problem", unknown names with did-you-mean
-            errors.extend(f"train.{line}" for line in exc.errors)
-        except DesimError as exc:
-            errors.append(f"train: {exc}")
+        by_line: dict[str, list[str]] = {}  # each problem, and the families whose learner has it
+        fams = list(dict.fromkeys(families))
+        for family in fams:
+            try:
+                out.config(seeds[0], FAMILIES[family])
+            except ConfigError as exc:  # DqnConfig's own checks, each "path: problem", unknown names with did-you-mean
+                for line in exc.errors:
+                    by_line.setdefault(f"train.{line}", []).append(family)
+            except DesimError as exc:
+                by_line.setdefault(f"train: {exc}", []).append(family)
+        errors.extend(line if len(who) == len(fams) else f"{line} (for {', '.join(who)})" for line, who in by_line.items())
     return out
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -70,7 +71,10 @@ class DqnPolicy(StatePolicy):
         q = network_from_spec(checkpoint.network_spec(ck))  # its buffers (device cells, move steps) load below
         q.load_state_dict(ck["q"])
         learner = ck.get("config", {}).get("learner", "central")
-        return cls(q, ck["n_inputs"], ck["predictor"], str(run_dir), simultaneous=learner != "central")
+        policy = cls(q, ck["n_inputs"], ck["predictor"], str(run_dir), simultaneous=learner != "central")
+        if policy.simultaneous:  # its agents' view is the one it was trained with, whatever it runs on
+            policy.view = tomllib.loads(ck["scenario_toml"])["observation"]["view"]
+        return policy
 
     def _reset(self, context: PolicyContext) -> None:
         super()._reset(context)

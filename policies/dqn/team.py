@@ -14,8 +14,8 @@ sharing; the one-hot is the UAV's id) and train on the team reward r(t):
   (``policies.dqn.update``, ``group = U``), and each UAV acts on its own Q.
 
 One environment step is a slot, counted as U steps (one per UAV decision, as the central learner counts),
-each with its turn at :meth:`Run.learn`; batches hold ``update.batch_size`` rows either way (VDN: that many
-over U slots), so a gradient step costs the same. Everything else (networks, replay, exploration,
+each with its turn at :meth:`Run.learn` (up to ``total_timesteps``); a batch holds ``update.batch_size`` rows
+(VDN: ``batch_size // U`` slots of U rows), so a gradient step costs the same. Everything else (networks, replay, exploration,
 held-out selection, checkpoints, resume) is the central learner's: :class:`policies.dqn.train.Run` takes
 its environment (:class:`TeamEnv`), acting (:func:`act`) and replay writes (:func:`remember`) from here.
 """

@@ -110,10 +110,10 @@ def train(
         while run.step < total:
             action, expert = run.act(obs, info)  # line 12
             next_obs, done, next_info = run.store(obs, info, action, expert)  # line 13
-            for _ in range(run.decisions):  # one UAV's decision; a team's slot: U of them
+            for _ in range(min(run.decisions, total - run.step)):  # one UAV's decision; a team's slot: U of them
                 run.learn()  # lines 14-15
                 run.step += 1
-            ran += run.decisions
+                ran += 1
             obs, info = next_obs, next_info
             if progress is not None and run.step % 256 < run.decisions:
                 progress(run.step, total)
