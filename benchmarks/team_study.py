@@ -1,7 +1,7 @@
 """The table of the central-against-decentralised study: a sweep of ``scenarios/sweep_team.toml`` summarised.
 
     desim-uav sweep scenarios/sweep_team.toml --out out/sweep-team --jobs 2
-    python benchmarks/team_study.py out/sweep-team
+    python benchmarks/team_study.py out/sweep-team            # or the committed docs/studies/team/results.csv
 
 Per UAV count and policy: ergodic AoI, accumulative regret, power (nW) and mean reward r(t). A baseline's
 mean is over the evaluation seeds; a learned family's over its training seeds (the unit: each seed's mean
@@ -25,10 +25,10 @@ METRICS = (("ergodic_age", "AoI", 1.0), ("accumulative_regret", "regret", 1.0), 
 CENTRAL = "drl@fa"
 
 
-def load(folder: Path) -> dict:
-    """{U: {policy: {train_seed or None: {eval seed: row}}}} from results.csv."""
+def load(path: Path) -> dict:
+    """{U: {policy: {train_seed or None: {eval seed: row}}}} from a sweep folder's results.csv (or that file)."""
     out: dict = defaultdict(lambda: defaultdict(dict))
-    with (folder / "results.csv").open(newline="") as fh:
+    with (path / "results.csv" if path.is_dir() else path).open(newline="") as fh:
         for row in csv.DictReader(fh):
             ts = int(row["train_seed"]) if row["train_seed"] else None
             out[int(row["uav.count"])][row["policy"]].setdefault(ts, {})[int(row["seed"])] = row
@@ -52,17 +52,14 @@ def diff_greedy(runs: dict, greedy: dict) -> list[float]:
     return [sum(float(r["mean_reward"]) - g[s] for s, r in seeds.items()) / len(seeds) for _, seeds in sorted(runs.items())]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("folder", type=Path)
-    args = ap.parse_args()
-    data = load(args.folder)
+def render(path: Path) -> str:
+    """The study's markdown table (the module docstring)."""
+    data = load(path)
     head = [label for _, label, _ in METRICS] + ["− greedy@fa [95 % CI]", "− drl [95 % CI] (share)"]
-    print("| U | policy | " + " | ".join(head) + " |")
-    print("| ---: | --- |" + " ---: |" * len(head))
+    lines = ["| U | policy | " + " | ".join(head) + " |", "| ---: | --- |" + " ---: |" * len(head)]
     for u in sorted(data):
         pols = data[u]
-        central = per_unit(pols[CENTRAL], "mean_reward") if CENTRAL in pols else None
+        central = pols.get(CENTRAL)
         for policy, runs in pols.items():
             cells = [fmt(per_unit(runs, key), scale, 3 if key == "ergodic_power_w" else 2) for key, _, scale in METRICS]
             learned = None not in runs
@@ -71,14 +68,23 @@ def main() -> None:
                 cells.append(f"{iv.mean:+.2f} [{iv.low:+.2f}, {iv.high:+.2f}]")
             else:
                 cells.append("")
-            if learned and central is not None and policy != CENTRAL:
-                mine = per_unit(runs, "mean_reward")
-                iv = t_interval([a - b for a, b in zip(mine, central, strict=True)])
-                share = iv.mean / abs(sum(central) / len(central))
+            both = sorted(set(runs) & set(central or {})) if learned else []
+            if both and policy != CENTRAL:  # training seed k against the central learner's seed k
+                mine = per_unit({k: runs[k] for k in both}, "mean_reward")
+                ref = per_unit({k: central[k] for k in both}, "mean_reward")
+                iv = t_interval([a - b for a, b in zip(mine, ref, strict=True)])
+                share = iv.mean / abs(sum(ref) / len(ref))
                 cells.append(f"{iv.mean:+.2f} [{iv.low:+.2f}, {iv.high:+.2f}] ({share:+.1%})")
             else:
                 cells.append("")
-            print(f"| {u} | {policy} | " + " | ".join(cells) + " |")
+            lines.append(f"| {u} | {policy} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("path", type=Path, help="a sweep folder of scenarios/sweep_team.toml, or its results.csv")
+    print(render(ap.parse_args().path), end="")
 
 
 if __name__ == "__main__":

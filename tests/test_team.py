@@ -209,3 +209,15 @@ def test_a_team_run_stops_at_its_step_count_when_a_slot_would_pass_it(tmp_path):
     res = train(sc, "fa", cfg, tmp_path / "run")
     ck = checkpoint.load(tmp_path / "run")
     assert res.steps == ck["step"] == 55 and ck["optimizer"]["lr"] >= 0
+
+
+def test_the_study_table_in_reproduction_is_what_team_study_renders_from_the_committed_run():
+    from benchmarks.team_study import render
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "REPRODUCTION.md").read_text()
+    begin, end = "<!-- study:team begin -->\n", "<!-- study:team end -->"
+    block = text[text.index(begin) + len(begin):text.index(end)]
+    assert block == render(root / "docs" / "studies" / "team" / "results.csv")
+    rows = [line for line in block.splitlines()[2:] if line.startswith("| 1 | drl")]
+    assert len(rows) == 3 and len({tuple(row.split("|")[3:8]) for row in rows}) == 1  # U = 1: one learner, three names
