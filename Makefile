@@ -31,7 +31,7 @@ demo: $(STAMP)
 		--replications 5 --slots 5000 --seed 0 --out $(DEMO_OUT)
 
 test: $(STAMP)
-	$(PY) -m pytest -n 2 -q
+	$(PY) -m pytest -n 2 --dist loadgroup -q
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check desim_uav desim_cli policies analysis tests benchmarks paper_figures

@@ -50,6 +50,7 @@ def smoke(tmp_path_factory):
     return out, written
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_every_figure_writes_its_files(smoke):
     out, written = smoke
@@ -67,6 +68,7 @@ def test_every_figure_writes_its_files(smoke):
         assert png.stat().st_size < 400_000
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_csv_columns_and_finite_values(smoke):
     out, _ = smoke
@@ -102,6 +104,7 @@ def test_csv_columns_and_finite_values(smoke):
     assert list(lstm) == ["epoch", "train_loss", "val_loss"] and np.all(lstm["val_loss"] > 0)
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_tables_markdown_rows(smoke):
     out, _ = smoke
@@ -118,6 +121,7 @@ def test_tables_markdown_rows(smoke):
     assert len(t3) == 2 + len(checkpoints(SMOKE.train_episodes, SMOKE.table3_rows))  # header, rule, rows
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_figure_data_holds_what_it_must(smoke):
     out, _ = smoke
@@ -142,6 +146,7 @@ def test_figure_data_holds_what_it_must(smoke):
         assert m[f"fa vs S(t-1) D={d}"][12:].mean() < m[f"fa vs S(t) D={d}"][12:].mean()
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_rerun_reuses_agents_and_evaluations(smoke, capsys):
     out, _ = smoke
@@ -163,6 +168,7 @@ def test_scenario_option_replaces_the_profiles(tmp_path, capsys):
     assert json.loads((tmp_path / "fig8_summary.json").read_text())["scenario"] == "paper-slow"
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_a_script_runs_alone(smoke):
     out, _ = smoke
@@ -201,6 +207,7 @@ def test_first_slot_below():
     assert first_slot_below(np.array([np.nan, 0.001, 0.002]), 0.005) == 1  # an unscored slot is not below
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_the_estimate_counts_the_agents_and_steps_a_run_trains(smoke):
     """estimate_seconds (the --help estimate) sums agents_needed x train_steps: both as a smoke run trains them."""
@@ -217,6 +224,7 @@ def test_the_estimate_counts_the_agents_and_steps_a_run_trains(smoke):
     assert estimate_seconds(SMOKE) < estimate_seconds(QUICK) < estimate_seconds(PAPER)
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_report_reads_the_summaries_and_copies_small_images(smoke, tmp_path):
     from paper_figures.report import IMAGES, copy_images, lines
@@ -231,6 +239,7 @@ def test_report_reads_the_summaries_and_copies_small_images(smoke, tmp_path):
     assert all(0 < p.stat().st_size < 150_000 for p in copied)
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_the_claims_are_judged_on_the_smoke_summaries(smoke):
     """Smoke's numbers mean nothing, so this holds the machinery: every claim reaches a verdict from what the
@@ -263,6 +272,7 @@ def test_the_claims_are_judged_on_the_smoke_summaries(smoke):
     assert all(f"FAILED: {r.claim.key}" in res.stdout or f"; {r.claim.key}" in res.stdout for r in bad)
 
 
+@pytest.mark.xdist_group("figures-smoke")
 @pytest.mark.slow
 def test_the_run_records_each_scripts_wall_time(smoke):
     from paper_figures import timings

@@ -171,6 +171,7 @@ def reference(tmp_path_factory):
     return spec, tmp / "ref", res, sw
 
 
+@pytest.mark.xdist_group("learned-reference")
 def test_a_learned_study_trains_each_agent_once_and_labels_its_runs(reference, tmp_path):
     spec, out, res, sw = reference
     assert (res.done, res.failed, res.trained, res.agents, res.train_steps) == (12, 0, 4, 4, 4 * 600)
@@ -196,6 +197,7 @@ def test_a_learned_study_trains_each_agent_once_and_labels_its_runs(reference, t
     assert (again.trained, again.train_steps, again.done, again.skipped) == (0, 0, 6, 12)
 
 
+@pytest.mark.xdist_group("learned-reference")
 def test_an_agent_folder_acts_as_a_policy_anywhere(reference, capsys):
     """`simulate --policy DIR/agents/<id>` gives the sweep's row for that agent and seed."""
     spec, out, _, sw = reference
@@ -209,6 +211,7 @@ def test_an_agent_folder_acts_as_a_policy_anywhere(reference, capsys):
     assert summary["ergodic_age"] == rec["ergodic_age"] and summary["accumulative_regret"] == rec["accumulative_regret"]
 
 
+@pytest.mark.xdist_group("learned-reference")
 def test_status_counts_agents_and_shows_a_training_in_flight(reference, tmp_path, capsys):
     spec, _, _, _ = reference
     from analysis.sweep.worker import execute
@@ -237,6 +240,7 @@ DEFAULT_SIGNALS = [sys.executable, "-c",
                    "os.execv(sys.executable, [sys.executable, *sys.argv[1:]])"]
 
 
+@pytest.mark.xdist_group("learned-reference")
 @pytest.mark.slow
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_killed_during_a_training_the_rerun_goes_on_from_its_checkpoint(reference, tmp_path, jobs):
@@ -287,6 +291,7 @@ def _without_rate(log: bytes) -> list[list[str]]:
     return [r[:-1] for r in rows]
 
 
+@pytest.mark.xdist_group("learned-reference")
 @pytest.mark.slow
 def test_the_learned_study_is_the_same_bytes_on_every_backend(reference, tmp_path):
     """The small learned study (4 agents) on the pool and on a local Ray instance: the in-process bytes."""
@@ -327,6 +332,7 @@ def test_a_learned_policy_is_summarised_over_its_training_seeds():
     assert (base.n, base.mean) == (3, 9.5)
 
 
+@pytest.mark.xdist_group("learned-reference")
 def test_compare_summarises_a_family_of_run_folders_over_its_training_seeds(reference, tmp_path, capsys):
     """`compare --policies random,A+B`: the agents of one point and two training seeds as one policy; its
     interval is over the two seeds' means, and each is what `compare` gives for that folder alone."""
