@@ -175,7 +175,7 @@ class Run:
         if cfg.eval is not None:  # held-out evaluations and best.pt (selection.py)
             ev = cfg.eval
             self.callbacks.append(BestSelector(sc, predictor, ev.every, ev.episodes, ev.slots, run_dir, self.n_in,
-                                               simultaneous=self.decisions > 1))
+                                               simultaneous=self.team))
         if board is not None:
             self.callbacks.append(board)
         x = cfg.exploration
