@@ -58,7 +58,19 @@ def test_a_second_signal_ends_the_clean_up_at_once():
     assert proc.returncode == 130 and time.monotonic() - t0 < 10.0  # far below the 30 s grace
 
 
-def test_in_process_the_handlers_are_restored_and_the_code_follows_the_signal():
+@pytest.fixture
+def python_defaults():
+    """SIGINT and SIGTERM at Python's own handlers for the test, whatever an earlier test in this worker left
+    (Ray's ``init`` installs a SIGTERM handler that outlives ``shutdown``); the process's are restored after."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    yield
+    for s, h in saved.items():
+        signal.signal(s, h)
+
+
+def test_in_process_the_handlers_are_restored_and_the_code_follows_the_signal(python_defaults):
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     with pytest.raises(Stopped) as info, stopping_on_signals():
         signal.raise_signal(signal.SIGTERM)
@@ -67,3 +79,16 @@ def test_in_process_the_handlers_are_restored_and_the_code_follows_the_signal():
     with stopping_on_signals():
         pass
     assert exit_code() == 130  # nothing received: Ctrl+C's code
+
+
+def test_a_handler_another_library_installed_is_left_in_place(python_defaults):
+    seen = []
+
+    def theirs(signum, frame):
+        seen.append(signum)
+
+    signal.signal(signal.SIGTERM, theirs)
+    with stopping_on_signals():
+        assert signal.getsignal(signal.SIGTERM) is theirs
+        signal.raise_signal(signal.SIGTERM)  # theirs runs; nothing is raised here
+    assert seen == [signal.SIGTERM] and signal.getsignal(signal.SIGTERM) is theirs
