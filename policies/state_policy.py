@@ -9,10 +9,11 @@ and asks :meth:`choose` for that UAV's discrete action. The trained DQN
 (:class:`policies.sb3.Sb3Policy`) are two such policies.
 
 A policy with ``simultaneous = True`` (the decentralised learners, ``learner = "independent" | "vdn"``)
-decides as the parallel env's agents do instead: every UAV from the slot's start, with its own one-hot and
-nothing taken (``observation.view = "local"``: its own view, :func:`~desim_uav.envs.features.local_view`),
-all of a slot's UAVs in one :meth:`choose_batch`; two UAVs that pick the same device meet the scenario's
-conflict rule in the simulator.
+decides as the decentralised learners' agents do instead (:class:`policies.dqn.team.TeamEnv`): every UAV from
+the slot's start, with its own one-hot, leaving the devices nearer another UAV to it (their ``taken`` entries set,
+their actions masked: :func:`~desim_uav.envs.features.leave_claimed`, docs/MODEL.md#claims), in
+``observation.view = "local"`` its own view (:func:`~desim_uav.envs.features.local_view`), all of a slot's UAVs
+in one :meth:`choose_batch`.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from desim_uav.envs.features import (
     action_mask,
     decode,
     encode_shared,
+    leave_claimed,
     local_view,
     moved_positions,
     with_turn,
@@ -62,6 +64,7 @@ class StatePolicy(Policy):
         self._enc = (sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
         self._D, self._U = context.n_devices, context.n_uavs
         self._local = (self.view or sc.observation.view) == "local"
+        self._device_cells = [tuple(c) for c in np.asarray(context.device_cell).tolist()]
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
         if self.simultaneous:
@@ -99,13 +102,17 @@ class StatePolicy(Policy):
     def _decide_together(self, observations: list[Observation], choose) -> list[np.ndarray]:
         """Every run's every UAV from the slot's start, in one :meth:`choose_batch` (n x U states)."""
         u_all, lay = self._U, self._layout
-        xs, invalid = [], []
+        xs, masks = [], []
         for obs in observations:
             shared = encode_shared(obs, *self._enc)
-            for u in range(u_all):
-                x = with_turn(shared, lay, u, ())
-                xs.append(local_view(x, lay, u) if self._local else x)
-                invalid.append(action_mask(obs, u, (), self._D) == 0)
-        picks = np.asarray(choose(np.stack(xs), np.stack(invalid)), dtype=np.int64)
+            states = np.stack([with_turn(shared, lay, u, ()) for u in range(u_all)])
+            mask = np.stack([action_mask(obs, u, (), self._D) for u in range(u_all)])
+            leave_claimed(states, mask, lay, obs.tolist("uav_cell"), self._device_cells)
+            if self._local:
+                for u in range(u_all):
+                    local_view(states[u], lay, u)
+            xs.append(states)
+            masks.append(mask)
+        picks = np.asarray(choose(np.concatenate(xs), np.concatenate(masks) == 0), dtype=np.int64)
         rows = np.stack([picks // 5 - 1, picks % 5], 1).reshape(len(observations), u_all, 2)
         return list(rows)

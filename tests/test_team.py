@@ -12,7 +12,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("pettingzoo")
 
 from analysis import simulate  # noqa: E402
-from desim_uav.envs.features import StateLayout, encode_action  # noqa: E402
+from desim_uav.envs.features import StateLayout, claims, encode_action, leave_claimed  # noqa: E402
 from desim_uav.envs.pz_env import UavAoIParallelEnv  # noqa: E402
 from desim_uav.errors import DesimError  # noqa: E402
 from desim_uav.scenario import load_scenario  # noqa: E402
@@ -21,6 +21,7 @@ from policies.dqn import checkpoint  # noqa: E402
 from policies.dqn.agent import DqnPolicy  # noqa: E402
 from policies.dqn.config import DqnConfig  # noqa: E402
 from policies.dqn.replay import ReplayBuffer  # noqa: E402
+from policies.dqn.team import TeamEnv  # noqa: E402
 from policies.dqn.train import train  # noqa: E402
 from policies.dqn.update import td_loss  # noqa: E402
 
@@ -31,6 +32,23 @@ def short(learner: str, steps: int = 1200, **settings) -> DqnConfig:
     """The default recipe, short: held-out selection on one 100-slot run every 400 steps."""
     settings = {"update": {"learning_starts": 200}, "eval": {"every": 400, "episodes": 1, "slots": 100}, **settings}
     return DqnConfig.from_recipe("tuned", total_timesteps=steps, horizon=60, seed=4, learner=learner, **settings)
+
+
+def test_claims_leave_each_device_to_its_nearest_uav_ties_to_the_lower_index():
+    """Hand-checked: UAVs at (0, 0), (4, 0), (2, 0); device 0 at (1, 0) is 1 from UAV 0 and UAV 2: UAV 0's (lower
+    index); device 1 at (3, 1): 2 from UAVs 1 and 2: UAV 1's; device 2 at (2, 3): UAV 2's (3 against 5); device 3
+    at (4, 4): UAV 1's."""
+    uavs, devices = [(0, 0), (4, 0), (2, 0)], [(1, 0), (3, 1), (2, 3), (4, 4)]
+    assert claims(uavs, devices, 0) == [1, 2, 3]
+    assert claims(uavs, devices, 1) == [0, 2]
+    assert claims(uavs, devices, 2) == [0, 1, 3]
+    assert claims([(5, 5)], devices, 0) == []  # one UAV: every device its own
+    lay = StateLayout(4, 3)
+    states, masks = np.zeros((3, lay.size), np.float32), np.ones((3, 25), np.int8)
+    leave_claimed(states, masks, lay, uavs, devices)
+    assert states[:, lay.taken].tolist() == [[0, 1, 1, 1], [1, 0, 1, 0], [1, 1, 0, 1]]
+    assert masks[1].reshape(5, 5).min(1).tolist() == [1, 0, 1, 0, 1]  # nobody, then devices 0..3
+    assert masks.reshape(3, 5, 5).min(2).sum(0)[1:].tolist() == [1, 1, 1, 1]  # each device open to one UAV
 
 
 def test_one_uav_team_learners_are_the_central_learner(tmp_path):
@@ -134,31 +152,28 @@ def test_vdn_samples_whole_slots_and_trains_the_sum_of_the_uavs_q():
 
 
 @pytest.mark.parametrize("view", ["global", "local"])
-def test_a_team_policy_decides_in_the_simulator_as_its_agents_did_on_the_parallel_env(tmp_path, view):
-    """A decentralised run folder acts with every UAV at once: its record equals the parallel env stepped with
-    each agent's argmax over its own valid actions (the same network), slot by slot, in either view; a
+def test_a_team_policy_decides_in_the_simulator_as_its_agents_did_in_training(tmp_path, view):
+    """A decentralised run folder acts with every UAV at once: its record equals the env it trained on
+    (:class:`TeamEnv`: the parallel env, each UAV leaving the devices nearer another UAV to it) stepped with
+    each agent's argmax over its own valid actions, slot by slot, in either view, with no duplicate pick; a
     local-view agent keeps its view on a scenario that says otherwise."""
     trained = load_scenario("paper").override({"observation.view": view})
     train(trained, "fa", short("vdn", steps=600, eval=None), tmp_path / "run")
     policy = make_policy(str(tmp_path / "run"))
     assert isinstance(policy, DqnPolicy) and policy.simultaneous and policy.view == view
-    env = UavAoIParallelEnv(scenario=trained, predictor="fa", horizon=40)
-    obs, infos = env.reset(seed=9)
-    rec = simulate("paper", policy, slots=40, seed=env.core.sim.world.seed, predictor="fa", full=True)
-    served = []
-    while env.agents:
-        joint = {}
-        for a in env.agents:
-            q = policy.q_values(obs[a][None])[0]
-            q[infos[a]["action_mask"] == 0] = -np.inf
-            joint[a] = int(q.argmax())
-        served.append([j // 5 - 1 for j in joint.values()])
-        obs, _, _, _, infos = env.step(joint)
+    env = TeamEnv(trained, "fa", horizon=40, reward_parts=False)
+    states, info = env.reset(seed=9)
+    rec = simulate("paper", policy, slots=40, seed=env.pz.core.sim.world.seed, predictor="fa", full=True)
+    served, done = [], False
+    while not done:
+        q = policy.q_values(states)
+        q[info["action_mask"] == 0] = -np.inf
+        joint = q.argmax(1)
+        served.append(joint // 5 - 1)
+        states, _, _, done, info = env.step(joint)
     picked = np.array(served)
-    got = rec.arrays["served"]
-    dup = (picked[:, 0] == picked[:, 1]) & (picked[:, 0] >= 0)
-    assert np.array_equal(got[:, 0], picked[:, 0]) and np.array_equal(got[~dup, 1], picked[~dup, 1])
-    assert np.all(got[dup, 1] == -1)  # first_wins: the second of a duplicate pick idles
+    assert np.array_equal(rec.arrays["served"], picked)
+    assert not np.any((picked[:, 0] == picked[:, 1]) & (picked[:, 0] >= 0))
     # side by side (one forward pass for every run's every UAV) each record is the one-at-a-time record
     from desim_uav.lockstep import simulate_many
 

@@ -148,6 +148,32 @@ def local_view(x: np.ndarray, layout: StateLayout, turn: int) -> np.ndarray:
     return x
 
 
+def claims(uav_cells, device_cells, turn: int) -> list[int]:
+    """The devices UAV ``turn`` leaves to another UAV (docs/MODEL.md#claims): those some other UAV is nearer to
+    (Manhattan distance between grid cells), or as near with a lower index. Every device is left to all UAVs
+    but its nearest, so the U sets partition the devices; ``uav_cells`` and ``device_cells`` are (x, y) pairs."""
+    mx, my = uav_cells[turn]
+    out = []
+    for d, (x, y) in enumerate(device_cells):
+        mine = abs(x - mx) + abs(y - my)
+        for v, (ux, uy) in enumerate(uav_cells):
+            if v != turn:
+                other = abs(x - ux) + abs(y - uy)
+                if other < mine or (other == mine and v < turn):
+                    out.append(d)
+                    break
+    return out
+
+
+def leave_claimed(states: np.ndarray, masks: np.ndarray, layout: StateLayout, uav_cells, device_cells) -> None:
+    """The decentralised agents' convention (docs/MODEL.md#claims), in place on a slot's U states and masks:
+    UAV u sees the devices :func:`claims` leaves to others in its ``taken`` block, and may not schedule them."""
+    for u in range(len(uav_cells)):
+        for d in claims(uav_cells, device_cells, u):
+            states[u, layout.taken.start + d] = 1.0
+            masks[u, 5 * (d + 1) : 5 * (d + 2)] = 0
+
+
 def cell_fraction(cell, cells: int) -> np.ndarray:
     """Grid indices as the state scales them: index / (cells - 1), in [0, 1] (array form)."""
     return np.asarray(cell, dtype=float) / max(cells - 1, 1)

@@ -3,8 +3,9 @@
 The central learner of the paper (:class:`policies.dqn.train.Run`) decides for the UAVs one after
 another, each seeing the earlier ones' choices. Here every UAV decides at the slot's start on the
 PettingZoo parallel env (:class:`desim_uav.envs.pz_env.UavAoIParallelEnv`), seeing the state with its own
-one-hot and nothing taken (``observation.view = "local"``: its own view); two UAVs that pick the same
-device meet the scenario's conflict rule. Both learners share one network across the UAVs (parameter
+one-hot (``observation.view = "local"``: its own view). By one convention every UAV computes from the UAVs'
+cells alone, each leaves the devices another UAV is nearer to (ties: the lower index) to that UAV: they show as
+taken in its state and are masked (docs/MODEL.md#claims), so no two UAVs pick the same device. Both learners share one network across the UAVs (parameter
 sharing; the one-hot is the UAV's id) and train on the team reward r(t):
 
 * ``independent``: each UAV's transition (s_u, a_u, r, s'_u) is a transition of its own, discounted by
@@ -25,11 +26,13 @@ from __future__ import annotations
 import numpy as np
 from gymnasium import spaces
 
+from desim_uav.envs.features import leave_claimed
 from desim_uav.envs.pz_env import UavAoIParallelEnv
 
 
 class TeamEnv:
-    """The parallel env as the trainer steps it: states (U, n), masks (U, n_actions), one team reward."""
+    """The parallel env as the trainer steps it: states (U, n), masks (U, n_actions), one team reward; each UAV
+    leaves the devices nearer another UAV to it (:func:`~desim_uav.envs.features.leave_claimed`)."""
 
     def __init__(self, scenario, predictor: str, horizon: int, reward_parts: bool):
         self.pz = UavAoIParallelEnv(scenario=scenario, predictor=predictor, horizon=horizon, reward_parts=reward_parts)
@@ -38,6 +41,7 @@ class TeamEnv:
         self.view = self.pz.view
         self.observation_space: spaces.Box = self.pz.observation_spaces[self.agents[0]]
         self.action_space: spaces.Discrete = self.pz.action_spaces[self.agents[0]]
+        self._device_cells = [tuple(c) for c in self.view.device_cell.tolist()]
 
     @property
     def np_random(self) -> np.random.Generator:
@@ -45,20 +49,22 @@ class TeamEnv:
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict]:
         obs, infos = self.pz.reset(seed=seed)
-        return self._stack(obs), {"action_mask": self._masks(infos)}
+        states, masks = self._claimed(obs, infos)
+        return states, {"action_mask": masks}
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         obs, rewards, terms, truncs, infos = self.pz.step({a: int(x) for a, x in zip(self.agents, actions, strict=True)})
         first = self.agents[0]
         info = {k: v for k, v in infos[first].items() if k not in ("action_mask", "slot")}
-        info["action_mask"] = self._masks(infos)
-        return self._stack(obs), rewards[first], terms[first], truncs[first], info
+        states, info["action_mask"] = self._claimed(obs, infos)
+        return states, rewards[first], terms[first], truncs[first], info
 
-    def _stack(self, obs: dict) -> np.ndarray:
-        return np.stack([obs[a] for a in self.agents])
-
-    def _masks(self, infos: dict) -> np.ndarray:
-        return np.stack([infos[a]["action_mask"] for a in self.agents])
+    def _claimed(self, obs: dict, infos: dict) -> tuple[np.ndarray, np.ndarray]:
+        states = np.stack([obs[a] for a in self.agents])
+        masks = np.stack([infos[a]["action_mask"] for a in self.agents])
+        cells = self.view.observation.tolist("uav_cell")
+        leave_claimed(states, masks, self.view.layout, cells, self._device_cells)
+        return states, masks
 
 
 def act(run, obs: np.ndarray, info: dict) -> np.ndarray:
