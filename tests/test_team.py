@@ -236,3 +236,37 @@ def test_the_study_table_in_reproduction_is_what_team_study_renders_from_the_com
     assert block == render(root / "docs" / "studies" / "team" / "results.csv")
     rows = [line for line in block.splitlines()[2:] if line.startswith("| 1 | drl")]
     assert len(rows) == 3 and len({tuple(row.split("|")[3:8]) for row in rows}) == 1  # U = 1: one learner, three names
+
+
+def test_vdn_decomposed_loss_trains_each_part_of_the_team_sum():
+    """Reward decomposition under VDN: the team's part c is sum_u Q_c(s_u, a_u), its target r_c + discount
+    sum_u Q_c(s'_u, a*_u), a*_u each UAV's own argmax of the whole Q. Per-part rewards set to the team parts
+    less the discounted bootstrap (computed here UAV by UAV, from single states) make the loss 0; the same
+    batch read row by row (the independent learner's targets) does not."""
+    from policies.dqn.device_network import DeviceQNetwork
+    from policies.dqn.update import td_loss_decomposed
+
+    torch.manual_seed(1)
+    d, u = 3, 2
+    net = DeviceQNetwork(d, u, width=8, device_cells=np.array([[0, 1], [2, 3], [4, 0]]), grid_cells=5, decomposed=True)
+    lay = StateLayout(d, u)
+    s, s2 = torch.rand(4, lay.size), torch.rand(4, lay.size)  # two slots of two UAVs
+    s[:, lay.turn] = s2[:, lay.turn] = torch.tensor([[1.0, 0.0], [0.0, 1.0]] * 2)
+    a = torch.tensor([5, 11, 3, 17])
+    disc = torch.tensor([0.9, 0.9, 0.0, 0.0])
+    m2 = torch.ones(4, 5 * (d + 1), dtype=torch.int8)
+    m2[1, 5:10] = 0  # UAV 1's first device is not valid in s'
+    with torch.no_grad():
+        parts = [net.parts(s[i : i + 1], a[i : i + 1])[0] for i in range(4)]
+        boot = []
+        for i in range(4):
+            q2 = net(s2[i : i + 1])[0]
+            q2[m2[i] == 0] = -torch.inf
+            boot.append(net.parts(s2[i : i + 1], q2.argmax()[None])[0])
+    team = [parts[0] + parts[1], parts[2] + parts[3]]
+    team_boot = [boot[0] + boot[1], boot[2] + boot[3]]
+    r_slot = [team[k] - disc[2 * k] * team_boot[k] for k in range(2)]
+    r_parts = torch.stack([r_slot[0], r_slot[0], r_slot[1], r_slot[1]])
+    batch = (s, a, r_parts.sum(1), s2, disc, m2, r_parts)
+    assert float(td_loss_decomposed(net, net, batch, group=2).detach()) == pytest.approx(0.0, abs=1e-8)
+    assert float(td_loss_decomposed(net, net, batch).detach()) > 1e-4
