@@ -12,7 +12,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("pettingzoo")
 
 from analysis import simulate  # noqa: E402
-from desim_uav.envs.features import StateLayout, claims, encode_action, leave_claimed  # noqa: E402
+from desim_uav.envs.features import StateLayout, encode_action, leave_claimed, nearest_uav  # noqa: E402
 from desim_uav.envs.pz_env import UavAoIParallelEnv  # noqa: E402
 from desim_uav.errors import DesimError  # noqa: E402
 from desim_uav.scenario import load_scenario  # noqa: E402
@@ -34,15 +34,13 @@ def short(learner: str, steps: int = 1200, **settings) -> DqnConfig:
     return DqnConfig.from_recipe("tuned", total_timesteps=steps, horizon=60, seed=4, learner=learner, **settings)
 
 
-def test_claims_leave_each_device_to_its_nearest_uav_ties_to_the_lower_index():
+def test_each_device_is_left_to_its_nearest_uav_ties_to_the_lower_index():
     """Hand-checked: UAVs at (0, 0), (4, 0), (2, 0); device 0 at (1, 0) is 1 from UAV 0 and UAV 2: UAV 0's (lower
     index); device 1 at (3, 1): 2 from UAVs 1 and 2: UAV 1's; device 2 at (2, 3): UAV 2's (3 against 5); device 3
     at (4, 4): UAV 1's."""
     uavs, devices = [(0, 0), (4, 0), (2, 0)], [(1, 0), (3, 1), (2, 3), (4, 4)]
-    assert claims(uavs, devices, 0) == [1, 2, 3]
-    assert claims(uavs, devices, 1) == [0, 2]
-    assert claims(uavs, devices, 2) == [0, 1, 3]
-    assert claims([(5, 5)], devices, 0) == []  # one UAV: every device its own
+    assert nearest_uav(uavs, devices).tolist() == [0, 1, 2, 1]
+    assert nearest_uav([(5, 5)], devices).tolist() == [0, 0, 0, 0]  # one UAV: every device its own
     lay = StateLayout(4, 3)
     states, masks = np.zeros((3, lay.size), np.float32), np.ones((3, 25), np.int8)
     leave_claimed(states, masks, lay, uavs, devices)

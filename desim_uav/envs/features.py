@@ -148,30 +148,22 @@ def local_view(x: np.ndarray, layout: StateLayout, turn: int) -> np.ndarray:
     return x
 
 
-def claims(uav_cells, device_cells, turn: int) -> list[int]:
-    """The devices UAV ``turn`` leaves to another UAV (docs/MODEL.md#claims): those some other UAV is nearer to
-    (Manhattan distance between grid cells), or as near with a lower index. Every device is left to all UAVs
-    but its nearest, so the U sets partition the devices; ``uav_cells`` and ``device_cells`` are (x, y) pairs."""
-    mx, my = uav_cells[turn]
-    out = []
-    for d, (x, y) in enumerate(device_cells):
-        mine = abs(x - mx) + abs(y - my)
-        for v, (ux, uy) in enumerate(uav_cells):
-            if v != turn:
-                other = abs(x - ux) + abs(y - uy)
-                if other < mine or (other == mine and v < turn):
-                    out.append(d)
-                    break
-    return out
+def nearest_uav(uav_cells, device_cells) -> np.ndarray:
+    """(D,) int: each device's nearest UAV by the Manhattan distance between grid cells, ties to the lower
+    index (docs/MODEL.md#claims); ``uav_cells`` (U, 2) and ``device_cells`` (D, 2), grid indices."""
+    u, d = np.asarray(uav_cells), np.asarray(device_cells)
+    dist = np.abs(d[None, :, 0] - u[:, None, 0]) + np.abs(d[None, :, 1] - u[:, None, 1])  # (U, D)
+    return dist.argmin(0)  # the first of equal minima: the lower index
 
 
 def leave_claimed(states: np.ndarray, masks: np.ndarray, layout: StateLayout, uav_cells, device_cells) -> None:
-    """The decentralised agents' convention (docs/MODEL.md#claims), in place on a slot's U states and masks:
-    UAV u sees the devices :func:`claims` leaves to others in its ``taken`` block, and may not schedule them."""
-    for u in range(len(uav_cells)):
-        for d in claims(uav_cells, device_cells, u):
-            states[u, layout.taken.start + d] = 1.0
-            masks[u, 5 * (d + 1) : 5 * (d + 2)] = 0
+    """The decentralised agents' convention (docs/MODEL.md#claims), in place on a slot's U states (U, n) and
+    masks (U, 5 (D + 1)): every UAV leaves the devices whose :func:`nearest_uav` is another UAV to that UAV; they
+    show in its ``taken`` block and their actions are masked, so the U sets partition the devices."""
+    owner = nearest_uav(uav_cells, device_cells)
+    others = owner[None, :] != np.arange(len(states))[:, None]  # (U, D)
+    states[:, layout.taken] = np.maximum(states[:, layout.taken], others)
+    masks[:, 5:] *= np.repeat(~others, 5, axis=1)
 
 
 def cell_fraction(cell, cells: int) -> np.ndarray:
