@@ -65,6 +65,7 @@ class StatePolicy(Policy):
         self._D, self._U = context.n_devices, context.n_uavs
         self._local = (self.view or sc.observation.view) == "local"
         self._device_cells = [tuple(c) for c in np.asarray(context.device_cell).tolist()]
+        self._ids = np.arange(self._U)
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
         if self.simultaneous:
@@ -105,7 +106,8 @@ class StatePolicy(Policy):
         xs, masks = [], []
         for obs in observations:
             shared = encode_shared(obs, *self._enc)
-            states = np.stack([with_turn(shared, lay, u, ()) for u in range(u_all)])
+            states = np.repeat(shared[None], u_all, 0)
+            states[self._ids, lay.turn.start + self._ids] = 1.0  # each UAV's one-hot (with_turn, for all at once)
             mask = np.stack([action_mask(obs, u, (), self._D) for u in range(u_all)])
             leave_claimed(states, mask, lay, obs.tolist("uav_cell"), self._device_cells)
             if self._local:
