@@ -268,3 +268,16 @@ def test_vdn_decomposed_loss_trains_each_part_of_the_team_sum():
     batch = (s, a, r_parts.sum(1), s2, disc, m2, r_parts)
     assert float(td_loss_decomposed(net, net, batch, group=2).detach()) == pytest.approx(0.0, abs=1e-8)
     assert float(td_loss_decomposed(net, net, batch).detach()) > 1e-4
+
+
+def test_team_waste_counts_each_uav_slot_once_by_hand():
+    """Devices at (0, 0), (4, 0), (2, 2) (the last as near to both UAVs: UAV 0's); UAVs at (0, 0) and (4, 0).
+    Slot 0: both deliver. Slot 1: device 0 active, UAV 0 idles (its own device left), UAV 1 takes the silent
+    device 2 (the unserved one is UAV 0's). Slot 2: nothing active, both wasted with nothing left."""
+    from benchmarks.team_waste import breakdown
+
+    W = np.array([[1, 1, 0], [1, 0, 0], [0, 0, 0]])
+    served = np.array([[0, 1], [-1, 2], [2, -1]])
+    cells = np.array([[(0, 0), (4, 0)]] * 3)
+    got = breakdown(W, served, cells, np.array([(0, 0), (4, 0), (2, 2)]))
+    assert got.tolist() == pytest.approx([2 / 3, 2 / 3, 1 / 3, 1 / 3]) and got.sum() == pytest.approx(2)
