@@ -124,11 +124,6 @@ def test_each_learned_family_trains_its_own_learner(tmp_path):
     assert json.loads((agent_dir / "config.json").read_text())["learner"] == "vdn"
 
 
-def test_a_team_family_at_a_point_that_forbids_duplicate_picks_is_refused_naming_it(tmp_path):
-    with pytest.raises(ScenarioError, match="drl-ind@fa let the UAVs pick at once, and vary point .*'error'"):
-        load_spec(write(tmp_path, policies=("drl-ind@fa",), vary='"conflicts.duplicate_device" = ["first_wins", "error"]'))
-
-
 def test_a_train_table_switches_a_group_off_with_none(tmp_path):
     """``eval = "none"`` in [train] turns off the recipe's held-out selection, as `train --set eval=none` does."""
     train = '[train]\nsteps = 600\neval = "none"\nupdate.learning_starts = 100\n'

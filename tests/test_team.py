@@ -14,7 +14,6 @@ pytest.importorskip("pettingzoo")
 from analysis import simulate  # noqa: E402
 from desim_uav.envs.features import StateLayout, encode_action, leave_claimed, nearest_uav  # noqa: E402
 from desim_uav.envs.pz_env import UavAoIParallelEnv  # noqa: E402
-from desim_uav.errors import DesimError  # noqa: E402
 from desim_uav.scenario import load_scenario  # noqa: E402
 from policies import make_policy  # noqa: E402
 from policies.dqn import checkpoint  # noqa: E402
@@ -88,9 +87,15 @@ def test_the_conflict_rule_is_what_both_agents_of_a_duplicate_pick_see():
         assert rew_d["uav_0"] == rew_d["uav_1"] == rew_a["uav_0"] == rew_a["uav_1"]
         for agent in obs_d:
             assert np.array_equal(obs_d[agent], obs_a[agent])
+
+
+def test_team_agents_never_pick_one_device_twice_so_strict_conflicts_train_and_run(tmp_path):
+    """Under conflicts.duplicate_device = "error" a duplicate pick would stop the simulation; the claims leave
+    every device to one UAV, so a decentralised learner trains (exploring) and its policy runs."""
     strict = load_scenario("paper").override({"conflicts.duplicate_device": "error"})
-    with pytest.raises(DesimError, match="first_wins"):
-        train(strict, "fa", short("vdn"), "/nonexistent/never-written")
+    train(strict, "fa", short("independent", steps=600, eval=None), tmp_path / "run")
+    rec = simulate(strict, make_policy(str(tmp_path / "run")), slots=200, seed=3, predictor="fa")
+    assert rec.meta["duplicate_picks"] == 0
 
 
 def test_parallel_env_api_with_render_mode_and_the_local_view():

@@ -371,7 +371,6 @@ def _check_trained_shapes(base, vary, policies, policy_args, train, errors: list
                 continue  # the run itself reports an unreadable folder
             folders.append((i, p, trained.devices.count, trained.uav.count))
     device_net = train is not None and train.config(train.seeds[0])["network"]["kind"] == "device"
-    teams = [p for p in policies if is_learned(p) and FAMILIES[p.partition("@")[0]] != "central"]
     for combo in _combinations(vary):
         sc = base.override(dict(combo)) if combo else base
         where = f"vary point {_label(combo)}" if combo else "the scenario"
@@ -381,10 +380,6 @@ def _check_trained_shapes(base, vary, policies, policy_args, train, errors: list
                               f"D={sc.devices.count}, U={sc.uav.count}; drop it or use {LEARNED}@P to train an "
                               "agent per point")
                 folders = [f for f in folders if f[0] != i]
-        if teams and sc.conflicts.duplicate_device == "error":
-            errors.append(f"policies: {', '.join(teams)} let the UAVs pick at once, and {where} has "
-                          "conflicts.duplicate_device = 'error'; set it to 'first_wins' or drop them")
-            teams = []
         if device_net and not sc.sim.fixed_world:
             errors.append(f"train: the per-device network needs sim.fixed_world = true, and {where} has it false; "
                           "set it, or train.network.kind = 'mlp'")

@@ -141,9 +141,6 @@ class Run:
         u, net = cfg.update, cfg.network
         decompose = net.kind == "device" and net.decompose
         self.team = cfg.learner != "central"  # the decentralised learners: policies/dqn/team.py
-        if self.team and sc.conflicts.duplicate_device == "error":
-            raise DesimError(f"learner = {cfg.learner!r}: the UAVs decide at once and may pick the same device, which "
-                             "conflicts.duplicate_device = 'error' forbids; set it to 'first_wins' or use learner = 'central'")
         self.env = env = self.make_env(decompose)
         #: UAV decisions per environment step (the central learner: one; a team: U, every UAV at once)
         self.decisions = env.n_uavs if self.team else 1
