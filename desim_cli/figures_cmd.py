@@ -44,6 +44,10 @@ def add_parser(sub) -> None:
     where.add_argument("--out", "-o", help="output folder")
     where.add_argument("--check", metavar="OUT", default=None,
                        help="run nothing: judge the paper's claims on OUT's summaries; exit 1 if one expected to hold fails")
+    f.add_argument("--learner", choices=("central", "independent", "vdn"), default="central",
+                   help="who learns the DRL agents: central (default, the paper's: one DQN deciding for the UAVs in "
+                        "turn), or every UAV its own agent, independent DQN or vdn (docs/MODEL.md#learners); the "
+                        "agents of each are cached apart")
     f.add_argument("--scenario", "-s", default=None,
                    help="preset or .toml file of Figs. 8, 9 and Tables II, III (default: the profile's, paper); "
                    "e.g. paper-slow")
@@ -72,6 +76,10 @@ def cmd_figures(args) -> int:
     if args.only:
         check_names(args.only)  # fail before any work
     profile = get_profile(args.profile)
+    if args.learner != "central":
+        from dataclasses import replace
+
+        profile = replace(profile, learner=args.learner)
     if args.scenario is not None:
         from dataclasses import replace
 

@@ -25,7 +25,7 @@ import math
 from pathlib import Path
 
 from analysis.sweep.agents import AgentStore
-from analysis.sweep.training import AgentSpec, TrainSettings, make_agent
+from analysis.sweep.training import FAMILIES, AgentSpec, TrainSettings, make_agent
 from desim_uav.scenario import dump_toml, load_scenario
 from paper_figures.profiles import Profile
 from paper_figures.runner import Progress, report
@@ -60,7 +60,8 @@ def train_settings(profile: Profile, n_uavs: int) -> TrainSettings:
 def spec(profile: Profile, scenario, predictor: str, seed: int) -> AgentSpec:
     """The agent trained on ``scenario`` with ``predictor`` and training seed ``seed``."""
     sc = load_scenario(scenario)
-    return make_agent(f"drl@{predictor}", dump_toml(sc, with_docs=False), (), train_settings(profile, sc.uav.count),
+    family = next(f for f, learner in FAMILIES.items() if learner == profile.learner)
+    return make_agent(f"{family}@{predictor}", dump_toml(sc, with_docs=False), (), train_settings(profile, sc.uav.count),
                       seed)
 
 

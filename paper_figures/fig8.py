@@ -121,7 +121,7 @@ def _tables(profile: Profile, out_dir: Path, results: list[dict]) -> list[Path]:
         summary[res["policy"]] = entry
     out = [writers.write_rows(out_dir / "fig8_ergodic.csv", header, rows)]
     out.append(writers.write_json(out_dir / "fig8_summary.json", {
-        "profile": profile.name, "scenario": profile.scenario, "zeta": profile.zeta, "slots": profile.eval_slots,
+        "profile": profile.name, "learner": profile.learner, "scenario": profile.scenario, "zeta": profile.zeta, "slots": profile.eval_slots,
         "replications": profile.replications, "train_episodes": profile.train_episodes, "horizon": profile.horizon,
         "recipe": profile.recipe, "train_seeds": list(profile.train_seeds), "policies": summary,
     }))

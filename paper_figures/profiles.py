@@ -38,6 +38,9 @@ class Profile:
     recipe: str = "tuned"
     """DQN settings (``train --recipe``): 'tuned' learns the schedules on our model, 'table1' is the
     paper's Table I (docs/MODEL.md#recipes); the profile's horizon and learning_starts apply on top"""
+    learner: str = "central"
+    """who learns the DRL agents (``DqnConfig.learner``, docs/MODEL.md#learners): 'central', the paper's one DQN
+    deciding for the UAVs in turn; 'independent' or 'vdn', every UAV its own agent (``figures --learner``)"""
     zeta: tuple[float, float] = (25.0, 500.0)
     """(zeta_1, zeta_2) of Figs. 4b, 8 and Table III (the paper's optimised values)"""
     train_episodes: int = 75

@@ -34,7 +34,8 @@ def caption(profile: Profile, replications: int | None = None, slots: int | None
         parts.append(f"{replications} replications x {slots} slots, seeds {profile.eval_seed}..{profile.eval_seed + replications - 1}, "
                      "shaded / error bars: 95% t-intervals")
     if dqn:
-        parts.append(f"DQN {profile.train_episodes} episodes x {profile.horizon} slots, "
+        who = "" if profile.learner == "central" else f" ({profile.learner} learners, every UAV its own agent)"
+        parts.append(f"DQN{who} {profile.train_episodes} episodes x {profile.horizon} slots, "
                      f"training seeds {', '.join(map(str, profile.train_seeds))}")
     if extra:
         parts.append(extra)

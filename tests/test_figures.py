@@ -347,3 +347,16 @@ def test_evaluations_run_ahead_through_the_scheduler_equal_the_in_process_ones(t
                {k: v for k, v in b.items() if k not in ("policy", "_curves")}
         assert a["_curves"].keys() == b["_curves"].keys()
         assert all(np.array_equal(a["_curves"][k], b["_curves"][k]) for k in a["_curves"])
+
+
+def test_learner_option_trains_every_drl_agent_as_a_team(tmp_path):
+    """``--learner vdn``: Fig. 8's agents are drl-vdn agents (their config says so, their policies act with every
+    UAV at once), and the summary and captions say which learner made them."""
+    from policies.dqn.agent import DqnPolicy
+
+    assert main(["figures", "--profile", "smoke", "--learner", "vdn", "--out", str(tmp_path), "--only", "fig8",
+                 "--no-progress"]) == 0
+    assert json.loads((tmp_path / "fig8_summary.json").read_text())["learner"] == "vdn"
+    agents = list((tmp_path / "agents").iterdir())
+    assert agents and all(json.loads((a / "config.json").read_text())["learner"] == "vdn" for a in agents)
+    assert all(DqnPolicy.load(a).simultaneous for a in agents)
