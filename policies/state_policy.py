@@ -11,7 +11,7 @@ and asks :meth:`choose` for that UAV's discrete action. The trained DQN
 A policy with ``simultaneous = True`` (the decentralised learners, ``learner = "independent" | "vdn"``)
 decides as the decentralised learners' agents do instead (:class:`policies.dqn.team.TeamEnv`): every UAV from
 the slot's start, with its own one-hot, leaving the devices nearer another UAV to it (their ``taken`` entries set,
-their actions masked: :func:`~desim_uav.envs.features.leave_claimed`, docs/MODEL.md#claims), in
+their actions masked: :class:`~desim_uav.envs.features.Claims`, docs/MODEL.md#claims), in
 ``observation.view = "local"`` its own view (:func:`~desim_uav.envs.features.local_view`), all of a slot's UAVs
 in one :meth:`choose_batch`.
 """
@@ -21,11 +21,11 @@ from __future__ import annotations
 import numpy as np
 
 from desim_uav.envs.features import (
+    Claims,
     StateLayout,
     action_mask,
     decode,
     encode_shared,
-    leave_claimed,
     local_view,
     moved_positions,
     with_turn,
@@ -64,7 +64,7 @@ class StatePolicy(Policy):
         self._enc = (sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
         self._D, self._U = context.n_devices, context.n_uavs
         self._local = (self.view or sc.observation.view) == "local"
-        self._device_cells = [tuple(c) for c in np.asarray(context.device_cell).tolist()]
+        self._claims = Claims(context.device_cell, context.cells)
         self._ids = np.arange(self._U)
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:
@@ -109,7 +109,7 @@ class StatePolicy(Policy):
             states = np.repeat(shared[None], u_all, 0)
             states[self._ids, lay.turn.start + self._ids] = 1.0  # each UAV's one-hot (with_turn, for all at once)
             mask = np.stack([action_mask(obs, u, (), self._D) for u in range(u_all)])
-            leave_claimed(states, mask, lay, obs.tolist("uav_cell"), self._device_cells)
+            self._claims.leave(states, mask, lay, obs.tolist("uav_cell"))
             if self._local:
                 for u in range(u_all):
                     local_view(states[u], lay, u)

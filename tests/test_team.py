@@ -12,7 +12,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("pettingzoo")
 
 from analysis import simulate  # noqa: E402
-from desim_uav.envs.features import StateLayout, encode_action, leave_claimed, nearest_uav  # noqa: E402
+from desim_uav.envs.features import Claims, StateLayout, encode_action, nearest_uav  # noqa: E402
 from desim_uav.envs.pz_env import UavAoIParallelEnv  # noqa: E402
 from desim_uav.scenario import load_scenario  # noqa: E402
 from policies import make_policy  # noqa: E402
@@ -42,7 +42,9 @@ def test_each_device_is_left_to_its_nearest_uav_ties_to_the_lower_index():
     assert nearest_uav([(5, 5)], devices).tolist() == [0, 0, 0, 0]  # one UAV: every device its own
     lay = StateLayout(4, 3)
     states, masks = np.zeros((3, lay.size), np.float32), np.ones((3, 25), np.int8)
-    leave_claimed(states, masks, lay, uavs, devices)
+    claims = Claims(devices, 5)
+    assert claims.owners(uavs).tolist() == [0, 1, 2, 1]
+    claims.leave(states, masks, lay, uavs)
     assert states[:, lay.taken].tolist() == [[0, 1, 1, 1], [1, 0, 1, 0], [1, 1, 0, 1]]
     assert masks[1].reshape(5, 5).min(1).tolist() == [1, 0, 1, 0, 1]  # nobody, then devices 0..3
     assert masks.reshape(3, 5, 5).min(2).sum(0)[1:].tolist() == [1, 1, 1, 1]  # each device open to one UAV

@@ -156,14 +156,27 @@ def nearest_uav(uav_cells, device_cells) -> np.ndarray:
     return dist.argmin(0)  # the first of equal minima: the lower index
 
 
-def leave_claimed(states: np.ndarray, masks: np.ndarray, layout: StateLayout, uav_cells, device_cells) -> None:
-    """The decentralised agents' convention (docs/MODEL.md#claims), in place on a slot's U states (U, n) and
-    masks (U, 5 (D + 1)): every UAV leaves the devices whose :func:`nearest_uav` is another UAV to that UAV; they
-    show in its ``taken`` block and their actions are masked, so the U sets partition the devices."""
-    owner = nearest_uav(uav_cells, device_cells)
-    others = owner[None, :] != np.arange(len(states))[:, None]  # (U, D)
-    states[:, layout.taken] = np.maximum(states[:, layout.taken], others)
-    masks[:, 5:] *= np.repeat(~others, 5, axis=1)
+class Claims:
+    """The decentralised agents' convention (docs/MODEL.md#claims) on one world's grid of ``cells`` x ``cells``:
+    every UAV leaves the devices whose :func:`nearest_uav` is another UAV to that UAV. :meth:`leave` marks them in
+    each UAV's ``taken`` block and masks their actions, so the U sets partition the devices. The distance from
+    every cell to every device is a table made once, so a slot costs a few array operations."""
+
+    def __init__(self, device_cells, cells: int) -> None:
+        d = np.asarray(device_cells)
+        g = np.arange(int(cells))
+        self._cells = int(cells)
+        self._dist = np.abs(np.repeat(g, cells)[:, None] - d[None, :, 0]) + np.abs(np.tile(g, cells)[:, None] - d[None, :, 1])
+
+    def owners(self, uav_cells) -> np.ndarray:
+        """:func:`nearest_uav` of ``uav_cells`` (U (x, y) pairs), from the table."""
+        return self._dist[[x * self._cells + y for x, y in uav_cells]].argmin(0)
+
+    def leave(self, states: np.ndarray, masks: np.ndarray, layout: StateLayout, uav_cells) -> None:
+        """In place on a slot's U states (U, n) and masks (U, 5 (D + 1)); ``uav_cells``: U (x, y) pairs."""
+        others = self.owners(uav_cells)[None, :] != np.arange(len(uav_cells))[:, None]  # (U, D)
+        np.maximum(states[:, layout.taken], others, out=states[:, layout.taken])
+        masks[:, 5:] *= np.repeat(~others, 5, axis=1)
 
 
 def cell_fraction(cell, cells: int) -> np.ndarray:

@@ -26,13 +26,13 @@ from __future__ import annotations
 import numpy as np
 from gymnasium import spaces
 
-from desim_uav.envs.features import leave_claimed
+from desim_uav.envs.features import Claims
 from desim_uav.envs.pz_env import UavAoIParallelEnv
 
 
 class TeamEnv:
     """The parallel env as the trainer steps it: states (U, n), masks (U, n_actions), one team reward; each UAV
-    leaves the devices nearer another UAV to it (:func:`~desim_uav.envs.features.leave_claimed`)."""
+    leaves the devices nearer another UAV to it (:class:`~desim_uav.envs.features.Claims`)."""
 
     def __init__(self, scenario, predictor: str, horizon: int, reward_parts: bool):
         self.pz = UavAoIParallelEnv(scenario=scenario, predictor=predictor, horizon=horizon, reward_parts=reward_parts)
@@ -41,7 +41,7 @@ class TeamEnv:
         self.view = self.pz.view
         self.observation_space: spaces.Box = self.pz.observation_spaces[self.agents[0]]
         self.action_space: spaces.Discrete = self.pz.action_spaces[self.agents[0]]
-        self._device_cells = [tuple(c) for c in self.view.device_cell.tolist()]
+        self._claims = Claims(self.view.device_cell, self.view.scenario.grid.cells)
 
     @property
     def np_random(self) -> np.random.Generator:
@@ -63,7 +63,7 @@ class TeamEnv:
         states = np.stack([obs[a] for a in self.agents])
         masks = np.stack([infos[a]["action_mask"] for a in self.agents])
         cells = self.view.observation.tolist("uav_cell")
-        leave_claimed(states, masks, self.view.layout, cells, self._device_cells)
+        self._claims.leave(states, masks, self.view.layout, cells)
         return states, masks
 
 
