@@ -91,7 +91,7 @@ def run(profile: Profile, out_dir: Path, progress: Progress | None = None) -> li
     world = build_world(sc, profile.eval_seed)
     name = {"fa": "FA-DRL", "lstm": "LSTM-DRL", "bayes": "Bayes-DRL", "genie": "genie-DRL"}[profile.fig4b_predictor]
     fig, axes = figure(11.5, 5.4, ncols=2)
-    summary: dict = {"profile": profile.name, "slots": profile.fig4b_slots, "seed": profile.eval_seed,
+    summary: dict = {"profile": profile.name, "learner": profile.learner, "slots": profile.fig4b_slots, "seed": profile.eval_seed,
                      "device_activity": world.stationary_activity, "lower_half_grid_share": 5 / 11, "policies": {}}
     arrays: dict[str, np.ndarray] = {"device_xy": world.device_xy, "activity": world.stationary_activity}
     for ax, (label, spec, key) in zip(axes, ((name, str(drl), "drl"), ("greedy-AoI (FA)", "greedy@fa", "greedy")), strict=True):

@@ -350,13 +350,13 @@ def test_evaluations_run_ahead_through_the_scheduler_equal_the_in_process_ones(t
 
 
 def test_learner_option_trains_every_drl_agent_as_a_team(tmp_path):
-    """``--learner vdn``: Fig. 8's agents are drl-vdn agents (their config says so, their policies act with every
-    UAV at once), and the summary and captions say which learner made them."""
+    """``--learner vdn``: Fig. 4b's agent is a drl-vdn agent (its config says so, its policy acts with every UAV at
+    once), and the summary says which learner made it."""
     from policies.dqn.agent import DqnPolicy
 
-    assert main(["figures", "--profile", "smoke", "--learner", "vdn", "--out", str(tmp_path), "--only", "fig8",
+    assert main(["figures", "--profile", "smoke", "--learner", "vdn", "--out", str(tmp_path), "--only", "fig4b",
                  "--no-progress"]) == 0
-    assert json.loads((tmp_path / "fig8_summary.json").read_text())["learner"] == "vdn"
+    assert json.loads((tmp_path / "fig4b_summary.json").read_text())["learner"] == "vdn"
     agents = list((tmp_path / "agents").iterdir())
     assert agents and all(json.loads((a / "config.json").read_text())["learner"] == "vdn" for a in agents)
     assert all(DqnPolicy.load(a).simultaneous for a in agents)
