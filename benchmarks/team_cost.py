@@ -1,12 +1,14 @@
 """What a decentralised learner costs against the central one: training speed per UAV decision, acting per slot.
 
-    python benchmarks/team_cost.py [--uavs 2,4] [--steps 6000] [--repeats 2]
+    python benchmarks/team_cost.py [--uavs 2,4] [--steps 6000] [--repeats 3]
 
 For each UAV count, `paper` with that many UAVs and the FA, every learner of ``DqnConfig.learner``
 (central, independent, vdn) trains ``--steps`` UAV decisions with the default recipe as `desim-uav train`
-runs it (its held-out evaluations included, one torch thread), then its trained policy simulates 2 000
-slots (best of 3; greedy@fa beside them). The learners alternate within a repeat, so each ratio against
-the central learner is taken from the same minutes of this noisy machine. Prints one markdown table.
+runs it (its held-out evaluations included, one torch thread), ``--repeats`` times, the learners taking
+turns within a repeat; the training ratio is the best rate against the central learner's best. Then the
+first repeat's policies (and greedy@fa) simulate 2 000 slots each, taking turns for 5 rounds, and each
+keeps its best round. Taking turns and keeping the best is what holds the ratios still on this noisy
+machine, where one run of the same command drifts by up to 2x. Prints one markdown table.
 """
 
 from __future__ import annotations
@@ -31,15 +33,17 @@ def train_rate(sc, learner: str, steps: int) -> tuple[float, str]:
     return steps / (time.perf_counter() - t), d
 
 
-def slot_cost(sc, policy, slots: int = 2000) -> float:
-    """Seconds per slot of one simulation with the FA, best of 3."""
+def slot_costs(sc, policies: dict, rounds: int = 5, slots: int = 2000) -> dict[str, float]:
+    """Seconds per slot of one simulation with the FA for each policy, the best of ``rounds`` rounds in which the
+    policies take turns (so a slow minute of the machine falls on all of them, and the best run escapes it)."""
     from analysis import simulate
 
-    best = float("inf")
-    for _ in range(3):
-        t = time.perf_counter()
-        simulate(sc, policy, slots=slots, seed=1000, predictor="fa")
-        best = min(best, (time.perf_counter() - t) / slots)
+    best = dict.fromkeys(policies, float("inf"))
+    for _ in range(rounds):
+        for name, policy in policies.items():
+            t = time.perf_counter()
+            simulate(sc, policy, slots=slots, seed=1000, predictor="fa")
+            best[name] = min(best[name], (time.perf_counter() - t) / slots)
     return best
 
 
@@ -50,32 +54,34 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--uavs", default="2,4", help="UAV counts, comma-separated")
     ap.add_argument("--steps", type=int, default=6000, help="UAV decisions per training")
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     torch.set_num_threads(1)
     learners = ("central", "independent", "vdn")
-    print("| U | learner | decisions/s in training | / central | ms per slot, acting | / central | greedy@fa ms/slot |")
-    print("| ---: | --- | --- | --- | --- | --- | ---: |")
+    print("| U | learner | decisions/s in training, each repeat | best / central's best | ms per slot, acting (best) "
+          "| / central | greedy@fa ms/slot |")
+    print("| ---: | --- | --- | ---: | ---: | ---: | ---: |")
     for u in (int(x) for x in args.uavs.split(",")):
         sc = load_scenario("paper").override({"uav.count": u})
         rates: dict[str, list[float]] = {k: [] for k in learners}
-        costs: dict[str, list[float]] = {k: [] for k in learners}
-        greedy = []
-        for _ in range(args.repeats):
-            for learner in learners:
-                rate, folder = train_rate(sc, learner, args.steps)
-                try:
+        folders: dict[str, str] = {}
+        try:
+            for _ in range(args.repeats):
+                for learner in learners:
+                    rate, folder = train_rate(sc, learner, args.steps)
                     rates[learner].append(rate)
-                    costs[learner].append(slot_cost(sc, make_policy(folder)))
-                finally:
-                    shutil.rmtree(folder)
-            greedy.append(slot_cost(sc, make_policy("greedy")))
+                    if learner in folders:
+                        shutil.rmtree(folder)
+                    else:
+                        folders[learner] = folder
+            cost = slot_costs(sc, {**{k: make_policy(f) for k, f in folders.items()}, "greedy": make_policy("greedy")})
+        finally:
+            for folder in folders.values():
+                shutil.rmtree(folder)
         for learner in learners:
-            r = [a / b for a, b in zip(rates[learner], rates["central"], strict=True)]
-            c = [a / b for a, b in zip(costs[learner], costs["central"], strict=True)]
             print(f"| {u} | {learner} | {' / '.join(f'{x:,.0f}' for x in rates[learner])} | "
-                  f"{' / '.join(f'{x:.2f}x' for x in r)} | {' / '.join(f'{x * 1e3:.3f}' for x in costs[learner])} | "
-                  f"{' / '.join(f'{x:.2f}x' for x in c)} | {min(greedy) * 1e3:.3f} |")
+                  f"{max(rates[learner]) / max(rates['central']):.2f}x | {cost[learner] * 1e3:.3f} | "
+                  f"{cost[learner] / cost['central']:.2f}x | {cost['greedy'] * 1e3:.3f} |")
 
 
 if __name__ == "__main__":
