@@ -7,13 +7,12 @@ simulates ``--slots`` slots of `paper` on evaluation seed ``--seed``. Every UAV-
 
 * delivered: the UAV's device was active;
 * wasted, nothing active left: every active device was served by another UAV;
-* wasted, the unserved active devices are another UAV's: some active device went unserved, but each belongs to
-  another UAV (:func:`desim_uav.envs.features.nearest_uav` at the slot's start, docs/MODEL.md#claims), so this
-  agent could not take it;
+* wasted, the unserved active devices are another UAV's: some active device went unserved, but each belonged to
+  another UAV that slot (:class:`desim_uav.envs.features.Claims`, docs/MODEL.md#claims), so this agent could not
+  take it;
 * wasted, an own active device unserved: one of its own devices was active and left.
 
-Prints one markdown table of per-slot means. Slot 0 is left out: the record keeps each slot's end cells, so a slot's
-start is the previous slot's end.
+Prints one markdown table of per-slot means.
 """
 
 from __future__ import annotations
@@ -28,26 +27,42 @@ COLUMNS = ("delivered", "wasted, nothing active left", "wasted, the unserved act
            "wasted, an own active device unserved")
 
 
-def breakdown(W: np.ndarray, served: np.ndarray, start_cells: np.ndarray, device_cells: np.ndarray) -> np.ndarray:
+def breakdown(W: np.ndarray, served: np.ndarray, owners: np.ndarray) -> np.ndarray:
     """Per-slot means of the four counts of the module docstring, from activity W (T, D), the served devices
-    (T, U, -1 for none) and the UAVs' cells at each slot's start (T, U, 2)."""
-    from desim_uav.envs.features import nearest_uav
-
+    (T, U, -1 for none) and each slot's owner of every device (T, D)."""
     counts = np.zeros(4)
     for t in range(len(W)):
         active = set(np.flatnonzero(W[t]).tolist())
         unserved = active - set(served[t].tolist())
-        owner = nearest_uav(start_cells[t], device_cells)
         for u, d in enumerate(served[t].tolist()):
             if d in active:
                 counts[0] += 1
             elif not unserved:
                 counts[1] += 1
-            elif all(owner[x] != u for x in unserved):
+            elif all(owners[t][x] != u for x in unserved):
                 counts[2] += 1
             else:
                 counts[3] += 1
     return counts / len(W)
+
+
+def owners_of(sc, policy, slots: int, seed: int):
+    """The record of ``policy`` on ``sc`` and the owners its claims gave every slot (:class:`Claims`)."""
+    from analysis import simulate
+    from desim_uav.envs.features import Claims
+
+    kept, owners = [], Claims.owners
+
+    def spy(self, uav_cells, prob):
+        kept.append(owners(self, uav_cells, prob))
+        return kept[-1]
+
+    Claims.owners = spy
+    try:
+        rec = simulate(sc, policy, slots=slots, seed=seed, predictor="fa", full=True)
+    finally:
+        Claims.owners = owners
+    return rec, np.array(kept)
 
 
 def main() -> None:
@@ -60,9 +75,7 @@ def main() -> None:
     ap.add_argument("--slots", type=int, default=4000)
     args = ap.parse_args()
 
-    from analysis import simulate
     from desim_uav.scenario import load_scenario
-    from desim_uav.world import build_world
     from policies import make_policy
 
     agents = json.loads((args.sweep / "manifest.json").read_text())["agents"]
@@ -74,9 +87,8 @@ def main() -> None:
                          and a["vary"].get("uav.count") == u)
             sc = load_scenario("paper").override({"uav.count": u})
             policy = make_policy(str(args.sweep / "agents" / agent))
-            rec = simulate(sc, policy, slots=args.slots, seed=args.seed, predictor="fa", full=True)
-            a = rec.arrays
-            row = breakdown(a["W"][1:], a["served"][1:], a["uav_cell"][:-1], build_world(sc, args.seed).device_cell)
+            rec, owners = owners_of(sc, policy, args.slots, args.seed)
+            row = breakdown(rec.arrays["W"], rec.arrays["served"], owners)
             print(f"| {u} | {family.split('@')[0]} | " + " | ".join(f"{v:.2f}" for v in row) + " |")
 
 

@@ -12,7 +12,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("pettingzoo")
 
 from analysis import simulate  # noqa: E402
-from desim_uav.envs.features import Claims, StateLayout, encode_action, nearest_uav  # noqa: E402
+from desim_uav.envs.features import Claims, StateLayout, encode_action, hand_off, nearest_uav  # noqa: E402
 from desim_uav.envs.pz_env import UavAoIParallelEnv  # noqa: E402
 from desim_uav.scenario import load_scenario  # noqa: E402
 from policies import make_policy  # noqa: E402
@@ -33,20 +33,29 @@ def short(learner: str, steps: int = 1200, **settings) -> DqnConfig:
     return DqnConfig.from_recipe("tuned", total_timesteps=steps, horizon=60, seed=4, learner=learner, **settings)
 
 
-def test_each_device_is_left_to_its_nearest_uav_ties_to_the_lower_index():
-    """Hand-checked: UAVs at (0, 0), (4, 0), (2, 0); device 0 at (1, 0) is 1 from UAV 0 and UAV 2: UAV 0's (lower
-    index); device 1 at (3, 1): 2 from UAVs 1 and 2: UAV 1's; device 2 at (2, 3): UAV 2's (3 against 5); device 3
-    at (4, 4): UAV 1's."""
+def test_claims_by_hand_nearest_uav_then_the_likely_active_devices_handed_off():
+    """UAVs at (0, 0), (4, 0), (2, 0). Nearest: device 0 at (1, 0) is 1 from UAVs 0 and 2: UAV 0's (the lower
+    index); device 1 at (3, 1), 2 from UAVs 1 and 2: UAV 1's; device 2 at (2, 3): UAV 2's (3 against 5); device 3
+    at (4, 4): UAV 1's. With devices 0, 1 and 3 likely active, UAV 2 owns none of them and UAV 1 owns two: UAV 2
+    takes the nearer of those to it, device 1 (2 against 6)."""
     uavs, devices = [(0, 0), (4, 0), (2, 0)], [(1, 0), (3, 1), (2, 3), (4, 4)]
-    assert nearest_uav(uavs, devices).tolist() == [0, 1, 2, 1]
+    nearest = nearest_uav(uavs, devices)
+    assert nearest.tolist() == [0, 1, 2, 1]
     assert nearest_uav([(5, 5)], devices).tolist() == [0, 0, 0, 0]  # one UAV: every device its own
+    dist = np.array([[1, 4, 5, 8], [3, 2, 5, 4], [1, 2, 3, 6]])
+    assert hand_off(nearest, dist, [0.9, 0.9, 0.1, 0.9]).tolist() == [0, 2, 2, 1]
+    assert hand_off(nearest, dist, [0.2, 0.3, 0.1, 0.4]).tolist() == [0, 1, 2, 1]  # none likely active: nearest
+    assert hand_off(nearest, dist, [0.9, 0.1, 0.1, 0.9]).tolist() == [0, 1, 2, 1]  # each owner has one: kept
+    assert hand_off(np.array([0, 0, 0, 0]), dist, [0.5] * 4).tolist() == [2, 1, 0, 0]  # UAV 1 takes 1, then UAV 2 takes 0
+    assert nearest.tolist() == [0, 1, 2, 1]  # left as it was
     lay = StateLayout(4, 3)
     states, masks = np.zeros((3, lay.size), np.float32), np.ones((3, 25), np.int8)
+    states[:, lay.prob] = [0.9, 0.9, 0.1, 0.9]
     claims = Claims(devices, 5)
-    assert claims.owners(uavs).tolist() == [0, 1, 2, 1]
+    assert claims.owners(uavs, [0.9, 0.9, 0.1, 0.9]).tolist() == [0, 2, 2, 1]
     claims.leave(states, masks, lay, uavs)
-    assert states[:, lay.taken].tolist() == [[0, 1, 1, 1], [1, 0, 1, 0], [1, 1, 0, 1]]
-    assert masks[1].reshape(5, 5).min(1).tolist() == [1, 0, 1, 0, 1]  # nobody, then devices 0..3
+    assert states[:, lay.taken].tolist() == [[0, 1, 1, 1], [1, 1, 1, 0], [1, 0, 0, 1]]
+    assert masks[2].reshape(5, 5).min(1).tolist() == [1, 0, 1, 1, 0]  # nobody, then devices 0..3
     assert masks.reshape(3, 5, 5).min(2).sum(0)[1:].tolist() == [1, 1, 1, 1]  # each device open to one UAV
 
 
@@ -281,13 +290,12 @@ def test_vdn_decomposed_loss_trains_each_part_of_the_team_sum():
 
 
 def test_team_waste_counts_each_uav_slot_once_by_hand():
-    """Devices at (0, 0), (4, 0), (2, 2) (the last as near to both UAVs: UAV 0's); UAVs at (0, 0) and (4, 0).
-    Slot 0: both deliver. Slot 1: device 0 active, UAV 0 idles (its own device left), UAV 1 takes the silent
-    device 2 (the unserved one is UAV 0's). Slot 2: nothing active, both wasted with nothing left."""
+    """Devices 0 and 2 are UAV 0's, device 1 UAV 1's. Slot 0: both deliver. Slot 1: device 0 active, UAV 0 idles
+    (its own device left), UAV 1 takes the silent device 2 (the unserved one is UAV 0's). Slot 2: nothing active,
+    both wasted with nothing left."""
     from benchmarks.team_waste import breakdown
 
     W = np.array([[1, 1, 0], [1, 0, 0], [0, 0, 0]])
     served = np.array([[0, 1], [-1, 2], [2, -1]])
-    cells = np.array([[(0, 0), (4, 0)]] * 3)
-    got = breakdown(W, served, cells, np.array([(0, 0), (4, 0), (2, 2)]))
+    got = breakdown(W, served, np.array([[0, 1, 0]] * 3))
     assert got.tolist() == pytest.approx([2 / 3, 2 / 3, 1 / 3, 1 / 3]) and got.sum() == pytest.approx(2)

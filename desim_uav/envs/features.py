@@ -156,11 +156,40 @@ def nearest_uav(uav_cells, device_cells) -> np.ndarray:
     return dist.argmin(0)  # the first of equal minima: the lower index
 
 
+#: the predicted activity from which a device counts as likely active ("hot") in :func:`hand_off`
+HOT = 0.5
+
+
+def hand_off(owner: np.ndarray, dist: np.ndarray, prob) -> np.ndarray:
+    """The claims' second step (docs/MODEL.md#claims): the likely-active devices (predicted activity >= :data:`HOT`)
+    spread over the UAVs. UAV by UAV in index order, a UAV that owns none of them takes, from the UAVs that own two
+    or more, the one nearest to it (ties: the lower device index). ``owner`` (D,): each device's UAV
+    (:func:`nearest_uav`); ``dist`` (U, D): the UAVs' distances to the devices; ``prob`` (D,): the predicted
+    activity every UAV sees. Returns the new owners (``owner`` is left as it is)."""
+    owner = owner.copy()
+    hot = [d for d, p in enumerate(prob) if p >= HOT]
+    count = [0] * dist.shape[0]
+    for d in hot:
+        count[owner[d]] += 1
+    for u in range(dist.shape[0]):
+        if count[u]:
+            continue
+        spare = [d for d in hot if count[owner[d]] >= 2]
+        if not spare:
+            break
+        d = min(spare, key=lambda k: (dist[u, k], k))
+        count[owner[d]] -= 1
+        owner[d], count[u] = u, 1
+    return owner
+
+
 class Claims:
     """The decentralised agents' convention (docs/MODEL.md#claims) on one world's grid of ``cells`` x ``cells``:
-    every UAV leaves the devices whose :func:`nearest_uav` is another UAV to that UAV. :meth:`leave` marks them in
-    each UAV's ``taken`` block and masks their actions, so the U sets partition the devices. The distance from
-    every cell to every device is a table made once, so a slot costs a few array operations."""
+    each device belongs to one UAV, its nearest (:func:`nearest_uav`) unless :func:`hand_off` passes it to a UAV
+    that has no likely-active device; every UAV leaves the others' devices to them. :meth:`leave` marks those in
+    each UAV's ``taken`` block and masks their actions. Every input is what every UAV sees (the UAVs' cells, the
+    predicted activity), so all compute the same owners. The distance from every cell to every device is a table
+    made once."""
 
     def __init__(self, device_cells, cells: int) -> None:
         d = np.asarray(device_cells)
@@ -168,13 +197,15 @@ class Claims:
         self._cells = int(cells)
         self._dist = np.abs(np.repeat(g, cells)[:, None] - d[None, :, 0]) + np.abs(np.tile(g, cells)[:, None] - d[None, :, 1])
 
-    def owners(self, uav_cells) -> np.ndarray:
-        """:func:`nearest_uav` of ``uav_cells`` (U (x, y) pairs), from the table."""
-        return self._dist[[x * self._cells + y for x, y in uav_cells]].argmin(0)
+    def owners(self, uav_cells, prob) -> np.ndarray:
+        """(D,) each device's UAV, for ``uav_cells`` (U (x, y) pairs) and the predicted activity ``prob`` (D,)."""
+        dist = self._dist[[x * self._cells + y for x, y in uav_cells]]
+        return hand_off(dist.argmin(0), dist, prob)
 
     def leave(self, states: np.ndarray, masks: np.ndarray, layout: StateLayout, uav_cells) -> None:
-        """In place on a slot's U states (U, n) and masks (U, 5 (D + 1)); ``uav_cells``: U (x, y) pairs."""
-        others = self.owners(uav_cells)[None, :] != np.arange(len(uav_cells))[:, None]  # (U, D)
+        """In place on a slot's U states (U, n) and masks (U, 5 (D + 1)); ``uav_cells``: U (x, y) pairs. The
+        predicted activity is the states' own (the same in every UAV's, in either view)."""
+        others = self.owners(uav_cells, states[0, layout.prob])[None, :] != np.arange(len(uav_cells))[:, None]
         np.maximum(states[:, layout.taken], others, out=states[:, layout.taken])
         masks[:, 5:] *= np.repeat(~others, 5, axis=1)
 
