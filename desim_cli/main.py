@@ -82,7 +82,7 @@ def build_parser() -> Parser:
 LEARNED_DOCS = {
     "drl": "The paper's DQN, one central learner deciding for the UAVs one after another (trained per sweep point).",
     "drl-ind": "Independent DQN: every UAV decides at once with one shared network fed its own id, on the team reward, "
-               "leaving the devices nearer another UAV to it.",
+               "leaving the devices the claims give another UAV to it (docs/MODEL.md#claims).",
     "drl-vdn": "Value decomposition: as drl-ind, trained on the team's Q as the sum of the UAVs' Qs (VDN).",
 }
 

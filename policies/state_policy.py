@@ -10,7 +10,7 @@ and asks :meth:`choose` for that UAV's discrete action. The trained DQN
 
 A policy with ``simultaneous = True`` (the decentralised learners, ``learner = "independent" | "vdn"``)
 decides as the decentralised learners' agents do instead (:class:`policies.dqn.team.TeamEnv`): every UAV from
-the slot's start, with its own one-hot, leaving the devices nearer another UAV to it (their ``taken`` entries set,
+the slot's start, with its own one-hot, leaving the devices the claims give another UAV to it (their ``taken`` entries set,
 their actions masked: :class:`~desim_uav.envs.features.Claims`, docs/MODEL.md#claims), in
 ``observation.view = "local"`` its own view (:func:`~desim_uav.envs.features.local_view`), all of a slot's UAVs
 in one :meth:`choose_batch`.

@@ -168,7 +168,7 @@ def test_vdn_samples_whole_slots_and_trains_the_sum_of_the_uavs_q():
 @pytest.mark.parametrize("view", ["global", "local"])
 def test_a_team_policy_decides_in_the_simulator_as_its_agents_did_in_training(tmp_path, view):
     """A decentralised run folder acts with every UAV at once: its record equals the env it trained on
-    (:class:`TeamEnv`: the parallel env, each UAV leaving the devices nearer another UAV to it) stepped with
+    (:class:`TeamEnv`: the parallel env, each UAV leaving the devices the claims give another UAV to it) stepped with
     each agent's argmax over its own valid actions, slot by slot, in either view, with no duplicate pick; a
     local-view agent keeps its view on a scenario that says otherwise."""
     trained = load_scenario("paper").override({"observation.view": view})

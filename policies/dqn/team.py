@@ -3,10 +3,11 @@
 The central learner of the paper (:class:`policies.dqn.train.Run`) decides for the UAVs one after
 another, each seeing the earlier ones' choices. Here every UAV decides at the slot's start on the
 PettingZoo parallel env (:class:`desim_uav.envs.pz_env.UavAoIParallelEnv`), seeing the state with its own
-one-hot (``observation.view = "local"``: its own view). By one convention every UAV computes from the UAVs'
-cells alone, each leaves the devices another UAV is nearer to (ties: the lower index) to that UAV: they show as
-taken in its state and are masked (docs/MODEL.md#claims), so no two UAVs pick the same device. Both learners share one network across the UAVs (parameter
-sharing; the one-hot is the UAV's id) and train on the team reward r(t):
+one-hot (``observation.view = "local"``: its own view). By one convention that every UAV computes from what all
+of them see (the UAVs' cells, the predicted activity), each device belongs to one UAV: its nearest, unless a UAV
+with no likely-active device takes it over (docs/MODEL.md#claims). Each UAV sees the others' devices as taken
+and may not schedule them, so no two UAVs pick the same device. Both learners share one network across the UAVs
+(parameter sharing; the one-hot is the UAV's id) and train on the team reward r(t):
 
 * ``independent``: each UAV's transition (s_u, a_u, r, s'_u) is a transition of its own, discounted by
   gamma (every one spans a slot); the TD loss is the central learner's.
@@ -32,7 +33,7 @@ from desim_uav.envs.pz_env import UavAoIParallelEnv
 
 class TeamEnv:
     """The parallel env as the trainer steps it: states (U, n), masks (U, n_actions), one team reward; each UAV
-    leaves the devices nearer another UAV to it (:class:`~desim_uav.envs.features.Claims`)."""
+    leaves the devices the claims give another UAV to it (:class:`~desim_uav.envs.features.Claims`)."""
 
     def __init__(self, scenario, predictor: str, horizon: int, reward_parts: bool):
         self.pz = UavAoIParallelEnv(scenario=scenario, predictor=predictor, horizon=horizon, reward_parts=reward_parts)
