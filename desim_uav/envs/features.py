@@ -165,22 +165,28 @@ def hand_off(owner: np.ndarray, dist: np.ndarray, prob) -> np.ndarray:
     spread over the UAVs. UAV by UAV in index order, a UAV that owns none of them takes, from the UAVs that own two
     or more, the one nearest to it (ties: the lower device index). ``owner`` (D,): each device's UAV
     (:func:`nearest_uav`); ``dist`` (U, D): the UAVs' distances to the devices; ``prob`` (D,): the predicted
-    activity every UAV sees. Returns the new owners (``owner`` is left as it is)."""
-    owner = owner.copy()
-    hot = [d for d, p in enumerate(prob) if p >= HOT]
-    count = [0] * dist.shape[0]
+    activity every UAV sees. Returns the new owners (``owner`` is left as it is).
+
+    On Python lists: a slot's handful of devices costs less that way than in array calls."""
+    hot = [d for d, p in enumerate(prob.tolist() if isinstance(prob, np.ndarray) else prob) if p >= HOT]
+    n_uavs = dist.shape[0]
+    if len(hot) <= 1:  # nothing to spread
+        return owner.copy()
+    new = owner.tolist()
+    count = [0] * n_uavs
     for d in hot:
-        count[owner[d]] += 1
-    for u in range(dist.shape[0]):
+        count[new[d]] += 1
+    for u in range(n_uavs):
         if count[u]:
             continue
-        spare = [d for d in hot if count[owner[d]] >= 2]
+        spare = [d for d in hot if count[new[d]] >= 2]
         if not spare:
             break
-        d = min(spare, key=lambda k: (dist[u, k], k))
-        count[owner[d]] -= 1
-        owner[d], count[u] = u, 1
-    return owner
+        row = dist[u].tolist()
+        d = min(spare, key=lambda k: (row[k], k))
+        count[new[d]] -= 1
+        new[d], count[u] = u, 1
+    return np.array(new, dtype=owner.dtype)
 
 
 class Claims:
