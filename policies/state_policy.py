@@ -28,6 +28,7 @@ from desim_uav.envs.features import (
     encode_shared,
     local_view,
     moved_positions,
+    team_masks,
     with_turn,
 )
 from desim_uav.errors import DesimError
@@ -108,13 +109,20 @@ class StatePolicy(Policy):
             shared = encode_shared(obs, *self._enc)
             states = np.repeat(shared[None], u_all, 0)
             states[self._ids, lay.turn.start + self._ids] = 1.0  # each UAV's one-hot (with_turn, for all at once)
-            mask = np.stack([action_mask(obs, u, (), self._D) for u in range(u_all)])
+            mask = team_masks(obs, self._D)
             self._claims.leave(states, mask, lay, obs.tolist("uav_cell"))
             if self._local:
                 for u in range(u_all):
                     local_view(states[u], lay, u)
             xs.append(states)
             masks.append(mask)
-        picks = np.asarray(choose(np.concatenate(xs), np.concatenate(masks) == 0), dtype=np.int64)
-        rows = np.stack([picks // 5 - 1, picks % 5], 1).reshape(len(observations), u_all, 2)
+        if len(xs) == 1:  # one run: its states as they are
+            xs, masks = xs[0], masks[0]
+        else:
+            xs, masks = np.concatenate(xs), np.concatenate(masks)
+        picks = np.asarray(choose(xs, masks == 0), dtype=np.int64)
+        rows = np.empty((len(observations), u_all, 2), dtype=np.int64)  # decode, for every UAV at once
+        flat = rows.reshape(-1, 2)
+        np.divmod(picks, 5, out=(flat[:, 0], flat[:, 1]))
+        flat[:, 0] -= 1
         return list(rows)

@@ -68,6 +68,29 @@ def test_numpy_forward_of_a_batch_equals_the_module_and_each_state_alone(move_fe
     np.testing.assert_allclose(np.stack([f(x) for x in xs[:20]]), got[:20], rtol=1e-6, atol=1e-6)
 
 
+def test_small_batches_keep_their_geometry_and_give_each_state_its_own_values():
+    """A fixed policy's batches of 2-4 states (a team's UAVs) keep their geometry: called again (the batch kept),
+    reordered (its rows kept), or with other AoI and predictions on the same cells (the geometry kept, the rest
+    not), every row is what a fresh forward gives that state alone."""
+    net, rng = _net(5, move_features=True, decomposed=True), np.random.default_rng(5)
+    f = net.numpy_forward(fixed=True)
+    xs = np.stack([_state(rng, turn=t) for t in (0, 1, None)])
+    xs[:, 2 * D : 2 * D + 2 * U] = xs[0, 2 * D : 2 * D + 2 * U]  # one placement of the UAVs, three turns
+
+    def alone(x):
+        return net.numpy_forward(fixed=True)(x)  # its own, empty keep
+
+    calls = [xs, xs, xs[[2, 0, 1]], xs[:2]]
+    other = xs.copy()
+    other[:, : 2 * D] = rng.random((3, 2 * D))  # the same cells and turns, other AoI and predictions
+    calls.append(other)
+    for batch in calls:
+        got = f(batch)
+        for i, x in enumerate(batch):
+            np.testing.assert_allclose(got[i], alone(x), rtol=1e-12, atol=1e-12)
+    assert not np.allclose(f(other), f(xs))  # the kept geometry did not keep the values
+
+
 def test_move_distances_by_hand():
     """UAV 1 at cell (3, 4) decides; device 0 at (5, 4): after 'east' (+1, 0) it is 1 cell away."""
     net = DeviceQNetwork(2, 2, 8, np.array([[0.5, 0.4], [0.3, 0.0]]), move_features=True, grid_cells=11)

@@ -201,6 +201,7 @@ class Claims:
         d = np.asarray(device_cells)
         g = np.arange(int(cells))
         self._cells = int(cells)
+        self._seen: dict[tuple, tuple] = {}  # (UAV cells, likely-active devices) -> (others' devices, kept actions)
         self._dist = np.abs(np.repeat(g, cells)[:, None] - d[None, :, 0]) + np.abs(np.tile(g, cells)[:, None] - d[None, :, 1])
 
     def owners(self, uav_cells, prob) -> np.ndarray:
@@ -210,10 +211,19 @@ class Claims:
 
     def leave(self, states: np.ndarray, masks: np.ndarray, layout: StateLayout, uav_cells) -> None:
         """In place on a slot's U states (U, n) and masks (U, 5 (D + 1)); ``uav_cells``: U (x, y) pairs. The
-        predicted activity is the states' own (the same in every UAV's, in either view)."""
-        others = self.owners(uav_cells, states[0, layout.prob])[None, :] != np.arange(len(uav_cells))[:, None]
+        predicted activity is the states' own (the same in every UAV's, in either view). The owners depend on
+        the cells and on which devices are likely active alone, so each such case is worked out once."""
+        prob = states[0, layout.prob].tolist()
+        key = (tuple(x * self._cells + y for x, y in uav_cells), tuple(d for d, p in enumerate(prob) if p >= HOT))
+        kept = self._seen.get(key)
+        if kept is None:
+            if len(self._seen) > 50_000:
+                self._seen.clear()
+            others = self.owners(uav_cells, prob)[None, :] != np.arange(len(uav_cells))[:, None]
+            kept = self._seen[key] = others, np.repeat(~others, 5, axis=1).astype(masks.dtype)
+        others, keep = kept
         np.maximum(states[:, layout.taken], others, out=states[:, layout.taken])
-        masks[:, 5:] *= np.repeat(~others, 5, axis=1)
+        masks[:, 5:] *= keep
 
 
 def cell_fraction(cell, cells: int) -> np.ndarray:
@@ -265,3 +275,18 @@ def action_mask(obs, turn: int, taken, n_devices: int) -> np.ndarray:
     for dev in taken:
         out[5 * (dev + 1) : 5 * (dev + 2)] = 0
     return out
+
+
+_TEAM_MASKS: dict[tuple, np.ndarray] = {}
+
+
+def team_masks(obs, n_devices: int) -> np.ndarray:
+    """(U, 5 (D + 1)) int8: :func:`action_mask` of every UAV with nothing taken yet (the decentralised agents,
+    who all decide at the slot's start), one array per pattern of away flags and valid moves, copied."""
+    key = (n_devices, tuple(obs.tolist("away")), tuple(map(tuple, obs.tolist("valid_moves"))))
+    base = _TEAM_MASKS.get(key)
+    if base is None:
+        if len(_TEAM_MASKS) > 10_000:
+            _TEAM_MASKS.clear()
+        base = _TEAM_MASKS[key] = np.stack([action_mask(obs, u, (), n_devices) for u in range(len(key[1]))])
+    return base.copy()

@@ -331,16 +331,20 @@ class DeviceQNetwork(nn.Module):
             x = x.astype(dtype, copy=False)
             if x.shape[0] == 1:  # acting one state at a time: its geometry repeats, keep it
                 geometry = geometry_of(x[0])
-            elif x.shape[0] <= 4:  # a few states (runs side by side, a team's UAVs): their rows' kept geometry
-                rows = [at.get(r[keys].tobytes()) for r in x]
-                if any(g is None for g in rows):  # one pass for the batch: the same values row by row
-                    geometry = self._geometry(x, k)
+            elif x.shape[0] <= 4:  # a few states (a team's UAVs, runs side by side): the batch's, else its rows'
+                whole = x[:, keys].tobytes()
+                geometry = at.get(whole)
+                if geometry is None:
+                    rows = [at.get(r[keys].tobytes()) for r in x]
+                    if any(g is None for g in rows):  # one pass for the batch: the same values row by row
+                        geometry = self._geometry(x, k)
+                        for i, r in enumerate(x):
+                            at[r[keys].tobytes()] = tuple(None if g is None else g[i : i + 1] for g in geometry)
+                    else:
+                        geometry = tuple(None if g[0] is None else np.concatenate(g) for g in zip(*rows, strict=True))
                     if len(at) > 50_000:
                         at.clear()
-                    for i, r in enumerate(x):
-                        at[r[keys].tobytes()] = tuple(None if g is None else g[i : i + 1] for g in geometry)
-                else:
-                    geometry = tuple(None if g[0] is None else np.concatenate(g) for g in zip(*rows, strict=True))
+                    at[whole] = geometry
             else:
                 geometry = None
             return self._values(self._rows(x, k, self._inputs(x, k, geometry)), k)
