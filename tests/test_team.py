@@ -58,6 +58,19 @@ def test_claims_by_hand_nearest_uav_then_the_likely_active_devices_handed_off():
     assert masks[2].reshape(5, 5).min(1).tolist() == [1, 0, 1, 1, 0]  # nobody, then devices 0..3
     assert masks.reshape(3, 5, 5).min(2).sum(0)[1:].tolist() == [1, 1, 1, 1]  # each device open to one UAV
 
+    def left(prob, cells=uavs):  # a fresh slot's states and masks after the claims
+        s, m = np.zeros((3, lay.size), np.float32), np.ones((3, 25), np.int8)
+        s[:, lay.prob] = prob
+        claims.leave(s, m, lay, cells)
+        return s[:, lay.taken].tolist(), m.tolist()
+
+    # the owners kept per (cells, likely-active set): the same set gives the same claims, another set others
+    assert left([0.9, 0.9, 0.1, 0.9]) == (states[:, lay.taken].tolist(), masks.tolist())
+    assert left([0.6, 0.5, 0.4, 1.0]) == left([0.9, 0.9, 0.1, 0.9])
+    assert left([0.2, 0.3, 0.1, 0.4])[0] == [[0, 1, 1, 1], [1, 0, 1, 0], [1, 1, 0, 1]]  # nearest: [0, 1, 2, 1]
+    # UAVs 0 and 1 swapped: nearest [1, 0, 2, 0] (device 0 ties UAVs 1 and 2), UAV 2 takes device 1 from UAV 0
+    assert left([0.9, 0.9, 0.1, 0.9], [(4, 0), (0, 0), (2, 0)])[0] == [[1, 1, 1, 0], [0, 1, 1, 1], [1, 0, 0, 1]]
+
 
 def test_one_uav_team_learners_are_the_central_learner(tmp_path):
     """With U = 1 a slot is one decision, so both decentralised learners draw, store and learn exactly as the
