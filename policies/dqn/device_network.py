@@ -294,8 +294,9 @@ class DeviceQNetwork(nn.Module):
         float64 copies of them, so a state's Q-values are the same to 1e-15 whatever the batch it comes in,
         and a replication decides as one run or side by side with others (:mod:`desim_uav.lockstep`); in
         float32 the matrix products' rounding depends on the batch's size and a near-tied argmax can flip.
-        For one to four states at a time it keeps the parameter-free geometry of each UAV placement
-        (:meth:`_geometry`: the device cells are constants), the same values it would compute."""
+        For one to four states at a time it keeps the parameter-free geometry of each UAV placement and turn
+        (:meth:`_geometry`: the device cells are constants), of each state and of each such batch (a team's
+        slot), the same values it would compute."""
         dtype = np.float64 if fixed else np.float32
         cells = self.device_cells.numpy().astype(dtype) if fixed else self.device_cells.numpy()
         cells0 = np.concatenate([np.zeros((1, 2), dtype), cells])[None]  # (1, D + 1, 2)
