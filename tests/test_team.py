@@ -263,9 +263,10 @@ def test_the_study_table_in_reproduction_is_what_team_study_renders_from_the_com
     assert block == render(root / "docs" / "studies" / "team" / "results.csv")
     rows = [line for line in block.splitlines()[2:] if line.startswith("| 1 | drl")]
     assert len(rows) == 3 and len({tuple(row.split("|")[3:8]) for row in rows}) == 1  # U = 1: one learner, three names
-    begin, end = "<!-- study:team-120k begin -->\n", "<!-- study:team-120k end -->"
-    block = text[text.index(begin) + len(begin):text.index(end)]
-    assert block == render(root / "docs" / "studies" / "team" / "results_120k.csv")
+    for name, results in (("team-120k", "results_120k.csv"), ("team-u2", "results_u2.csv")):
+        begin, end = f"<!-- study:{name} begin -->\n", f"<!-- study:{name} end -->"
+        block = text[text.index(begin) + len(begin):text.index(end)]
+        assert block == render(root / "docs" / "studies" / "team" / results)
 
 
 def test_vdn_decomposed_loss_trains_each_part_of_the_team_sum():
