@@ -47,21 +47,25 @@ def breakdown(W: np.ndarray, served: np.ndarray, owners: np.ndarray) -> np.ndarr
 
 
 def owners_of(sc, policy, slots: int, seed: int):
-    """The record of ``policy`` on ``sc`` and the owners its claims gave every slot (:class:`Claims`)."""
+    """The record of ``policy`` on ``sc`` and the owners its claims gave every slot: each slot's
+    :meth:`Claims.leave`, its owners worked out afresh from the same cells and predicted activity (``leave``
+    keeps them per case, so it does not call :meth:`Claims.owners` every slot)."""
     from analysis import simulate
     from desim_uav.envs.features import Claims
 
-    kept, owners = [], Claims.owners
+    kept, leave = [], Claims.leave
 
-    def spy(self, uav_cells, prob):
-        kept.append(owners(self, uav_cells, prob))
-        return kept[-1]
+    def spy(self, states, masks, layout, uav_cells):
+        kept.append(self.owners(uav_cells, states[0, layout.prob]))
+        return leave(self, states, masks, layout, uav_cells)
 
-    Claims.owners = spy
+    Claims.leave = spy
     try:
         rec = simulate(sc, policy, slots=slots, seed=seed, predictor="fa", full=True)
     finally:
-        Claims.owners = owners
+        Claims.leave = leave
+    if len(kept) != slots:
+        raise RuntimeError(f"{policy.name}: {len(kept)} claims for {slots} slots; is it a team policy?")
     return rec, np.array(kept)
 
 

@@ -201,6 +201,12 @@ def test_a_team_policy_decides_in_the_simulator_as_its_agents_did_in_training(tm
     picked = np.array(served)
     assert np.array_equal(rec.arrays["served"], picked)
     assert not np.any((picked[:, 0] == picked[:, 1]) & (picked[:, 0] >= 0))
+    # benchmarks/team_waste.py reads the owners of every slot: each served device is its server's
+    from benchmarks.team_waste import owners_of
+
+    rec, owners = owners_of(load_scenario("paper"), policy, 40, env.pz.core.sim.world.seed)
+    assert owners.shape == (40, 10) and np.array_equal(rec.arrays["served"], picked)
+    assert all(owners[t][d] == u for t, row in enumerate(picked) for u, d in enumerate(row) if d >= 0)
     # side by side (one forward pass for every run's every UAV) each record is the one-at-a-time record
     from desim_uav.lockstep import simulate_many
 
