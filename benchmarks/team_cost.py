@@ -6,15 +6,18 @@ For each UAV count, `paper` with that many UAVs and the FA, every learner of ``D
 (central, independent, vdn) trains ``--steps`` UAV decisions with the default recipe as `desim-uav train`
 runs it (its held-out evaluations included, one torch thread), ``--repeats`` times, the learners taking
 turns within a repeat; the training ratio is the best rate against the central learner's best. Then the
-first repeat's policies (and greedy@fa) simulate 2 000 slots each, taking turns for 5 rounds, and each
-keeps its best round. Taking turns and keeping the best is what holds the ratios still on this noisy
-machine, where one run of the same command drifts by up to 2x. Prints one markdown table.
+first repeat's policies (and greedy@fa) act for 2 000 slots on each of 5 seeds, taking turns (:func:`slot_costs`):
+the acting columns are the policy's own time per slot, the simulation's the whole slot's. Paired rounds and
+medians of their ratios are what hold the ratios still on this noisy machine, where one run of the same command
+drifts by up to 2x. Prints one markdown table.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import shutil
+import statistics
 import tempfile
 import time
 
@@ -33,18 +36,52 @@ def train_rate(sc, learner: str, steps: int) -> tuple[float, str]:
     return steps / (time.perf_counter() - t), d
 
 
-def slot_costs(sc, policies: dict, rounds: int = 5, slots: int = 2000) -> dict[str, float]:
-    """Seconds per slot of one simulation with the FA for each policy, the best of ``rounds`` rounds in which the
-    policies take turns (so a slow minute of the machine falls on all of them, and the best run escapes it)."""
+def slot_costs(sc, policies: dict, rounds: int = 5, slots: int = 2000) -> dict[str, dict[str, float]]:
+    """What each policy costs per slot of one simulation with the FA: ``slot``, the whole simulation's seconds,
+    and ``acting``, the policy's own (its ``predict``: each UAV's state, masks and claims, the forward pass, the
+    decoding; the rest of a slot is the simulation, the same work for every policy); medians over ``rounds``
+    rounds. Round r runs every policy, taking turns, on the world of seed 1000 + r, so a round's ratios are
+    paired and a slow minute of the machine falls on all of them; ``<key>/central`` is the median of the
+    rounds' ratios to the central learner. A round before them (seed 999) is not counted: each policy keeps
+    what it computed of earlier states (the forward pass's geometry, the claims) from run to run, as an
+    evaluation's replications do, so the counted rounds meet it warm, not replaying states it has seen. Before
+    each run the collector collects and freezes what exists: otherwise a full collection, which walks every
+    object of the process (torch's included), falls on whichever policy is running then and adds up to 70 µs
+    to each of its 2 000 slots."""
     from analysis import simulate
 
-    best = dict.fromkeys(policies, float("inf"))
-    for _ in range(rounds):
+    seen: dict[str, list[tuple[float, float]]] = {name: [] for name in policies}
+    for r in range(-1, rounds):
         for name, policy in policies.items():
-            t = time.perf_counter()
-            simulate(sc, policy, slots=slots, seed=1000, predictor="fa")
-            best[name] = min(best[name], (time.perf_counter() - t) / slots)
-    return best
+            spent = [0.0]
+            predict = type(policy).predict
+
+            def timed(self, *args, predict=predict, spent=spent, **kwargs):
+                t0 = time.perf_counter()
+                out = predict(self, *args, **kwargs)
+                spent[0] += time.perf_counter() - t0
+                return out
+
+            policy.predict = timed.__get__(policy)
+            gc.collect()
+            gc.freeze()  # a full collection then walks only this run's objects, whichever policy it falls on
+            try:
+                t = time.perf_counter()
+                simulate(sc, policy, slots=slots, seed=1000 + r, predictor="fa")
+                total = time.perf_counter() - t
+            finally:
+                del policy.predict
+            if r >= 0:
+                seen[name].append((total / slots, spent[0] / slots))
+    gc.unfreeze()
+    out = {}
+    for name, runs in seen.items():
+        out[name] = {"slot": statistics.median(a for a, _ in runs), "acting": statistics.median(b for _, b in runs)}
+        if "central" in seen:
+            for i, key in enumerate(("slot", "acting")):
+                out[name][f"{key}/central"] = statistics.median(
+                    x[i] / c[i] for x, c in zip(runs, seen["central"], strict=True))
+    return out
 
 
 def main() -> None:
@@ -58,9 +95,9 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     learners = ("central", "independent", "vdn")
-    print("| U | learner | decisions/s in training, each repeat | best / central's best | ms per slot, acting (best) "
-          "| / central | greedy@fa ms/slot |")
-    print("| ---: | --- | --- | ---: | ---: | ---: | ---: |")
+    print("| U | learner | decisions/s in training, each repeat | best / central's best | µs per slot, acting "
+          "| / central | µs per slot, whole simulation | / central |")
+    print("| ---: | --- | --- | ---: | ---: | ---: | ---: | ---: |")
     for u in (int(x) for x in args.uavs.split(",")):
         sc = load_scenario("paper").override({"uav.count": u})
         rates: dict[str, list[float]] = {k: [] for k in learners}
@@ -78,11 +115,13 @@ def main() -> None:
         finally:
             for folder in folders.values():
                 shutil.rmtree(folder)
-        for learner in learners:
-            print(f"| {u} | {learner} | {' / '.join(f'{x:,.0f}' for x in rates[learner])} | "
-                  f"{max(rates[learner]) / max(rates['central']):.2f}x | {cost[learner] * 1e3:.3f} | "
-                  f"{cost[learner] / cost['central']:.2f}x | {cost['greedy'] * 1e3:.3f} |")
-
+        for learner in (*learners, "greedy"):
+            c = cost[learner]
+            train = "| |" if learner == "greedy" else (
+                f"{' / '.join(f'{x:,.0f}' for x in rates[learner])} | {max(rates[learner]) / max(rates['central']):.2f}x |")
+            name = "greedy@fa" if learner == "greedy" else learner
+            print(f"| {u} | {name} | {train} {c['acting'] * 1e6:.0f} | {c['acting/central']:.2f}x | "
+                  f"{c['slot'] * 1e6:.0f} | {c['slot/central']:.2f}x |")
 
 if __name__ == "__main__":
     main()

@@ -65,7 +65,9 @@ class StatePolicy(Policy):
         self._enc = (sc.aoi.a_max, sc.grid.cells, sc.uav.battery_quanta)
         self._D, self._U = context.n_devices, context.n_uavs
         self._local = (self.view or sc.observation.view) == "local"
-        self._claims = Claims(context.device_cell, context.cells)
+        claims = getattr(self, "_claims", None)  # kept from run to run on the same layout, with what it worked out
+        if claims is None or not claims.serves(context.device_cell, context.cells):
+            self._claims = Claims(context.device_cell, context.cells)
         self._ids = np.arange(self._U)
 
     def _predict(self, obs: Observation, deterministic: bool) -> np.ndarray:

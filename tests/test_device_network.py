@@ -70,7 +70,7 @@ def test_numpy_forward_of_a_batch_equals_the_module_and_each_state_alone(move_fe
 
 def test_small_batches_keep_their_geometry_and_give_each_state_its_own_values():
     """A fixed policy's batches of 2-4 states (a team's UAVs) keep their geometry: called again (the batch kept),
-    reordered (its rows kept), or with other AoI and predictions on the same cells (the geometry kept, the rest
+    reordered or one state alone (its rows kept), or with other AoI and predictions on the same cells (the geometry kept, the rest
     not), every row is what a fresh forward gives that state alone."""
     net, rng = _net(5, move_features=True, decomposed=True), np.random.default_rng(5)
     f = net.numpy_forward(fixed=True)
@@ -80,7 +80,7 @@ def test_small_batches_keep_their_geometry_and_give_each_state_its_own_values():
     def alone(x):
         return net.numpy_forward(fixed=True)(x)  # its own, empty keep
 
-    calls = [xs, xs, xs[[2, 0, 1]], xs[:2]]
+    calls = [xs, xs, xs[[2, 0, 1]], xs[:2], xs[1:2], xs[2:3]]  # then alone: a row kept from its batch
     other = xs.copy()
     other[:, : 2 * D] = rng.random((3, 2 * D))  # the same cells and turns, other AoI and predictions
     calls.append(other)

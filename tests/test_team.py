@@ -70,6 +70,8 @@ def test_claims_by_hand_nearest_uav_then_the_likely_active_devices_handed_off():
     assert left([0.2, 0.3, 0.1, 0.4])[0] == [[0, 1, 1, 1], [1, 0, 1, 0], [1, 1, 0, 1]]  # nearest: [0, 1, 2, 1]
     # UAVs 0 and 1 swapped: nearest [1, 0, 2, 0] (device 0 ties UAVs 1 and 2), UAV 2 takes device 1 from UAV 0
     assert left([0.9, 0.9, 0.1, 0.9], [(4, 0), (0, 0), (2, 0)])[0] == [[1, 1, 1, 0], [0, 1, 1, 1], [1, 0, 0, 1]]
+    # kept for another run only on the same layout
+    assert claims.serves(devices, 5) and not claims.serves(devices, 6) and not claims.serves(devices[::-1], 5)
 
 
 def test_one_uav_team_learners_are_the_central_learner(tmp_path):

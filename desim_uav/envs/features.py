@@ -201,12 +201,18 @@ class Claims:
         d = np.asarray(device_cells)
         g = np.arange(int(cells))
         self._cells = int(cells)
+        self.device_cells = d.copy()
         self._seen: dict[tuple, tuple] = {}  # (UAV cells, likely-active devices) -> (others' devices, kept actions)
         self._dist = np.abs(np.repeat(g, cells)[:, None] - d[None, :, 0]) + np.abs(np.tile(g, cells)[:, None] - d[None, :, 1])
+        self._by_team: dict[int, tuple] = {}  # U -> (U, U) float32 "not mine", (U, U, 5) int8 "mine", per action
+
+    def serves(self, device_cells, cells: int) -> bool:
+        """Whether these claims are the ones of ``device_cells`` on a grid of ``cells`` (so they can be kept)."""
+        return int(cells) == self._cells and np.array_equal(np.asarray(device_cells), self.device_cells)
 
     def owners(self, uav_cells, prob) -> np.ndarray:
         """(D,) each device's UAV, for ``uav_cells`` (U (x, y) pairs) and the predicted activity ``prob`` (D,)."""
-        dist = self._dist[[x * self._cells + y for x, y in uav_cells]]
+        dist = self._dist.take([x * self._cells + y for x, y in uav_cells], 0)
         return hand_off(dist.argmin(0), dist, prob)
 
     def leave(self, states: np.ndarray, masks: np.ndarray, layout: StateLayout, uav_cells) -> None:
@@ -219,8 +225,15 @@ class Claims:
         if kept is None:
             if len(self._seen) > 50_000:
                 self._seen.clear()
-            others = self.owners(uav_cells, prob)[None, :] != np.arange(len(uav_cells))[:, None]
-            kept = self._seen[key] = others, np.repeat(~others, 5, axis=1).astype(masks.dtype)
+            u = len(key[0])
+            tables = self._by_team.get(u)
+            if tables is None:
+                eye = np.eye(u, dtype=np.int8)
+                tables = self._by_team[u] = (1.0 - eye).astype(np.float32), np.repeat(eye[:, :, None], 5, 2)
+            dist = self._dist.take(key[0], 0)
+            owner = hand_off(dist.argmin(0), dist, prob)
+            not_mine, mine = tables  # taken by owner: [u, d] = device d is another's (not_mine), or u's, per move
+            kept = self._seen[key] = not_mine.take(owner, 1), mine.take(owner, 1).reshape(u, -1).astype(masks.dtype, copy=False)
         others, keep = kept
         np.maximum(states[:, layout.taken], others, out=states[:, layout.taken])
         masks[:, 5:] *= keep

@@ -73,7 +73,7 @@ network cannot leave a stale copy behind.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -126,6 +126,13 @@ class _Kit:
     zeros8: Any  # b -> zeros (b, 1, 8): 'nobody's first 8 features
     zeros2: Any  # n -> zeros (1, n, 2), to broadcast (B, 1, 2) over n rows
     cells0: Any  # b -> (b, D + 1, 2): every row's own cell, 'nobody's 0
+
+
+class _RowOf(NamedTuple):
+    """Row ``row`` of a batch's geometry (:meth:`DeviceQNetwork.numpy_forward` keeps a batch's rows so)."""
+
+    batch: tuple
+    row: int
 
 
 class DeviceQNetwork(nn.Module):
@@ -315,11 +322,18 @@ class DeviceQNetwork(nn.Module):
 
         lay = self.layout
         keys = np.r_[np.arange(lay.pos.start, lay.pos.stop), np.arange(lay.turn.start, lay.turn.stop)]
-        at: dict[bytes, tuple] = {}  # one state's geometry by its UAV cells and turn (few: U cells of the grid)
+        at: dict[bytes, tuple] = {}  # geometry by one state's UAV cells and turn, or by a small batch's
+
+        def row_geometry(key: bytes) -> tuple | None:
+            """A state's geometry, kept whole or as (a batch's geometry, its row) until first asked for alone."""
+            hit = at.get(key)
+            if isinstance(hit, _RowOf):  # cut it out of its batch's, once
+                hit = at[key] = tuple(None if g is None else g[hit.row : hit.row + 1] for g in hit.batch)
+            return hit
 
         def geometry_of(row: np.ndarray) -> tuple:
             key = row[keys].tobytes()
-            hit = at.get(key)
+            hit = row_geometry(key)
             if hit is None:
                 if len(at) > 50_000:
                     at.clear()
@@ -336,11 +350,13 @@ class DeviceQNetwork(nn.Module):
                 whole = x[:, keys].tobytes()
                 geometry = at.get(whole)
                 if geometry is None:
-                    rows = [at.get(r[keys].tobytes()) for r in x]
+                    row_keys = [r[keys].tobytes() for r in x]
+                    rows = [row_geometry(key) for key in row_keys]
                     if any(g is None for g in rows):  # one pass for the batch: the same values row by row
                         geometry = self._geometry(x, k)
-                        for i, r in enumerate(x):
-                            at[r[keys].tobytes()] = tuple(None if g is None else g[i : i + 1] for g in geometry)
+                        for i, key in enumerate(row_keys):
+                            if rows[i] is None:
+                                at[key] = _RowOf(geometry, i)  # cut out when first asked for alone
                     else:
                         geometry = tuple(None if g[0] is None else np.concatenate(g) for g in zip(*rows, strict=True))
                     if len(at) > 50_000:
