@@ -7,9 +7,10 @@ For each UAV count, `paper` with that many UAVs and the FA, every learner of ``D
 runs it (its held-out evaluations included, one torch thread), ``--repeats`` times, the learners taking
 turns within a repeat; the training ratio is the best rate against the central learner's best. Then the
 first repeat's policies (and greedy@fa) act for 2 000 slots on each of 5 seeds, taking turns (:func:`slot_costs`):
-the acting columns are the policy's own time per slot, the simulation's the whole slot's. Paired rounds and
-medians of their ratios are what hold the ratios still on this noisy machine, where one run of the same command
-drifts by up to 2x. Prints one markdown table.
+the acting columns are the policy's own time per slot, the simulation's the whole slot's; then the learned
+policies step 10 replications side by side (:func:`side_by_side_costs`, as `evaluate` runs them), printed under
+the table. Paired rounds and medians of their ratios are what hold the ratios still on this noisy machine, where
+one run of the same command drifts by up to 2x. Prints a markdown table and a list.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def train_rate(sc, learner: str, steps: int) -> tuple[float, str]:
 def slot_costs(sc, policies: dict, rounds: int = 5, slots: int = 2000) -> dict[str, dict[str, float]]:
     """What each policy costs per slot of one simulation with the FA: ``slot``, the whole simulation's seconds,
     and ``acting``, the policy's own (its ``predict``: each UAV's state, masks and claims, the forward pass, the
-    decoding; the rest of a slot is the simulation, the same work for every policy); medians over ``rounds``
+    decoding; the rest of a slot is the simulation's own work); medians over ``rounds``
     rounds. Round r runs every policy, taking turns, on the world of seed 1000 + r, so a round's ratios are
     paired and a slow minute of the machine falls on all of them; ``<key>/central`` is the median of the
     rounds' ratios to the central learner. A round before them (seed 999) is not counted: each policy keeps
@@ -84,6 +85,29 @@ def slot_costs(sc, policies: dict, rounds: int = 5, slots: int = 2000) -> dict[s
     return out
 
 
+def side_by_side_costs(sc, policies: dict, rounds: int = 3, slots: int = 1000, runs: int = 10) -> dict[str, float]:
+    """Seconds per slot of ``runs`` replications stepped side by side (:func:`desim_uav.lockstep.simulate_many`,
+    as `evaluate` runs a learned policy), for each policy, and ``<name>/central``: medians over ``rounds`` rounds
+    of fresh seeds after one uncounted round, paired as :func:`slot_costs`."""
+    from desim_uav.lockstep import simulate_many
+
+    seen: dict[str, list[float]] = {name: [] for name in policies}
+    for r in range(-1, rounds):
+        seeds = [2000 + runs * (r + 1) + i for i in range(runs)]
+        for name, policy in policies.items():
+            gc.collect()
+            gc.freeze()
+            t = time.perf_counter()
+            simulate_many(sc, policy, slots, seeds, predictor="fa")
+            if r >= 0:
+                seen[name].append((time.perf_counter() - t) / (slots * runs))
+    gc.unfreeze()
+    out = {name: statistics.median(v) for name, v in seen.items()}
+    for name, v in seen.items():
+        out[f"{name}/central"] = statistics.median(a / b for a, b in zip(v, seen["central"], strict=True))
+    return out
+
+
 def main() -> None:
     from desim_uav.scenario import load_scenario
     from policies import make_policy
@@ -98,6 +122,7 @@ def main() -> None:
     print("| U | learner | decisions/s in training, each repeat | best / central's best | µs per slot, acting "
           "| / central | µs per slot, whole simulation | / central |")
     print("| ---: | --- | --- | ---: | ---: | ---: | ---: | ---: |")
+    notes: list[str] = []
     for u in (int(x) for x in args.uavs.split(",")):
         sc = load_scenario("paper").override({"uav.count": u})
         rates: dict[str, list[float]] = {k: [] for k in learners}
@@ -111,7 +136,9 @@ def main() -> None:
                         shutil.rmtree(folder)
                     else:
                         folders[learner] = folder
-            cost = slot_costs(sc, {**{k: make_policy(f) for k, f in folders.items()}, "greedy": make_policy("greedy")})
+            learned = {k: make_policy(f) for k, f in folders.items()}
+            cost = slot_costs(sc, {**learned, "greedy": make_policy("greedy")})
+            together = side_by_side_costs(sc, learned)
         finally:
             for folder in folders.values():
                 shutil.rmtree(folder)
@@ -122,6 +149,12 @@ def main() -> None:
             name = "greedy@fa" if learner == "greedy" else learner
             print(f"| {u} | {name} | {train} {c['acting'] * 1e6:.0f} | {c['acting/central']:.2f}x | "
                   f"{c['slot'] * 1e6:.0f} | {c['slot/central']:.2f}x |")
+        notes.append(f"U = {u}, 10 replications side by side, µs per slot: " + ", ".join(
+            f"{k} {together[k] * 1e6:.0f} ({together[k + '/central']:.2f}x)" for k in learners))
+    print()
+    for line in notes:
+        print(f"- {line}")
+
 
 if __name__ == "__main__":
     main()

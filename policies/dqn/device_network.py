@@ -73,7 +73,7 @@ network cannot leave a stale copy behind.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import torch
@@ -126,13 +126,6 @@ class _Kit:
     zeros8: Any  # b -> zeros (b, 1, 8): 'nobody's first 8 features
     zeros2: Any  # n -> zeros (1, n, 2), to broadcast (B, 1, 2) over n rows
     cells0: Any  # b -> (b, D + 1, 2): every row's own cell, 'nobody's 0
-
-
-class _RowOf(NamedTuple):
-    """Row ``row`` of a batch's geometry (:meth:`DeviceQNetwork.numpy_forward` keeps a batch's rows so)."""
-
-    batch: tuple
-    row: int
 
 
 class DeviceQNetwork(nn.Module):
@@ -323,21 +316,27 @@ class DeviceQNetwork(nn.Module):
         lay = self.layout
         keys = np.r_[np.arange(lay.pos.start, lay.pos.stop), np.arange(lay.turn.start, lay.turn.stop)]
         at: dict[bytes, tuple] = {}  # geometry by one state's UAV cells and turn, or by a small batch's
+        rows_of: dict[bytes, tuple] = {}  # a state's (batch geometry, row), cut out when first asked for alone
 
         def row_geometry(key: bytes) -> tuple | None:
-            """A state's geometry, kept whole or as (a batch's geometry, its row) until first asked for alone."""
             hit = at.get(key)
-            if isinstance(hit, _RowOf):  # cut it out of its batch's, once
-                hit = at[key] = tuple(None if g is None else g[hit.row : hit.row + 1] for g in hit.batch)
+            if hit is None and key in rows_of:
+                batch, i = rows_of.pop(key)
+                hit = at[key] = tuple(None if g is None else g[i : i + 1] for g in batch)
             return hit
+
+        def keep(key: bytes, geometry: tuple) -> None:
+            if len(at) + len(rows_of) > 50_000:
+                at.clear()
+                rows_of.clear()
+            at[key] = geometry
 
         def geometry_of(row: np.ndarray) -> tuple:
             key = row[keys].tobytes()
             hit = row_geometry(key)
             if hit is None:
-                if len(at) > 50_000:
-                    at.clear()
-                hit = at[key] = self._geometry(row[None], k)
+                hit = self._geometry(row[None], k)
+                keep(key, hit)
             return hit
 
         def forward(x: np.ndarray) -> np.ndarray:
@@ -356,12 +355,10 @@ class DeviceQNetwork(nn.Module):
                         geometry = self._geometry(x, k)
                         for i, key in enumerate(row_keys):
                             if rows[i] is None:
-                                at[key] = _RowOf(geometry, i)  # cut out when first asked for alone
+                                rows_of[key] = geometry, i
                     else:
                         geometry = tuple(None if g[0] is None else np.concatenate(g) for g in zip(*rows, strict=True))
-                    if len(at) > 50_000:
-                        at.clear()
-                    at[whole] = geometry
+                    keep(whole, geometry)
             else:
                 geometry = None
             return self._values(self._rows(x, k, self._inputs(x, k, geometry)), k)
