@@ -6,6 +6,14 @@ import pytest
 from desim_uav.scenario import preset
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _sb3_logs_in_pytests_folder(tmp_path_factory):
+    """Stable-Baselines3 makes a log folder for every training, in /tmp unless $SB3_LOGDIR names one."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3")))
+        yield
+
+
 @pytest.fixture
 def paper():
     return preset("paper")
