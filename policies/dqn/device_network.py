@@ -286,6 +286,43 @@ class DeviceQNetwork(nn.Module):
         return torch.cat([torch.where(served, serve, skip), glob[:, None]], 1)
 
     # -- the acting path --------------------------------------------------------------------------------
+    def _placement_tables(self, k: _Kit, dtype):
+        """A function X -> :meth:`_geometry` of X, or None, for a team's slot: X (U, n) the U UAVs' states at one
+        placement, UAV u's turn in row u, every UAV on a grid cell (U > 1; else None). Read from per-cell tables:
+        what depends on the deciding UAV's cell alone (its offsets and post-move distances) and each cell's
+        distance to every device, computed once by :meth:`_geometry` itself and by its own expression, so the
+        values are the same to the last bit (tested). A placement's whole geometry rarely repeats (a trained team
+        meets a new one in most slots); its cells always do."""
+        u, g = self.n_uavs, self.grid_cells
+        if u < 2:
+            return lambda x: None
+        lay, span = self.layout, max(g - 1, 1)
+        grid = np.stack(np.meshgrid(np.arange(g), np.arange(g), indexing="ij"), -1).reshape(-1, 2)
+        at_cell = (grid / span).astype(np.float32).astype(dtype)  # (C, 2): a UAV's entries there, as a state holds them
+        probe = np.zeros((len(grid), lay.size), dtype)  # UAV 0 on each cell, deciding
+        probe[:, lay.pos.start : lay.pos.start + 2] = at_cell
+        probe[:, lay.turn.start] = 1.0
+        rx, ry, l1, _, moves = self._geometry(probe, k)
+        dx, dy = k.device_cells[:, 0], k.device_cells[:, 1]
+        far = abs(dx - at_cell[:, 0:1]) + abs(dy - at_cell[:, 1:2])  # (C, D): _geometry's far, with no turn added
+        own = np.eye(u, dtype=dtype)[:, :, None] * np.asarray(_OTHER_FAR, dtype)  # the deciding UAV's own term
+        turns = np.eye(u, dtype=dtype)
+
+        def geometry(x: np.ndarray) -> tuple | None:
+            if x.shape[0] != u:
+                return None
+            pos = x[:, lay.pos]
+            if not (np.array_equal(x[:, lay.turn], turns) and (pos == pos[0]).all()):
+                return None
+            cid = np.rint(pos[0] * span).astype(np.intp).reshape(u, 2) @ np.array([g, 1])
+            if not np.array_equal(at_cell.take(cid, 0).reshape(-1), pos[0]):
+                return None  # off the grid: a hand-made state
+            other = (far.take(cid, 0)[None] + own).min(1)  # (U, D): for UAV u, the nearest UAV but itself
+            return (rx.take(cid, 0), ry.take(cid, 0), l1.take(cid, 0), np.minimum(other, _OTHER_CAP),
+                    None if moves is None else moves.take(cid, 0))
+
+        return geometry
+
     def numpy_forward(self, fixed: bool = False):
         """A function X -> Q(X, .) for float32 states, (B, n_in) -> (B, 5 (D + 1)) (one state (n_in,) ->
         (5 (D + 1),)): the forward pass above in numpy. By default on float32 *views* of this module's layers
@@ -315,6 +352,7 @@ class DeviceQNetwork(nn.Module):
 
         lay = self.layout
         keys = np.r_[np.arange(lay.pos.start, lay.pos.stop), np.arange(lay.turn.start, lay.turn.stop)]
+        team_geometry = self._placement_tables(k, dtype)
         at: dict[bytes, tuple] = {}  # geometry by one state's UAV cells and turn, or by a small batch's
         rows_of: dict[bytes, tuple] = {}  # a state's (batch geometry, row), cut out when first asked for alone
 
@@ -343,7 +381,10 @@ class DeviceQNetwork(nn.Module):
             if x.ndim == 1:
                 return forward(x[None])[0]
             x = x.astype(dtype, copy=False)
-            if x.shape[0] == 1:  # acting one state at a time: its geometry repeats, keep it
+            geometry = team_geometry(x)
+            if geometry is not None:  # one team's UAVs at one placement (a decentralised policy's slot)
+                pass
+            elif x.shape[0] == 1:  # acting one state at a time: its geometry repeats, keep it
                 geometry = geometry_of(x[0])
             elif x.shape[0] <= 4:  # a few states (a team's UAVs, runs side by side): the batch's, else its rows'
                 whole = x[:, keys].tobytes()
