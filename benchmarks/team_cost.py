@@ -1,6 +1,7 @@
 """What a decentralised learner costs against the central one: training speed per UAV decision, acting per slot.
 
     python benchmarks/team_cost.py [--uavs 2,4] [--steps 6000] [--repeats 3]
+    python benchmarks/team_cost.py --agents out/sweep-team     # a team sweep's trained agents instead
 
 For each UAV count, `paper` with that many UAVs and the FA, every learner of ``DqnConfig.learner``
 (central, independent, vdn) trains ``--steps`` UAV decisions with the default recipe as `desim-uav train`
@@ -17,10 +18,13 @@ from __future__ import annotations
 
 import argparse
 import gc
+import json
 import shutil
 import statistics
 import tempfile
 import time
+import tomllib
+from pathlib import Path
 
 import torch
 
@@ -108,6 +112,45 @@ def side_by_side_costs(sc, policies: dict, rounds: int = 3, slots: int = 1000, r
     return out
 
 
+LEARNERS = ("central", "independent", "vdn")
+
+
+def trained_teams(folder: str) -> dict[tuple[int, int], dict[str, Path]]:
+    """The run folders under ``folder`` (a sweep's output: its ``agents/``) by (U, training seed), where all
+    three learners trained on one scenario."""
+    from policies.dqn.agent import is_run_dir
+
+    teams: dict[tuple[int, int], dict[str, Path]] = {}
+    scenarios: dict[tuple[int, int], set[str]] = {}
+    for run in sorted(Path(folder).glob("**/config.json")):
+        run = run.parent
+        if not is_run_dir(str(run)) or not (run / "scenario.toml").exists():
+            continue
+        config = json.loads((run / "config.json").read_text())
+        text = (run / "scenario.toml").read_text()
+        key = (tomllib.loads(text)["uav"]["count"], config["seed"])
+        teams.setdefault(key, {})[config.get("learner", "central")] = run
+        scenarios.setdefault(key, set()).add(text)
+    return {k: v for k, v in sorted(teams.items()) if set(v) == set(LEARNERS) and len(scenarios[k]) == 1}
+
+
+def trained_costs(teams: dict[tuple[int, int], dict[str, Path]]) -> None:
+    """``--agents``: the acting costs of trained agents (:func:`slot_costs`, 3 rounds; ``teams``:
+    :func:`trained_teams`), U and training seed by U and seed, on the scenario they trained on."""
+    from desim_uav.scenario import load_scenario
+    from policies import make_policy
+
+    print("| U | training seed | central, µs per slot, acting | independent / central | vdn / central "
+          "| central, µs per slot, whole simulation | independent / central | vdn / central |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for (u, seed), runs in teams.items():
+        sc = load_scenario(str(runs["central"] / "scenario.toml"))
+        c = slot_costs(sc, {k: make_policy(str(runs[k])) for k in LEARNERS}, rounds=3)
+        print(f"| {u} | {seed} | {c['central']['acting'] * 1e6:.0f} | {c['independent']['acting/central']:.2f}x | "
+              f"{c['vdn']['acting/central']:.2f}x | {c['central']['slot'] * 1e6:.0f} | "
+              f"{c['independent']['slot/central']:.2f}x | {c['vdn']['slot/central']:.2f}x |")
+
+
 def main() -> None:
     from desim_uav.scenario import load_scenario
     from policies import make_policy
@@ -116,9 +159,18 @@ def main() -> None:
     ap.add_argument("--uavs", default="2,4", help="UAV counts, comma-separated")
     ap.add_argument("--steps", type=int, default=6000, help="UAV decisions per training")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--agents", metavar="DIR", help="instead, the acting costs of the agents a team sweep trained "
+                    "(its output folder), by U and training seed")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    learners = ("central", "independent", "vdn")
+    if args.agents:
+        teams = trained_teams(args.agents)
+        if not teams:
+            ap.error(f"--agents: no (U, training seed) under {args.agents} has a central, an independent and a vdn "
+                     "run trained on one scenario; give a team sweep's output folder (scenarios/sweep_team.toml's)")
+        trained_costs(teams)
+        return
+    learners = LEARNERS
     print("| U | learner | decisions/s in training, each repeat | best / central's best | µs per slot, acting "
           "| / central | µs per slot, whole simulation | / central |")
     print("| ---: | --- | --- | ---: | ---: | ---: | ---: | ---: |")
