@@ -89,7 +89,7 @@ def slot_costs(sc, policies: dict, rounds: int = 5, slots: int = 2000) -> dict[s
     return out
 
 
-def side_by_side_costs(sc, policies: dict, rounds: int = 3, slots: int = 1000, runs: int = 10) -> dict[str, float]:
+def side_by_side_costs(sc, policies: dict, rounds: int = 5, slots: int = 1000, runs: int = 10) -> dict[str, float]:
     """Seconds per slot of ``runs`` replications stepped side by side (:func:`desim_uav.lockstep.simulate_many`,
     as `evaluate` runs a learned policy), for each policy, and ``<name>/central``: medians over ``rounds`` rounds
     of fresh seeds after one uncounted round, paired as :func:`slot_costs`."""

@@ -381,27 +381,26 @@ class DeviceQNetwork(nn.Module):
             if x.ndim == 1:
                 return forward(x[None])[0]
             x = x.astype(dtype, copy=False)
-            geometry = team_geometry(x)
-            if geometry is not None:  # one team's UAVs at one placement (a decentralised policy's slot)
-                pass
-            elif x.shape[0] == 1:  # acting one state at a time: its geometry repeats, keep it
+            if x.shape[0] == 1:  # acting one state at a time: its geometry repeats, keep it
                 geometry = geometry_of(x[0])
             elif x.shape[0] <= 4:  # a few states (a team's UAVs, runs side by side): the batch's, else its rows'
                 whole = x[:, keys].tobytes()
                 geometry = at.get(whole)
                 if geometry is None:
-                    row_keys = [r[keys].tobytes() for r in x]
-                    rows = [row_geometry(key) for key in row_keys]
-                    if any(g is None for g in rows):  # one pass for the batch: the same values row by row
-                        geometry = self._geometry(x, k)
-                        for i, key in enumerate(row_keys):
-                            if rows[i] is None:
-                                rows_of[key] = geometry, i
-                    else:
-                        geometry = tuple(None if g[0] is None else np.concatenate(g) for g in zip(*rows, strict=True))
+                    geometry = team_geometry(x)  # a team's slot: from the per-cell tables
+                    if geometry is None:
+                        row_keys = [r[keys].tobytes() for r in x]
+                        rows = [row_geometry(key) for key in row_keys]
+                        if any(g is None for g in rows):  # one pass for the batch: the same values row by row
+                            geometry = self._geometry(x, k)
+                            for i, key in enumerate(row_keys):
+                                if rows[i] is None:
+                                    rows_of[key] = geometry, i
+                        else:
+                            geometry = tuple(None if g[0] is None else np.concatenate(g) for g in zip(*rows, strict=True))
                     keep(whole, geometry)
             else:
-                geometry = None
+                geometry = team_geometry(x)  # a team of more than 4 UAVs: its tables; else computed
             return self._values(self._rows(x, k, self._inputs(x, k, geometry)), k)
 
         return forward
