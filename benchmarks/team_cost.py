@@ -41,12 +41,20 @@ def train_rate(sc, learner: str, steps: int) -> tuple[float, str]:
     return steps / (time.perf_counter() - t), d
 
 
+def in_turn(policies: dict, r: int) -> list:
+    """Round ``r``'s order: the policies rotated by r, so none always runs first (on a cold cache, or a machine
+    that slows as a round goes on)."""
+    items = list(policies.items())
+    k = r % len(items)
+    return items[k:] + items[:k]
+
+
 def slot_costs(sc, policies: dict, rounds: int = 5, slots: int = 2000) -> dict[str, dict[str, float]]:
     """What each policy costs per slot of one simulation with the FA: ``slot``, the whole simulation's seconds,
     and ``acting``, the policy's own (its ``predict``: each UAV's state, masks and claims, the forward pass, the
     decoding; the rest of a slot is the simulation's own work); medians over ``rounds``
     rounds. Round r runs every policy, taking turns, on the world of seed 1000 + r, so a round's ratios are
-    paired and a slow minute of the machine falls on all of them; ``<key>/central`` is the median of the
+    paired and a slow minute of the machine falls on all of them (in an order that rotates, :func:`in_turn`); ``<key>/central`` is the median of the
     rounds' ratios to the central learner. A round before them (seed 999) is not counted: each policy keeps
     what it computed of earlier states (the forward pass's geometry, the claims) from run to run, as an
     evaluation's replications do, so the counted rounds meet it warm, not replaying states it has seen. Before
@@ -57,7 +65,7 @@ def slot_costs(sc, policies: dict, rounds: int = 5, slots: int = 2000) -> dict[s
 
     seen: dict[str, list[tuple[float, float]]] = {name: [] for name in policies}
     for r in range(-1, rounds):
-        for name, policy in policies.items():
+        for name, policy in in_turn(policies, r):
             spent = [0.0]
             predict = type(policy).predict
 
@@ -98,7 +106,7 @@ def side_by_side_costs(sc, policies: dict, rounds: int = 5, slots: int = 1000, r
     seen: dict[str, list[float]] = {name: [] for name in policies}
     for r in range(-1, rounds):
         seeds = [2000 + runs * (r + 1) + i for i in range(runs)]
-        for name, policy in policies.items():
+        for name, policy in in_turn(policies, r):
             gc.collect()
             gc.freeze()
             t = time.perf_counter()
@@ -117,7 +125,8 @@ LEARNERS = ("central", "independent", "vdn")
 
 def trained_teams(folder: str) -> dict[tuple[int, int], dict[str, Path]]:
     """The run folders under ``folder`` (a sweep's output: its ``agents/``) by (U, training seed), where all
-    three learners trained on one scenario."""
+    three learners trained on one scenario. ValueError, naming the folder, for a run that can't be read or two
+    runs of one learner, U and seed."""
     from policies.dqn.agent import is_run_dir
 
     teams: dict[tuple[int, int], dict[str, Path]] = {}
@@ -126,10 +135,17 @@ def trained_teams(folder: str) -> dict[tuple[int, int], dict[str, Path]]:
         run = run.parent
         if not is_run_dir(str(run)) or not (run / "scenario.toml").exists():
             continue
-        config = json.loads((run / "config.json").read_text())
-        text = (run / "scenario.toml").read_text()
-        key = (tomllib.loads(text)["uav"]["count"], config["seed"])
-        teams.setdefault(key, {})[config.get("learner", "central")] = run
+        try:
+            config = json.loads((run / "config.json").read_text())
+            text = (run / "scenario.toml").read_text()
+            key = (int(tomllib.loads(text)["uav"]["count"]), int(config["seed"]))
+            learner = config.get("learner", "central")
+        except (OSError, ValueError, KeyError, TypeError) as e:  # JSON and TOML errors are ValueErrors
+            raise ValueError(f"{run}: not a readable run folder ({type(e).__name__}: {e})") from None
+        if learner in teams.get(key, {}):
+            raise ValueError(f"{run} and {teams[key][learner]}: two {learner} runs of U = {key[0]}, seed {key[1]}; "
+                             "give a folder with one of each")
+        teams.setdefault(key, {})[learner] = run
         scenarios.setdefault(key, set()).add(text)
     return {k: v for k, v in sorted(teams.items()) if set(v) == set(LEARNERS) and len(scenarios[k]) == 1}
 
@@ -164,7 +180,10 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.agents:
-        teams = trained_teams(args.agents)
+        try:
+            teams = trained_teams(args.agents)
+        except ValueError as e:
+            ap.error(f"--agents: {e}")
         if not teams:
             ap.error(f"--agents: no (U, training seed) under {args.agents} has a central, an independent and a vdn "
                      "run trained on one scenario; give a team sweep's output folder (scenarios/sweep_team.toml's)")

@@ -92,23 +92,31 @@ def test_small_batches_keep_their_geometry_and_give_each_state_its_own_values():
 
 
 @pytest.mark.parametrize("fixed", [True, False])
-@pytest.mark.parametrize("move_features", [True, False])
-def test_a_teams_slot_reads_its_geometry_from_per_cell_tables_to_the_last_bit(fixed, move_features):
+@pytest.mark.parametrize("move_features, u", [(True, 2), (False, 2), (True, 3), (True, 5)])
+def test_a_teams_slot_reads_its_geometry_from_per_cell_tables_to_the_last_bit(fixed, move_features, u):
     """A team's U states at one placement on grid cells, UAV u's turn in row u: the per-cell tables give what
-    _geometry computes, bit for bit, in the fixed policy's float64 and in training's float32; anything else
-    (other turns, two placements, a cell off the grid, another batch size) is left to _geometry."""
+    _geometry computes, bit for bit, in the fixed policy's float64 and in training's float32, and the forward pass
+    that reads them (a new placement, or a team of more than 4) gives what one without them gives, to the last bit;
+    anything else (other turns, two placements, a cell off the grid, another batch size) is left to _geometry."""
     from policies.dqn.device_network import NUMPY, _Kit
 
-    net, rng = _net(6, move_features=move_features, decomposed=True), np.random.default_rng(6)
+    torch.manual_seed(6)
+    rng = np.random.default_rng(6)
+    net = DeviceQNetwork(D, u, 32, rng.integers(0, 11, size=(D, 2)) / 10.0, move_features=move_features,
+                         grid_cells=11, decomposed=True)
     dtype = np.float64 if fixed else np.float32
     cells = net.device_cells.numpy().astype(dtype)
     kit = _Kit(NUMPY, None, None, None, None, cells,
                net.move_steps.numpy().astype(dtype) if move_features else None, None, None, None)
     tables = net._placement_tables(kit, dtype)
     f = net.numpy_forward(fixed=fixed)
+    with pytest.MonkeyPatch.context() as mp:  # the same forward pass, computing every geometry
+        mp.setattr(DeviceQNetwork, "_placement_tables", lambda self, k, d: (lambda x: None))
+        computed = net.numpy_forward(fixed=fixed)
+    pos = slice(2 * D, 2 * D + 2 * u)
     for trial in range(30):
-        xs = np.stack([_state(rng, turn=t) for t in range(U)])
-        xs[:, 2 * D : 2 * D + 2 * U] = (rng.integers(0, 11, 2 * U) / 10.0).astype(np.float32)  # one placement
+        xs = np.stack([_state(rng, u=u, turn=t) for t in range(u)])
+        xs[:, pos] = (rng.integers(0, 11, 2 * u) / 10.0).astype(np.float32)  # one placement
         if trial % 5 == 0:
             xs[:, 2 * D : 2 * D + 2] = xs[:, 2 * D + 2 : 2 * D + 4]  # two UAVs on one cell
         x = xs.astype(dtype)
@@ -116,12 +124,13 @@ def test_a_teams_slot_reads_its_geometry_from_per_cell_tables_to_the_last_bit(fi
         assert got is not None
         for a, b in zip(got, want, strict=True):
             assert (a is None and b is None) or (a.dtype == b.dtype and np.array_equal(a, b))
-        np.testing.assert_allclose(f(xs), net(torch.from_numpy(xs)).detach().numpy(), rtol=1e-5, atol=1e-5)
-    off = x.copy()
+        assert np.array_equal(f(xs), computed(xs))
+    off, beyond = x.copy(), x.copy()
     off[:, 2 * D] += 0.01  # UAV 0 between cells
-    swapped, split = x[[1, 0]], x.copy()
+    beyond[:, pos] = 1.5  # past the grid's last cell
+    swapped, split = x[[1, 0, *range(2, u)]], x.copy()
     split[1, 2 * D] = split[0, 2 * D] + 0.1  # row 1 sees another placement
-    assert all(tables(bad) is None for bad in (off, swapped, split, x[:1]))
+    assert all(tables(bad) is None for bad in (off, beyond, swapped, split, x[:1]))
 
 
 def test_move_distances_by_hand():

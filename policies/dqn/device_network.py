@@ -315,7 +315,7 @@ class DeviceQNetwork(nn.Module):
             if not (np.array_equal(x[:, lay.turn], turns) and (pos == pos[0]).all()):
                 return None
             cid = np.rint(pos[0] * span).astype(np.intp).reshape(u, 2) @ np.array([g, 1])
-            if not np.array_equal(at_cell.take(cid, 0).reshape(-1), pos[0]):
+            if not np.array_equal(at_cell.take(cid, 0, mode="clip").reshape(-1), pos[0]):
                 return None  # off the grid: a hand-made state
             other = (far.take(cid, 0)[None] + own).min(1)  # (U, D): for UAV u, the nearest UAV but itself
             return (rx.take(cid, 0), ry.take(cid, 0), l1.take(cid, 0), np.minimum(other, _OTHER_CAP),
@@ -333,7 +333,9 @@ class DeviceQNetwork(nn.Module):
         float32 the matrix products' rounding depends on the batch's size and a near-tied argmax can flip.
         For one to four states at a time it keeps the parameter-free geometry of each UAV placement and turn
         (:meth:`_geometry`: the device cells are constants), of each state and of each such batch (a team's
-        slot), the same values it would compute."""
+        slot), the same values it would compute; a team's slot that meets a new placement, or a team of more than
+        four UAVs, reads it from per-cell tables (:meth:`_placement_tables`), the same to the last bit. The memo
+        and the tables hold the device cells of the moment it is built."""
         dtype = np.float64 if fixed else np.float32
         cells = self.device_cells.numpy().astype(dtype) if fixed else self.device_cells.numpy()
         cells0 = np.concatenate([np.zeros((1, 2), dtype), cells])[None]  # (1, D + 1, 2)
