@@ -3,6 +3,7 @@ train on, the conflict rule both agents meet, VDN's sampling and loss, resume, a
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -321,3 +322,27 @@ def test_team_waste_counts_each_uav_slot_once_by_hand():
     served = np.array([[0, 1], [-1, 2], [2, -1]])
     got = breakdown(W, served, np.array([[0, 1, 0]] * 3))
     assert got.tolist() == pytest.approx([2 / 3, 2 / 3, 1 / 3, 1 / 3]) and got.sum() == pytest.approx(2)
+
+
+def test_team_cost_finds_each_full_team_of_a_sweep_and_names_a_bad_run(tmp_path):
+    """benchmarks/team_cost.py --agents: run folders grouped by (U, training seed), only where all three learners
+    trained on one scenario; an unreadable run, or two runs of one learner, U and seed, is a ValueError naming it."""
+    from benchmarks.team_cost import trained_teams
+
+    def run(name, learner, seed, uavs):
+        d = tmp_path / name
+        d.mkdir()
+        (d / "policy.pt").write_bytes(b"")
+        (d / "config.json").write_text(json.dumps({"learner": learner, "seed": seed}))
+        (d / "scenario.toml").write_text(f'base = "paper"\n[uav]\ncount = {uavs}\n')
+        return d
+
+    made = {k: run(k, k, 0, 4) for k in ("central", "independent", "vdn")}
+    run("lone", "vdn", 1, 4)  # seed 1 has no central or independent run
+    assert trained_teams(str(tmp_path)) == {(4, 0): made}
+    twin = run("twin", "vdn", 0, 4)
+    with pytest.raises(ValueError, match="two vdn runs of U = 4, seed 0"):
+        trained_teams(str(tmp_path))
+    (twin / "config.json").write_text("{")
+    with pytest.raises(ValueError, match="twin: not a readable run folder"):
+        trained_teams(str(tmp_path))
