@@ -41,83 +41,78 @@ def train_rate(sc, learner: str, steps: int) -> tuple[float, str]:
     return steps / (time.perf_counter() - t), d
 
 
-def in_turn(policies: dict, r: int) -> list:
-    """Round ``r``'s order: the policies rotated by r, so none always runs first (on a cold cache, or a machine
-    that slows as a round goes on)."""
+def paired_rounds(policies: dict, rounds: int, measure) -> dict[str, dict[str, float]]:
+    """``measure(policy, r)`` -> {name: seconds per slot} for each policy in round r, r = -1 (not counted) ..
+    rounds - 1, the policies rotated by r so none always runs first (on a cold cache, or a machine that slows as
+    a round goes on). Before each run the collector collects and freezes what exists: otherwise a full collection,
+    which walks every object of the process (torch's included), falls on whichever policy is running then and
+    adds up to 70 µs to each of its slots. Returns each measure's median over the rounds and, as
+    ``<name>/central``, the median of the rounds' ratios to the central learner's."""
     items = list(policies.items())
-    k = r % len(items)
-    return items[k:] + items[:k]
+    seen: dict[str, list[dict[str, float]]] = {name: [] for name in policies}
+    for r in range(-1, rounds):
+        k = r % len(items)
+        for name, policy in items[k:] + items[:k]:
+            gc.collect()
+            gc.freeze()
+            got = measure(policy, r)
+            if r >= 0:
+                seen[name].append(got)
+    gc.unfreeze()
+    out: dict[str, dict[str, float]] = {}
+    for name, runs in seen.items():
+        out[name] = {key: statistics.median(m[key] for m in runs) for key in runs[0]}
+        if "central" in seen:
+            for key in runs[0]:
+                out[name][f"{key}/central"] = statistics.median(
+                    m[key] / c[key] for m, c in zip(runs, seen["central"], strict=True))
+    return out
 
 
 def slot_costs(sc, policies: dict, rounds: int = 5, slots: int = 2000) -> dict[str, dict[str, float]]:
     """What each policy costs per slot of one simulation with the FA: ``slot``, the whole simulation's seconds,
     and ``acting``, the policy's own (its ``predict``: each UAV's state, masks and claims, the forward pass, the
-    decoding; the rest of a slot is the simulation's own work); medians over ``rounds``
-    rounds. Round r runs every policy, taking turns, on the world of seed 1000 + r, so a round's ratios are
-    paired and a slow minute of the machine falls on all of them (in an order that rotates, :func:`in_turn`); ``<key>/central`` is the median of the
-    rounds' ratios to the central learner. A round before them (seed 999) is not counted: each policy keeps
-    what it computed of earlier states (the forward pass's geometry, the claims) from run to run, as an
-    evaluation's replications do, so the counted rounds meet it warm, not replaying states it has seen. Before
-    each run the collector collects and freezes what exists: otherwise a full collection, which walks every
-    object of the process (torch's included), falls on whichever policy is running then and adds up to 70 µs
-    to each of its 2 000 slots."""
+    decoding; the rest of a slot is the simulation's own work); round r runs every policy, taking turns, on the
+    world of seed 1000 + r, so a round's ratios are paired and a slow minute of the machine falls on all of
+    them (:func:`paired_rounds`). The uncounted round (seed 999) warms each policy's memos (the forward pass's
+    geometry, the claims), which it keeps from run to run as an evaluation's replications do, so the counted
+    rounds meet it warm, not replaying states it has seen."""
     from analysis import simulate
 
-    seen: dict[str, list[tuple[float, float]]] = {name: [] for name in policies}
-    for r in range(-1, rounds):
-        for name, policy in in_turn(policies, r):
-            spent = [0.0]
-            predict = type(policy).predict
+    def measure(policy, r: int) -> dict[str, float]:
+        spent = [0.0]
+        predict = type(policy).predict
 
-            def timed(self, *args, predict=predict, spent=spent, **kwargs):
-                t0 = time.perf_counter()
-                out = predict(self, *args, **kwargs)
-                spent[0] += time.perf_counter() - t0
-                return out
+        def timed(self, *args, **kwargs):
+            t0 = time.perf_counter()
+            out = predict(self, *args, **kwargs)
+            spent[0] += time.perf_counter() - t0
+            return out
 
-            policy.predict = timed.__get__(policy)
-            gc.collect()
-            gc.freeze()  # a full collection then walks only this run's objects, whichever policy it falls on
-            try:
-                t = time.perf_counter()
-                simulate(sc, policy, slots=slots, seed=1000 + r, predictor="fa")
-                total = time.perf_counter() - t
-            finally:
-                del policy.predict
-            if r >= 0:
-                seen[name].append((total / slots, spent[0] / slots))
-    gc.unfreeze()
-    out = {}
-    for name, runs in seen.items():
-        out[name] = {"slot": statistics.median(a for a, _ in runs), "acting": statistics.median(b for _, b in runs)}
-        if "central" in seen:
-            for i, key in enumerate(("slot", "acting")):
-                out[name][f"{key}/central"] = statistics.median(
-                    x[i] / c[i] for x, c in zip(runs, seen["central"], strict=True))
-    return out
+        policy.predict = timed.__get__(policy)
+        try:
+            t = time.perf_counter()
+            simulate(sc, policy, slots=slots, seed=1000 + r, predictor="fa")
+            total = time.perf_counter() - t
+        finally:
+            del policy.predict
+        return {"slot": total / slots, "acting": spent[0] / slots}
+
+    return paired_rounds(policies, rounds, measure)
 
 
-def side_by_side_costs(sc, policies: dict, rounds: int = 5, slots: int = 1000, runs: int = 10) -> dict[str, float]:
-    """Seconds per slot of ``runs`` replications stepped side by side (:func:`desim_uav.lockstep.simulate_many`,
-    as `evaluate` runs a learned policy), for each policy, and ``<name>/central``: medians over ``rounds`` rounds
-    of fresh seeds after one uncounted round, paired as :func:`slot_costs`."""
+def side_by_side_costs(sc, policies: dict, rounds: int = 5, slots: int = 1000, runs: int = 10) -> dict[str, dict[str, float]]:
+    """``slot``, seconds per slot of ``runs`` replications stepped side by side
+    (:func:`desim_uav.lockstep.simulate_many`, as `evaluate` runs a learned policy), for each policy, over fresh
+    seeds each round (:func:`paired_rounds`)."""
     from desim_uav.lockstep import simulate_many
 
-    seen: dict[str, list[float]] = {name: [] for name in policies}
-    for r in range(-1, rounds):
-        seeds = [2000 + runs * (r + 1) + i for i in range(runs)]
-        for name, policy in in_turn(policies, r):
-            gc.collect()
-            gc.freeze()
-            t = time.perf_counter()
-            simulate_many(sc, policy, slots, seeds, predictor="fa")
-            if r >= 0:
-                seen[name].append((time.perf_counter() - t) / (slots * runs))
-    gc.unfreeze()
-    out = {name: statistics.median(v) for name, v in seen.items()}
-    for name, v in seen.items():
-        out[f"{name}/central"] = statistics.median(a / b for a, b in zip(v, seen["central"], strict=True))
-    return out
+    def measure(policy, r: int) -> dict[str, float]:
+        t = time.perf_counter()
+        simulate_many(sc, policy, slots, [2000 + runs * (r + 1) + i for i in range(runs)], predictor="fa")
+        return {"slot": (time.perf_counter() - t) / (slots * runs)}
+
+    return paired_rounds(policies, rounds, measure)
 
 
 LEARNERS = ("central", "independent", "vdn")
@@ -221,7 +216,7 @@ def main() -> None:
             print(f"| {u} | {name} | {train} {c['acting'] * 1e6:.0f} | {c['acting/central']:.2f}x | "
                   f"{c['slot'] * 1e6:.0f} | {c['slot/central']:.2f}x |")
         notes.append(f"U = {u}, 10 replications side by side, µs per slot: " + ", ".join(
-            f"{k} {together[k] * 1e6:.0f} ({together[k + '/central']:.2f}x)" for k in learners))
+            f"{k} {together[k]['slot'] * 1e6:.0f} ({together[k]['slot/central']:.2f}x)" for k in learners))
     print()
     for line in notes:
         print(f"- {line}")

@@ -212,7 +212,10 @@ class Claims:
 
     def owners(self, uav_cells, prob) -> np.ndarray:
         """(D,) each device's UAV, for ``uav_cells`` (U (x, y) pairs) and the predicted activity ``prob`` (D,)."""
-        dist = self._dist.take([x * self._cells + y for x, y in uav_cells], 0)
+        return self._owners_at([x * self._cells + y for x, y in uav_cells], prob)
+
+    def _owners_at(self, cell_indices, prob) -> np.ndarray:
+        dist = self._dist.take(cell_indices, 0)
         return hand_off(dist.argmin(0), dist, prob)
 
     def leave(self, states: np.ndarray, masks: np.ndarray, layout: StateLayout, uav_cells) -> None:
@@ -230,8 +233,7 @@ class Claims:
             if tables is None:
                 eye = np.eye(u, dtype=np.int8)
                 tables = self._by_team[u] = (1.0 - eye).astype(np.float32), np.repeat(eye[:, :, None], 5, 2)
-            dist = self._dist.take(key[0], 0)
-            owner = hand_off(dist.argmin(0), dist, prob)
+            owner = self._owners_at(key[0], prob)
             not_mine, mine = tables  # taken by owner: [u, d] = device d is another's (not_mine), or u's, per move
             kept = self._seen[key] = not_mine.take(owner, 1), mine.take(owner, 1).reshape(u, -1).astype(masks.dtype, copy=False)
         others, keep = kept

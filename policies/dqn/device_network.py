@@ -303,10 +303,9 @@ class DeviceQNetwork(nn.Module):
         probe[:, lay.pos.start : lay.pos.start + 2] = at_cell
         probe[:, lay.turn.start] = 1.0
         rx, ry, l1, _, moves = self._geometry(probe, k)
-        dx, dy = k.device_cells[:, 0], k.device_cells[:, 1]
-        far = abs(dx - at_cell[:, 0:1]) + abs(dy - at_cell[:, 1:2])  # (C, D): _geometry's far, with no turn added
-        own = np.eye(u, dtype=dtype)[:, :, None] * np.asarray(_OTHER_FAR, dtype)  # the deciding UAV's own term
+        far = l1  # (C, D): each cell's distance to every device, _geometry's far before the turn's term
         turns = np.eye(u, dtype=dtype)
+        own = turns[:, :, None] * np.asarray(_OTHER_FAR, dtype)  # the deciding UAV's own term
 
         def geometry(x: np.ndarray) -> tuple | None:
             if x.shape[0] != u:
